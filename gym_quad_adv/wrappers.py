@@ -1,0 +1,135 @@
+"""The disturbance channel: how a robust algorithm reaches an environment's external input.
+
+Contract (what every algorithm in ``sb3_robust`` relies on, and all it relies on)
+---------------------------------------------------------------------------------
+An environment *offers the channel* when:
+
+1. ``env.get_wrapper_attr("disturbance_space")`` (``VecEnv.get_attr("disturbance_space")[0]``) is a
+   bounded :class:`gymnasium.spaces.Box` in the disturbance's physical units (newtons for
+   ``QuadTrack-v0``);
+2. ``env.action_space`` is the user's action space only;
+3. ``env.step(u)`` with ``u`` of shape ``action_space.shape`` lets the configured disturbance model
+   supply ``w``; ``env.step(np.concatenate([u, w]))`` applies the adversary's ``w`` instead. ``w`` is
+   clipped to ``disturbance_space``; a non-finite action or a wrong shape raises ``ValueError``;
+4. ``info["disturbance"]`` is the ``w`` actually applied (after clipping) during that step;
+5. the reward is the user's alone (``-c_user``): the channel never adds ``eta^2 ||w||^2``.
+
+The contract holds through ``Monitor``, ``TimeLimit``, ``DummyVecEnv``, ``SubprocVecEnv`` and
+``VecNormalize``: they forward the action array untouched and the attribute lookup reaches the wrapper.
+
+The wrapper is generic. It needs from the wrapped environment only an *external-input hook*: a
+callable ``hook(w)`` that makes the next ``step`` apply ``w``. By default it uses
+``env.unwrapped.set_disturbance`` and ``env.unwrapped.disturbance_dim``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
+
+__all__ = ["DisturbanceChannel", "split_joint_action"]
+
+
+def split_joint_action(
+    action: np.ndarray, user_dim: int, disturbance_dim: int
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Split ``[u]`` or ``[u, w]`` into ``(u, w or None)``; raise ``ValueError`` on anything else."""
+    array = np.asarray(action, dtype=np.float64)
+    if array.shape not in ((user_dim,), (user_dim + disturbance_dim,)):
+        raise ValueError(
+            f"action has shape {array.shape}; the disturbance channel expects u of shape ({user_dim},) "
+            f"or the concatenation [u, w] of shape ({user_dim + disturbance_dim},)"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"action contains NaN or infinite values: {array}; check the policy's output")
+    if array.shape == (user_dim,):
+        return array, None
+    return array[:user_dim], array[user_dim:]
+
+
+class DisturbanceChannel(gym.Wrapper):
+    """Expose an environment's external input as ``disturbance_space`` plus ``step([u, w])``.
+
+    :param env: the environment; it must offer an external-input hook (see the module docstring).
+    :param disturbance: model used when ``step`` receives ``u`` alone: a name from
+        :data:`gym_quad_adv.disturbances.DISTURBANCE_MODELS` or a :class:`DisturbanceModel`.
+    :param disturbance_bound: half-width of ``disturbance_space`` and of the model's draws.
+    :param disturbance_kwargs: extra arguments of the model (``frequency``, ``mean_hold_steps``...).
+    :param hook: callable applying ``w`` on the next step; default ``env.unwrapped.set_disturbance``.
+    :param disturbance_dim: number of components; default ``env.unwrapped.disturbance_dim``.
+
+    ``reset(options={"disturbance_sequence": W})`` replays ``W[k]`` (shape ``(T, dim)``) for that episode:
+    the evaluation uses it to give every policy the same disturbances (common random numbers).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        disturbance: str | DisturbanceModel = "none",
+        disturbance_bound: float = 0.1,
+        disturbance_kwargs: dict[str, Any] | None = None,
+        hook: Callable[[np.ndarray], None] | None = None,
+        disturbance_dim: int | None = None,
+    ) -> None:
+        super().__init__(env)
+        if not isinstance(env.action_space, spaces.Box):
+            raise ValueError(f"the disturbance channel needs a Box action space, got {env.action_space}")
+        if hook is None:
+            hook = getattr(env.unwrapped, "set_disturbance", None)
+        if not callable(hook):
+            raise ValueError(
+                f"{type(env.unwrapped).__name__} has no external-input hook: give DisturbanceChannel a "
+                "hook(w) callable, or implement set_disturbance(w) and disturbance_dim on the env"
+            )
+        if disturbance_dim is None:
+            disturbance_dim = getattr(env.unwrapped, "disturbance_dim", None)
+        if disturbance_dim is None:
+            raise ValueError("pass disturbance_dim: the env does not define disturbance_dim")
+        self._hook = hook
+        self._model = make_disturbance(
+            disturbance, dim=int(disturbance_dim), bound=disturbance_bound, **(disturbance_kwargs or {})
+        )
+        bound = self._model.bound
+        self.disturbance_space = spaces.Box(-bound, bound, shape=(int(disturbance_dim),), dtype=np.float32)
+        self._episode_model: DisturbanceModel = self._model
+        self._rng = np.random.default_rng()
+
+    @property
+    def disturbance_model(self) -> DisturbanceModel:
+        """The model that supplies ``w`` when the action holds ``u`` alone."""
+        return self._model
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        options = dict(options or {})
+        sequence = options.pop("disturbance_sequence", None)
+        if seed is not None:
+            # Its own stream, derived from the seed: the env's draws at reset do not shift w's draws.
+            self._rng = np.random.default_rng([int(seed), 0xD15])
+        self._episode_model = self._model if sequence is None else Sequence(sequence, bound=self._model.bound)
+        if self._episode_model.dim != self.disturbance_space.shape[0]:
+            raise ValueError(
+                f"disturbance_sequence has {self._episode_model.dim} components per step; "
+                f"the channel has {self.disturbance_space.shape[0]}"
+            )
+        self._episode_model.reset(self._rng)
+        return self.env.reset(seed=seed, options=options or None)
+
+    def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        user_action, adversary_w = split_joint_action(
+            action, self.action_space.shape[0], self.disturbance_space.shape[0]
+        )
+        w = self._episode_model.sample(self._rng) if adversary_w is None else adversary_w
+        w = np.clip(w, self.disturbance_space.low, self.disturbance_space.high).astype(np.float64)
+        self._hook(w)
+        obs, reward, terminated, truncated, info = self.env.step(user_action)
+        info["disturbance"] = w
+        info["disturbance_source"] = "model" if adversary_w is None else "adversary"
+        return obs, reward, terminated, truncated, info

@@ -1,0 +1,99 @@
+"""The disturbance channel's contract, on LinearGame-v0 (its simplest host)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+import gym_quad_adv  # noqa: F401
+from gym_quad_adv.disturbances import make_disturbance
+from gym_quad_adv.wrappers import DisturbanceChannel
+
+
+def test_u_alone_takes_w_from_the_model_and_it_is_seeded():
+    env = gym.make("LinearGame-v0", disturbance="uniform", disturbance_bound=0.5)
+    draws = []
+    for _ in range(2):
+        env.reset(seed=3)
+        draws.append([env.step(np.array([0.0]))[4]["disturbance"][0] for _ in range(5)])
+    assert draws[0] == draws[1]
+    assert all(abs(w) <= 0.5 for w in draws[0]) and len(set(draws[0])) == 5
+
+
+def test_adversary_w_is_clipped_to_the_space():
+    env = gym.make("LinearGame-v0", disturbance_bound=0.2)
+    env.reset(seed=0)
+    info = env.step(np.array([0.0, 5.0]))[4]
+    np.testing.assert_allclose(info["disturbance"], [0.2])
+    assert info["disturbance_source"] == "adversary"
+
+
+@pytest.mark.parametrize("action", [np.array([np.nan]), np.array([0.0, np.inf]), np.zeros(3)])
+def test_bad_actions_raise_a_clear_error(action):
+    env = gym.make("LinearGame-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"NaN|shape"):
+        env.step(action)
+
+
+def test_sequence_option_replays_the_given_disturbances():
+    env = gym.make("LinearGame-v0", disturbance="uniform")
+    env.reset(seed=0, options={"disturbance_sequence": np.array([[0.1], [-0.3]])})
+    got = [env.step(np.array([0.0]))[4]["disturbance"][0] for _ in range(3)]
+    np.testing.assert_allclose(got, [0.1, -0.3, 0.0])
+
+
+def test_an_env_without_a_hook_gets_an_error_that_names_the_contract():
+    with pytest.raises(ValueError, match="external-input hook"):
+        DisturbanceChannel(gym.make("Pendulum-v1"))
+
+
+@pytest.mark.parametrize("vec_env_cls", [DummyVecEnv, SubprocVecEnv])
+def test_contract_holds_through_vec_envs(vec_env_cls):
+    venv = make_vec_env("gym_quad_adv:LinearGame-v0", n_envs=2, seed=0, vec_env_cls=vec_env_cls)
+    venv = VecNormalize(venv)
+    try:
+        assert venv.get_attr("disturbance_space")[0].shape == (1,)
+        venv.reset()
+        _, _, _, infos = venv.step(np.array([[0.0, 0.3], [0.0, -0.7]]))
+        np.testing.assert_allclose([i["disturbance"][0] for i in infos], [0.3, -0.7])
+    finally:
+        venv.close()
+
+
+@pytest.mark.parametrize(
+    ("name", "kwargs"),
+    [
+        ("none", {}),
+        ("uniform", {}),
+        ("constant", {}),
+        ("gusts", {"mean_hold_steps": 3}),
+        ("sinusoid", {"frequency": 2.0}),
+    ],
+)
+def test_models_stay_in_bound_and_batch(name, kwargs):
+    model = make_disturbance(name, dim=3, bound=0.2, **kwargs)
+    rng = np.random.default_rng(0)
+    model.reset(rng, batch_shape=(7,))
+    w = np.stack([model.sample(rng) for _ in range(50)])
+    assert w.shape == (50, 7, 3)
+    assert np.all(np.abs(w) <= 0.2 + 1e-12)
+
+
+def test_constant_and_sinusoid_follow_their_formulas():
+    rng = np.random.default_rng(1)
+    const = make_disturbance("constant", dim=2, bound=0.1)
+    const.reset(rng)
+    first = const.sample(rng)
+    np.testing.assert_array_equal(const.sample(rng), first)
+    sine = make_disturbance("sinusoid", dim=1, bound=0.2, frequency=1.0, phase=0.0, dt=0.125)
+    sine.reset(rng)
+    got = [sine.sample(rng)[0] for _ in range(3)]
+    np.testing.assert_allclose(got, 0.2 * np.sin(2 * np.pi * np.array([0, 0.125, 0.25])))
+
+
+@pytest.mark.parametrize(("name", "bound"), [("uniform", -0.1), ("tornado", 0.1)])
+def test_bad_models_are_rejected(name, bound):
+    with pytest.raises(ValueError):
+        make_disturbance(name, bound=bound)
