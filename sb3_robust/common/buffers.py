@@ -1,0 +1,175 @@
+r"""A replay buffer for two-player games: it stores the joint action ``[u, w]`` and forms the game cost.
+
+What is stored, per transition (SB3's layout, one row per step and env):
+
+* ``actions``: the joint action ``[u, w]``, both normalized to ``[-1, 1]`` (``u`` by the user's
+  ``action_space``, ``w`` by the channel's ``disturbance_space``). The ``w`` part is the disturbance the
+  env *applied* (``info["disturbance"]``, contract item 4), not merely the one requested;
+* ``rewards``: the env's original reward, the user's alone, :math:`r = -c_\text{user}`
+  (under ``VecNormalize`` SB3 passes the unnormalized reward, as for any off-policy algorithm).
+
+At sample time the buffer forms the game cost in physical units and only then applies ``VecNormalize``'s
+reward scaling to the whole of it:
+
+.. math::
+
+    r_\text{game} = r + \eta^2 \lVert w\rVert^2 \;(\text{w in newtons}),\qquad
+    c = -\operatorname{normalize}(r_\text{game})
+      = -\operatorname{clip}\!\big(r_\text{game} / \sqrt{\sigma^2_R + \epsilon},\ \pm\text{clip\_reward}\big).
+
+So both terms of :math:`c = c_\text{user} - \eta^2\lVert w\rVert^2` get the same positive factor
+:math:`1/\sqrt{\sigma^2_R+\epsilon}`, a rescaling of the cost that leaves the game's saddle point unchanged.
+Scaling the user's reward alone and adding the unscaled :math:`\eta^2\lVert w\rVert^2` would instead change
+the effective :math:`\eta` by that factor, and with it the game. The clip applies to the sum: raise
+``clip_reward`` when the :math:`\eta` term is large. Without ``VecNormalize`` the cost is the physical one.
+
+``eta`` is an attribute the algorithm owns and keeps in sync (``eta = 0`` gives the user's cost alone, for
+baselines that do not penalize ``w``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_robust.common.channel import check_disturbance_space, joint_action_space
+
+__all__ = ["GameReplayBuffer", "GameReplayBufferSamples", "scale_to_unit", "unscale_from_unit"]
+
+
+def scale_to_unit(value: np.ndarray, space: spaces.Box) -> np.ndarray:
+    """Map ``[low, high]`` to ``[-1, 1]`` (as SB3's ``BasePolicy.scale_action``)."""
+    low, high = space.low, space.high
+    return 2.0 * (value - low) / (high - low) - 1.0
+
+
+def unscale_from_unit(value: np.ndarray, space: spaces.Box) -> np.ndarray:
+    """Map ``[-1, 1]`` back to ``[low, high]`` (as SB3's ``BasePolicy.unscale_action``)."""
+    low, high = space.low, space.high
+    return low + 0.5 * (value + 1.0) * (high - low)
+
+
+class GameReplayBufferSamples(NamedTuple):
+    """A mini-batch. ``actions`` is the normalized joint ``[u, w]`` (the critic's input)."""
+
+    observations: th.Tensor
+    actions: th.Tensor
+    next_observations: th.Tensor
+    dones: th.Tensor
+    #: the game cost ``c = c_user - eta^2 ||w||^2``, after VecNormalize's reward scaling if any
+    costs: th.Tensor
+    #: the applied disturbance ``w`` in physical units (for logging and for algorithms that need it)
+    disturbances: th.Tensor
+
+
+class GameReplayBuffer(ReplayBuffer):
+    """SB3's :class:`~stable_baselines3.common.buffers.ReplayBuffer` for ``[u, w]`` and the game cost.
+
+    :param buffer_size: maximum number of transitions (over all envs).
+    :param observation_space: observation space.
+    :param action_space: the user's action space (``u``).
+    :param disturbance_space: the channel's ``disturbance_space`` (``w``, physical units).
+    :param device: PyTorch device of the sampled tensors.
+    :param n_envs: number of parallel environments.
+    :param optimize_memory_usage: SB3's memory-saving layout (next observations not stored twice).
+    :param handle_timeout_termination: treat ``TimeLimit`` truncation as non-terminal (bootstrap).
+    :param eta: the attenuation level of the game cost, ``eta >= 0``.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        disturbance_space: spaces.Box | None = None,
+        eta: float = 0.0,
+    ) -> None:
+        if disturbance_space is None:
+            raise ValueError("GameReplayBuffer needs disturbance_space (the channel's Box of w)")
+        if isinstance(observation_space, spaces.Dict):
+            raise ValueError(
+                "GameReplayBuffer does not support Dict observation spaces; flatten the observation"
+            )
+        if not isinstance(action_space, spaces.Box):
+            raise ValueError(f"GameReplayBuffer needs a Box user action space, got {action_space}")
+        self.user_action_space = action_space
+        self.disturbance_space = check_disturbance_space(disturbance_space, source="GameReplayBuffer")
+        self.user_dim = int(np.prod(action_space.shape))
+        self.eta = float(eta)
+        super().__init__(
+            buffer_size,
+            observation_space,
+            joint_action_space(action_space, self.disturbance_space),
+            device=device,
+            n_envs=n_envs,
+            optimize_memory_usage=optimize_memory_usage,
+            handle_timeout_termination=handle_timeout_termination,
+        )
+
+    @property
+    def eta(self) -> float:
+        return self._eta
+
+    @eta.setter
+    def eta(self, value: float) -> None:
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"eta must be a finite number >= 0, got {value}")
+        self._eta = float(value)
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Store a step; ``action`` is the normalized joint ``[u, w]`` of shape ``(n_envs, m + d)``."""
+        action = np.array(action, dtype=np.float32).reshape((self.n_envs, self.action_dim))
+        # Store the w the env applied (contract item 4): it differs from the request only if the env clipped.
+        for i, info in enumerate(infos):
+            applied = info.get("disturbance")
+            if applied is not None:
+                action[i, self.user_dim :] = scale_to_unit(
+                    np.asarray(applied, dtype=np.float32).reshape(-1), self.disturbance_space
+                )
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def game_reward(self, user_reward: np.ndarray, disturbance: np.ndarray) -> np.ndarray:
+        """``r + eta^2 ||w||^2`` in physical units: the negated game cost, before any normalization."""
+        return user_reward + self.eta**2 * np.sum(np.square(disturbance), axis=-1, keepdims=True)
+
+    def _get_samples(
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> GameReplayBufferSamples:  # type: ignore[override]
+        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        if self.optimize_memory_usage:
+            next_obs = self.observations[(batch_inds + 1) % self.buffer_size, env_indices, :]
+        else:
+            next_obs = self.next_observations[batch_inds, env_indices, :]
+        actions = self.actions[batch_inds, env_indices, :]
+        w = unscale_from_unit(actions[:, self.user_dim :], self.disturbance_space).astype(np.float32)
+        reward = self.game_reward(self.rewards[batch_inds, env_indices].reshape(-1, 1), w)
+        data = (
+            self._normalize_obs(self.observations[batch_inds, env_indices, :], env),
+            actions,
+            self._normalize_obs(next_obs, env),
+            # Only terminations end the bootstrap, not TimeLimit truncations
+            (self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])).reshape(
+                -1, 1
+            ),
+            # Scale the whole game reward, eta term included (see the module docstring)
+            -self._normalize_reward(reward.astype(np.float32), env),
+            w,
+        )
+        return GameReplayBufferSamples(*tuple(map(self.to_torch, data)))

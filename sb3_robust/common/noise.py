@@ -1,0 +1,43 @@
+"""Exploration noise for the two players (Algorithm 1's ``e_1`` for the user and ``e_2`` for the adversary).
+
+Both are SB3 :class:`~stable_baselines3.common.noise.ActionNoise` objects acting on the *normalized*
+action in ``[-1, 1]`` (as SB3's ``action_noise``), so a standard deviation of 0.2 means 20 % of the
+half-width of the box, for ``u`` and for ``w`` alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, VectorizedActionNoise
+
+__all__ = ["make_noise"]
+
+
+def make_noise(noise: ActionNoise | float | None, dim: int, name: str) -> ActionNoise | None:
+    """Turn a noise argument into an ``ActionNoise`` (or ``None``), rejecting negative scales.
+
+    :param noise: ``None`` or ``0`` for no noise; a float ``sigma`` for i.i.d. Gaussian noise
+        ``N(0, sigma^2)`` per component in normalized units; or any ``ActionNoise``, used as is.
+    :param dim: number of components of the action the noise is added to.
+    :param name: the argument's name, for the error message.
+    """
+    if noise is None:
+        return None
+    if isinstance(noise, ActionNoise):
+        inner = noise.base_noise if isinstance(noise, VectorizedActionNoise) else noise
+        sigma = getattr(inner, "_sigma", None)
+        if sigma is not None and (not np.all(np.isfinite(sigma)) or np.any(np.asarray(sigma) < 0)):
+            raise ValueError(
+                f"{name} has a negative or non-finite standard deviation {sigma}; use sigma >= 0"
+            )
+        return noise
+    if isinstance(noise, (int, float, np.floating)) and not isinstance(noise, bool):
+        sigma = float(noise)
+        if not np.isfinite(sigma) or sigma < 0:
+            raise ValueError(
+                f"{name}={noise}: the exploration standard deviation must be a finite number >= 0"
+            )
+        if sigma == 0:
+            return None
+        return NormalActionNoise(mean=np.zeros(dim), sigma=sigma * np.ones(dim))
+    raise ValueError(f"{name} must be None, a float standard deviation or an ActionNoise, got {noise!r}")
