@@ -1,0 +1,62 @@
+"""The evaluation protocol: the paper's experiment and the robustness studies a reviewer asks for.
+
+``python -m sb3_robust.benchmark`` runs it from the command line; this package is its Python API.
+The core is generic over any env that offers the disturbance channel (:mod:`gym_quad_adv.wrappers`).
+"""
+
+from sb3_robust.evaluation.attacks import FrozenPolicyAttackEnv, train_attacker
+from sb3_robust.evaluation.l2_gain import hinf_norm, l2_gain, measure_l2_gain, sinusoid_sweep
+from sb3_robust.evaluation.protocol import (
+    ROLLOUT_BACKENDS,
+    EpisodeRecord,
+    Rollouts,
+    Scenarios,
+    draw_scenarios,
+    policy_action,
+    register_backend,
+    rollout,
+)
+from sb3_robust.evaluation.report import markdown_table, plot_costs, plot_curve, plot_trajectory, write_table
+from sb3_robust.evaluation.stats import bootstrap_ci, compare, seed_summary, summarize
+from sb3_robust.evaluation.studies import (
+    env_factory,
+    evaluate,
+    l2_gain_study,
+    magnitude_sweep,
+    mismatch_study,
+    worst_case_study,
+    worst_of,
+)
+
+__all__ = [
+    "ROLLOUT_BACKENDS",
+    "EpisodeRecord",
+    "FrozenPolicyAttackEnv",
+    "Rollouts",
+    "Scenarios",
+    "bootstrap_ci",
+    "compare",
+    "draw_scenarios",
+    "env_factory",
+    "evaluate",
+    "hinf_norm",
+    "l2_gain",
+    "l2_gain_study",
+    "magnitude_sweep",
+    "markdown_table",
+    "measure_l2_gain",
+    "mismatch_study",
+    "plot_costs",
+    "plot_curve",
+    "plot_trajectory",
+    "policy_action",
+    "register_backend",
+    "rollout",
+    "seed_summary",
+    "sinusoid_sweep",
+    "summarize",
+    "train_attacker",
+    "worst_case_study",
+    "worst_of",
+    "write_table",
+]

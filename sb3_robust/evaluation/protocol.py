@@ -1,0 +1,289 @@
+r"""The evaluation protocol's core: common random numbers and rollouts.
+
+Every policy of a comparison meets the same :class:`Scenarios`: the same reset seeds (hence the same
+initial states and targets) and the same disturbance sequences ``W[i]`` of shape ``(T, d)``, pre-drawn
+with a seeded generator and replayed through the disturbance channel
+(``reset(options={"disturbance_sequence": W[i]})``). The cost difference between two policies on
+episode ``i`` is then the policies' difference, not the draws'.
+
+The metric of an episode is its total user cost :math:`C_i = \sum_{k<T_i} c_\text{user}(x_k, u_k)`,
+read from the reward (``c_user = -reward``, the channel's contract). An episode *fails* when it ends
+with ``terminated=True`` (for ``QuadTrack-v0`` that is the 1000 penalty), and it lasts at most ``T``
+steps (the horizon the sequences were drawn for).
+
+:func:`rollout` dispatches to a backend from :data:`ROLLOUT_BACKENDS`. The ``sequential`` backend
+steps one episode at a time; a batched backend (all episodes stepping together, one policy forward per
+step) registers itself with :func:`register_backend` and must return the same :class:`Rollouts`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from gym_quad_adv.disturbances import make_disturbance
+
+__all__ = [
+    "ROLLOUT_BACKENDS",
+    "EpisodeRecord",
+    "PolicyLike",
+    "Rollouts",
+    "Scenarios",
+    "draw_scenarios",
+    "episode_horizon",
+    "policy_action",
+    "register_backend",
+    "rollout",
+]
+
+
+@runtime_checkable
+class PolicyLike(Protocol):
+    """Anything with SB3's ``predict(obs, deterministic=True)``: ``action`` or ``(action, state)``."""
+
+    def predict(self, observation: Any, *args: Any, **kwargs: Any) -> Any: ...
+
+
+def policy_action(policy: PolicyLike | Callable[[np.ndarray], Any], observation: Any) -> np.ndarray:
+    """The deterministic action of ``policy`` at ``observation`` as a float64 array.
+
+    Accepts SB3 models and controllers (``predict`` returns ``(action, state)``), objects whose
+    ``predict`` returns the action alone, and plain callables ``f(obs) -> action``.
+    """
+    if hasattr(policy, "predict"):
+        out = policy.predict(observation, deterministic=True)
+    elif callable(policy):
+        out = policy(observation)
+    else:
+        raise TypeError(
+            f"{type(policy).__name__} is not a policy: give an object with predict(obs, deterministic=True) "
+            "or a callable obs -> action"
+        )
+    if isinstance(out, tuple):
+        out = out[0]
+    return np.asarray(out, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Scenarios:
+    """Pre-drawn randomness shared by every policy of a comparison (common random numbers).
+
+    :ivar reset_seeds: ``(n,)`` seeds passed to ``env.reset(seed=...)``: the initial states.
+    :ivar disturbances: ``(n, T, d)`` force sequences replayed through the channel.
+    """
+
+    reset_seeds: np.ndarray
+    disturbances: np.ndarray
+    disturbance: str = "uniform"
+    bound: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.disturbances.ndim != 3 or len(self.disturbances) != len(self.reset_seeds):
+            raise ValueError(
+                "Scenarios: disturbances must have shape (n_episodes, horizon, dim) with one row per seed, "
+                f"got {self.disturbances.shape} for {len(self.reset_seeds)} seeds"
+            )
+
+    def __len__(self) -> int:
+        return len(self.reset_seeds)
+
+    @property
+    def horizon(self) -> int:
+        return int(self.disturbances.shape[1])
+
+    @property
+    def dim(self) -> int:
+        return int(self.disturbances.shape[2])
+
+    def subset(self, indices: Sequence[int]) -> Scenarios:
+        """The scenarios of the given episodes only (same draws)."""
+        idx = np.asarray(indices, dtype=int)
+        return Scenarios(
+            self.reset_seeds[idx], self.disturbances[idx], self.disturbance, self.bound, self.seed
+        )
+
+
+def draw_scenarios(
+    n_episodes: int,
+    horizon: int,
+    dim: int = 3,
+    disturbance: str = "uniform",
+    bound: float = 0.2,
+    seed: int = 0,
+    disturbance_kwargs: dict[str, Any] | None = None,
+) -> Scenarios:
+    """Draw ``n_episodes`` reset seeds and disturbance sequences from one seeded generator.
+
+    The models of :mod:`gym_quad_adv.disturbances` draw all episodes at once (``batch_shape=(n,)``).
+    For the ``uniform`` model the underlying unit draws do not depend on ``bound``, so the same seed
+    gives proportional sequences across a magnitude sweep (common random numbers across bounds too).
+    """
+    if int(n_episodes) < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
+    if int(horizon) < 1:
+        raise ValueError(f"horizon must be >= 1 control step, got {horizon!r}")
+    rng = np.random.default_rng([int(seed), 0x5CE])
+    reset_seeds = rng.integers(0, 2**31 - 1, size=int(n_episodes), dtype=np.int64)
+    model = make_disturbance(disturbance, dim=int(dim), bound=float(bound), **(disturbance_kwargs or {}))
+    # Its own stream: the number of reset seeds drawn above never shifts the forces.
+    w_rng = np.random.default_rng([int(seed), 0xD15])
+    model.reset(w_rng, batch_shape=(int(n_episodes),))
+    sequences = np.stack([model.sample(w_rng) for _ in range(int(horizon))], axis=1)
+    return Scenarios(reset_seeds, sequences.astype(np.float64), str(disturbance), float(bound), int(seed))
+
+
+def episode_horizon(env: gym.Env, horizon: int | None = None) -> int:
+    """The episode length to draw sequences for: ``horizon`` or the env's ``spec.max_episode_steps``."""
+    if horizon is not None:
+        return int(horizon)
+    spec = getattr(env, "spec", None)
+    steps = getattr(spec, "max_episode_steps", None)
+    if steps is None:
+        raise ValueError(
+            "the env has no max_episode_steps (no TimeLimit): pass horizon= the number of control steps "
+            "per episode"
+        )
+    return int(steps)
+
+
+@dataclass
+class EpisodeRecord:
+    """Per-step data of one recorded episode (for plots and independent checks)."""
+
+    observations: np.ndarray  # (T_i + 1, *obs_shape), the reset observation first
+    actions: np.ndarray  # (T_i, m)
+    disturbances: np.ndarray  # (T_i, d), info["disturbance"]: the force actually applied
+    costs: np.ndarray  # (T_i,), c_user = -reward
+    infos: list[dict[str, Any]] = field(default_factory=list)
+
+
+@dataclass
+class Rollouts:
+    """Per-episode results of one policy on a set of :class:`Scenarios`."""
+
+    cost: np.ndarray  # (n,) total c_user
+    failed: np.ndarray  # (n,) bool: terminated (the failure penalty)
+    length: np.ndarray  # (n,) control steps
+    records: dict[int, EpisodeRecord] = field(default_factory=dict)
+
+
+def _sequential(
+    policy: PolicyLike,
+    env: gym.Env | Callable[[], gym.Env],
+    scenarios: Scenarios,
+    adversary: PolicyLike | None,
+    record: Sequence[int],
+    reset_options: dict[str, Any] | None,
+    progress: bool | str,
+) -> Rollouts:
+    env = env() if callable(env) and not isinstance(env, gym.Env) else env
+    n, horizon = len(scenarios), scenarios.horizon
+    cost = np.zeros(n)
+    failed = np.zeros(n, dtype=bool)
+    length = np.zeros(n, dtype=np.int64)
+    records: dict[int, EpisodeRecord] = {}
+    keep = set(int(i) for i in record)
+    desc = progress if isinstance(progress, str) else "episodes"
+    for i in tqdm(range(n), desc=desc, disable=not progress, leave=False):
+        options = {**(reset_options or {}), "disturbance_sequence": scenarios.disturbances[i]}
+        obs, info = env.reset(seed=int(scenarios.reset_seeds[i]), options=options)
+        trace: dict[str, list] = {"obs": [obs], "act": [], "w": [], "c": [], "info": []}
+        total, k, terminated = 0.0, 0, False
+        while k < horizon:
+            u = policy_action(policy, obs)
+            action = (
+                u if adversary is None else np.concatenate([u.ravel(), policy_action(adversary, obs).ravel()])
+            )
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += -float(reward)
+            k += 1
+            if i in keep:
+                trace["obs"].append(obs)
+                trace["act"].append(u)
+                trace["w"].append(
+                    np.asarray(info.get("disturbance", np.zeros(scenarios.dim)), dtype=np.float64)
+                )
+                trace["c"].append(-float(reward))
+                trace["info"].append(dict(info))
+            if terminated or truncated:
+                break
+        cost[i], failed[i], length[i] = total, bool(terminated), k
+        if i in keep:
+            records[i] = EpisodeRecord(
+                np.asarray(trace["obs"]),
+                np.asarray(trace["act"]).reshape(k, -1),
+                np.asarray(trace["w"]).reshape(k, -1),
+                np.asarray(trace["c"]),
+                trace["info"],
+            )
+    return Rollouts(cost, failed, length, records)
+
+
+RolloutBackend = Callable[..., Rollouts]
+ROLLOUT_BACKENDS: dict[str, RolloutBackend] = {"sequential": _sequential}
+
+
+def register_backend(name: str, backend: RolloutBackend) -> None:
+    """Register a rollout backend under ``name`` (same signature and result as the sequential one)."""
+    ROLLOUT_BACKENDS[str(name)] = backend
+
+
+def rollout(
+    policy: PolicyLike | Callable[[np.ndarray], Any],
+    env: gym.Env | Callable[[], gym.Env],
+    scenarios: Scenarios,
+    *,
+    adversary: PolicyLike | None = None,
+    record: Sequence[int] = (),
+    reset_options: dict[str, Any] | None = None,
+    progress: bool | str = False,
+    backend: str = "sequential",
+) -> Rollouts:
+    """Run ``policy`` on every episode of ``scenarios``; return per-episode total cost and failure.
+
+    :param policy: an SB3 model, a controller, or any ``predict``/callable (deterministic actions).
+    :param env: an env offering the disturbance channel, or a zero-argument factory of one. Its
+        ``disturbance_bound`` must be at least ``scenarios.bound`` (the channel clips ``w``).
+    :param scenarios: the common random numbers (see :func:`draw_scenarios`).
+    :param adversary: if given, ``w = adversary(obs)`` is sent as ``step([u, w])`` instead of the
+        replayed sequence (the worst-case study). The reset seeds stay common.
+    :param record: episode indices whose per-step data is kept in ``Rollouts.records``.
+    :param reset_options: extra ``reset`` options (an initial state, say); merged with the sequence.
+    :param progress: show a progress bar (a string sets its label).
+    :param backend: a key of :data:`ROLLOUT_BACKENDS`.
+    """
+    if backend not in ROLLOUT_BACKENDS:
+        raise ValueError(f"unknown rollout backend {backend!r}; choose one of {sorted(ROLLOUT_BACKENDS)}")
+    if isinstance(env, gym.Env):
+        space = env.get_wrapper_attr("disturbance_space") if _has_channel(env) else None
+        if space is None:
+            raise ValueError(
+                "the env does not offer the disturbance channel (no disturbance_space): wrap it in "
+                "gym_quad_adv.wrappers.DisturbanceChannel"
+            )
+        if space.shape[0] != scenarios.dim:
+            raise ValueError(
+                f"the scenarios carry {scenarios.dim} disturbance components per step but the env's "
+                f"disturbance_space has {space.shape[0]}; draw them with dim={space.shape[0]}"
+            )
+        if adversary is None and float(np.max(space.high)) + 1e-12 < scenarios.bound:
+            raise ValueError(
+                f"the env's disturbance bound {float(np.max(space.high))} is below the scenarios' bound "
+                f"{scenarios.bound}: the channel would clip the forces; make the env with "
+                f"disturbance_bound={scenarios.bound}"
+            )
+    return ROLLOUT_BACKENDS[backend](policy, env, scenarios, adversary, record, reset_options, progress)
+
+
+def _has_channel(env: gym.Env) -> bool:
+    try:
+        env.get_wrapper_attr("disturbance_space")
+    except AttributeError:
+        return False
+    return True

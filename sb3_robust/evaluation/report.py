@@ -1,0 +1,215 @@
+"""Deterministic result files, Markdown tables and figures.
+
+The same episodes give byte-identical files: CSV floats are written with ``%.10g``, JSON with sorted
+keys and the same rounding, nothing records a time or a path, and SVGs use a fixed ``svg.hashsalt``
+and no ``Date`` metadata (PNGs carry no time stamp either).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "frame_markdown",
+    "markdown_table",
+    "plot_costs",
+    "plot_curve",
+    "plot_trajectory",
+    "save_figure",
+    "write_json",
+    "write_table",
+]
+
+FLOAT_FORMAT = "%.10g"
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return None if not math.isfinite(value) else float(FLOAT_FORMAT % value)
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    return value
+
+
+def write_json(obj: Any, path: str | Path) -> Path:
+    """Write ``obj`` as JSON with sorted keys and ``%.10g`` floats (NaN as null)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_clean(obj), sort_keys=True, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def write_table(table: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
+    """Write ``stem.csv`` and ``stem.json`` (a list of row records) deterministically."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    csv_path, json_path = stem.with_suffix(".csv"), stem.with_suffix(".json")
+    table.to_csv(csv_path, index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
+    write_json(table.to_dict(orient="records"), json_path)
+    return csv_path, json_path
+
+
+def _fmt(x: float, digits: int = 4) -> str:
+    return "nan" if not np.isfinite(x) else f"{x:.{digits}g}"
+
+
+def markdown_table(summary: pd.DataFrame, by: Sequence[str] | None = None) -> str:
+    """A Markdown table: the condition columns, then mean ± std, the 95 % CI, the median and failures."""
+    cols = list(by) if by is not None else [c for c in summary.columns if c not in _SUMMARY_METRICS]
+    header = [*cols, "episodes", "mean ± std", "95 % CI of mean", "median", "failure rate"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for _, row in summary.iterrows():
+        cells = [str(row[c]) for c in cols] + [
+            str(int(row["n_episodes"])),
+            f"{_fmt(row['mean'])} ± {_fmt(row['std'])}",
+            f"[{_fmt(row['ci_low'])}, {_fmt(row['ci_high'])}]",
+            _fmt(row["median"]),
+            f"{100 * row['failure_rate']:.1f} %",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def frame_markdown(table: pd.DataFrame, digits: int = 4) -> str:
+    """Any table as Markdown (floats to ``digits`` significant digits)."""
+    lines = ["| " + " | ".join(map(str, table.columns)) + " |", "|" + "---|" * len(table.columns)]
+    for row in table.itertuples(index=False):
+        cells = [_fmt(v, digits) if isinstance(v, float) else str(v) for v in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+_SUMMARY_METRICS = ("n_models", "n_episodes", "mean", "std", "median", "ci_low", "ci_high", "failure_rate")
+
+
+def save_figure(fig: plt.Figure, stem: str | Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+    """Save ``fig`` as ``stem.png`` and ``stem.svg``, both byte-reproducible, and close it."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = []
+    with plt.rc_context({"svg.hashsalt": "sb3-robust", "svg.fonttype": "path"}):
+        for fmt in formats:
+            path = stem.with_suffix("." + fmt)
+            metadata = {"Date": None} if fmt in ("svg", "pdf") else {"Software": None}
+            fig.savefig(path, format=fmt, metadata=metadata, dpi=120)
+            paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def plot_costs(
+    episodes: pd.DataFrame,
+    stem: str | Path,
+    group: str = "trajectory",
+    title: str = "Total c_user per episode",
+) -> list[Path]:
+    """Box plots of the per-episode cost, one panel per ``group`` value, one box per policy.
+
+    The box spans the quartiles, the line is the median, whiskers reach 1.5 IQR; the dot and error bar
+    are the mean ± one standard deviation (the paper's cost figure).
+    """
+    groups = list(dict.fromkeys(episodes[group])) if group in episodes else [None]
+    policies = list(dict.fromkeys(episodes["policy"]))
+    fig, axes = plt.subplots(
+        1, len(groups), figsize=(3.2 + 1.2 * len(policies) * len(groups), 3.6), squeeze=False
+    )
+    for ax, value in zip(axes[0], groups, strict=True):
+        sub = episodes if value is None else episodes[episodes[group] == value]
+        data = [sub.loc[sub["policy"] == p, "cost"].to_numpy() for p in policies]
+        positions = np.arange(1, len(policies) + 1)
+        ax.boxplot(data, positions=positions, widths=0.5, showfliers=True, flierprops={"markersize": 2})
+        means = [np.mean(d) if len(d) else np.nan for d in data]
+        stds = [np.std(d, ddof=1) if len(d) > 1 else 0.0 for d in data]
+        ax.errorbar(positions + 0.3, means, yerr=stds, fmt="o", color="C3", capsize=3, label="mean ± std")
+        ax.set_xticks(positions, policies, rotation=20)
+        ax.set_title(str(value) if value is not None else "")
+        ax.set_ylabel("total c_user")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].legend(loc="upper left", fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return save_figure(fig, stem)
+
+
+def plot_curve(
+    summary: pd.DataFrame,
+    x: str,
+    stem: str | Path,
+    xlabel: str | None = None,
+    panel: str | None = "trajectory",
+    failure: bool = True,
+    logy: bool = False,
+) -> list[Path]:
+    """Mean cost (with its bootstrap CI band) and failure rate against ``x``, one line per policy."""
+    panels = list(dict.fromkeys(summary[panel])) if panel and panel in summary else [None]
+    rows = 2 if failure else 1
+    fig, axes = plt.subplots(rows, len(panels), figsize=(4.2 * len(panels), 3.0 * rows), squeeze=False)
+    for j, value in enumerate(panels):
+        sub = summary if value is None else summary[summary[panel] == value]
+        for policy in dict.fromkeys(sub["policy"]):
+            s = sub[sub["policy"] == policy].sort_values(x)
+            (line,) = axes[0][j].plot(s[x], s["mean"], marker="o", ms=3, label=str(policy))
+            axes[0][j].fill_between(s[x], s["ci_low"], s["ci_high"], color=line.get_color(), alpha=0.2)
+            if failure:
+                axes[1][j].plot(s[x], 100 * s["failure_rate"], marker="o", ms=3, color=line.get_color())
+        axes[0][j].set_ylabel("mean total c_user")
+        axes[0][j].set_title(str(value) if value is not None else "")
+        if logy:
+            axes[0][j].set_yscale("log")
+        if failure:
+            axes[1][j].set_ylabel("failure rate (%)")
+        axes[-1][j].set_xlabel(xlabel or x)
+        for ax in axes[:, j]:
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, stem)
+
+
+def plot_trajectory(
+    paths: dict[str, tuple[np.ndarray, np.ndarray]], stem: str | Path, dt: float = 1.0, title: str = ""
+) -> list[Path]:
+    """Target against flown path, in 3-D and per axis.
+
+    :param paths: ``{policy: (target (T, 3), flown (T, 3))}`` in metres, one episode each.
+    :param dt: control period in seconds (the time axis of the per-axis panels).
+    """
+    fig = plt.figure(figsize=(11, 4.2))
+    ax3d = fig.add_subplot(1, 4, 1, projection="3d")
+    axes = [fig.add_subplot(1, 4, k + 2) for k in range(3)]
+    first = next(iter(paths.values()))[0]
+    ax3d.plot(*first.T, "k--", lw=1.2, label="target")
+    for j, ax in enumerate(axes):
+        ax.plot(np.arange(len(first)) * dt, first[:, j], "k--", lw=1.2, label="target")
+    for name, (_, flown) in paths.items():
+        ax3d.plot(*flown.T, lw=1, label=name)
+        for j, ax in enumerate(axes):
+            ax.plot(np.arange(len(flown)) * dt, flown[:, j], lw=1, label=name)
+    ax3d.set_xlabel("x (m)")
+    ax3d.set_ylabel("y (m)")
+    ax3d.set_zlabel("z (m)")
+    for j, ax in enumerate(axes):
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"{'xyz'[j]} (m)")
+        ax.grid(alpha=0.3)
+    axes[-1].legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return save_figure(fig, stem)
