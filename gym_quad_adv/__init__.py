@@ -12,7 +12,7 @@ import gymnasium as gym
 
 from gym_quad_adv.wrappers import DisturbanceChannel
 
-__all__ = ["DisturbanceChannel", "make_linear_game"]
+__all__ = ["DisturbanceChannel", "make_linear_game", "make_quad_track"]
 
 
 def make_linear_game(
@@ -28,6 +28,36 @@ def make_linear_game(
         LinearGameEnv(**kwargs), disturbance, disturbance_bound, disturbance_kwargs=disturbance_kwargs
     )
 
+
+def make_quad_track(
+    disturbance: str = "none",
+    disturbance_bound: float = 0.1,
+    disturbance_kwargs: dict[str, Any] | None = None,
+    frame_stack: int = 4,
+    **kwargs: Any,
+) -> gym.Env:
+    """Entry point of ``QuadTrack-v0``: the env, its 4-frame stack (flattened), in the disturbance channel.
+
+    ``disturbance_bound`` defaults to the paper's training bound, 0.1 N; its evaluation uses
+    ``disturbance="uniform", disturbance_bound=0.2``. ``frame_stack=1`` gives the plain 13-vector.
+    The other keywords go to :class:`gym_quad_adv.quad_track.QuadTrackEnv`.
+    """
+    from gym_quad_adv.quad_track import FlatFrameStack, QuadTrackEnv
+
+    if int(frame_stack) != frame_stack or frame_stack < 1:
+        raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
+    env: gym.Env = QuadTrackEnv(**kwargs)
+    try:
+        if frame_stack > 1:
+            env = FlatFrameStack(env, int(frame_stack))
+        return DisturbanceChannel(env, disturbance, disturbance_bound, disturbance_kwargs=disturbance_kwargs)
+    except Exception:
+        env.close()
+        raise
+
+
+if "QuadTrack-v0" not in gym.registry:
+    gym.register("QuadTrack-v0", entry_point="gym_quad_adv:make_quad_track")
 
 if "LinearGame-v0" not in gym.registry:
     gym.register("LinearGame-v0", entry_point="gym_quad_adv:make_linear_game", max_episode_steps=100)

@@ -1,0 +1,121 @@
+"""Speed of ``QuadTrack-v0`` against the bare-physics ceiling: ``python -m gym_quad_adv.benchmark``.
+
+Prints, in one run:
+
+* **env**: ``gymnasium.make("QuadTrack-v0")`` (every wrapper: disturbance channel, frame stack, order
+  enforcing) stepped with uniformly random actions, resets included (random actions crash the drone
+  within a second or so, so resets are frequent);
+* **ceiling**: the same body in a bare pybullet DIRECT world, with a force and a torque applied and the
+  state read back (``getBasePositionAndOrientation`` and ``getBaseVelocity``) at every physics step, in a
+  plain Python loop: physics steps/s divided by the 5 substeps of one control step;
+* their **ratio** (the goal is at least 0.5).
+
+The two are measured in alternating rounds and each is reported as its best round, so a busy machine
+affects both alike. The random actions are drawn before timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pybullet
+
+__all__ = ["ceiling_steps_per_second", "env_steps_per_second", "main"]
+
+
+def _bare_world() -> tuple[int, int]:
+    from gym_quad_adv.crazyflie import CF2X
+    from gym_quad_adv.physics.pybullet_backend import CF2X_URDF
+
+    client = pybullet.connect(pybullet.DIRECT)
+    pybullet.setGravity(0.0, 0.0, -CF2X.gravity, physicsClientId=client)
+    pybullet.setTimeStep(1.0 / 240.0, physicsClientId=client)
+    body = pybullet.loadURDF(
+        CF2X_URDF, (0.0, 0.0, 1.0), flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client
+    )
+    pybullet.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
+    return client, body
+
+
+def ceiling_steps_per_second(
+    control_steps: int = 2000, substeps: int = 5, world: tuple[int, int] | None = None
+) -> float:
+    """Bare pybullet: physics steps/s with forces applied and state read back, divided by ``substeps``."""
+    client, body = world or _bare_world()
+    force, torque, origin, frame = (0.0, 0.0, 0.2649), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), pybullet.LINK_FRAME
+    pybullet.resetBasePositionAndOrientation(
+        body, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 1.0), physicsClientId=client
+    )
+    pybullet.resetBaseVelocity(body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=client)
+    n = control_steps * substeps
+    start = time.perf_counter()
+    for _ in range(n):
+        pybullet.applyExternalForce(body, -1, force, origin, frame, client)
+        pybullet.applyExternalTorque(body, -1, torque, frame, client)
+        pybullet.stepSimulation(client)
+        pybullet.getBasePositionAndOrientation(body, client)
+        pybullet.getBaseVelocity(body, client)
+    elapsed = time.perf_counter() - start
+    if world is None:
+        pybullet.disconnect(client)
+    return n / elapsed / substeps
+
+
+def env_steps_per_second(env, actions: np.ndarray) -> tuple[float, int]:
+    """Steps/s of ``env`` over the pre-drawn ``actions`` (resets included); returns ``(rate, resets)``."""
+    resets = 0
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+            resets += 1
+    return len(actions) / (time.perf_counter() - start), resets
+
+
+def main(argv: list[str] | None = None) -> dict[str, float]:
+    import gymnasium as gym
+
+    import gym_quad_adv  # noqa: F401 - registers QuadTrack-v0
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000, help="control steps per round")
+    parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (best one reported)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    env = gym.make("QuadTrack-v0")
+    env.reset(seed=args.seed)
+    world = _bare_world()
+    rng = np.random.default_rng(args.seed)
+    env_rates, ceiling_rates, resets = [], [], 0
+    for _ in range(args.rounds):
+        batch = rng.uniform(-1.0, 1.0, size=(args.steps, 4)).astype(np.float32)
+        rate, n_resets = env_steps_per_second(env, batch)
+        env_rates.append(rate)
+        resets += n_resets
+        ceiling_rates.append(ceiling_steps_per_second(args.steps, world=world))
+    env.close()
+    pybullet.disconnect(world[0])
+
+    result = {
+        "env_steps_per_s": max(env_rates),
+        "ceiling_steps_per_s": max(ceiling_rates),
+        "episodes_per_round": resets / args.rounds,
+    }
+    result["ratio"] = result["env_steps_per_s"] / result["ceiling_steps_per_s"]
+    print(
+        f"QuadTrack-v0 benchmark ({args.rounds} alternating rounds of {args.steps} control steps, best round)"
+    )
+    env_rate, ceiling_rate = result["env_steps_per_s"], result["ceiling_steps_per_s"]
+    print(f"  env     (gymnasium.make, random actions, resets included): {env_rate:9.0f} steps/s")
+    print(f"  ceiling (bare pybullet, forces + state read, / 5 substeps): {ceiling_rate:9.0f} steps/s")
+    print(f"  ratio env / ceiling: {result['ratio']:.2f}   (goal >= 0.50)")
+    print(f"  resets per round: {result['episodes_per_round']:.0f}")
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,304 @@
+r"""The physics-backend interface, the state layout, and the model every backend integrates.
+
+State layout
+------------
+A drone's state is one flat ``float64`` vector of 13 numbers (a batch of ``N`` drones: shape ``(N, 13)``):
+
+=========  ===========  ====================================================  =========
+slice      name         meaning                                               unit
+=========  ===========  ====================================================  =========
+``0:3``    ``p``        position of the centre of mass, world frame (z up)    m
+``3:6``    ``v``        linear velocity, world frame                          m/s
+``6:10``   ``q``        attitude quaternion ``(w, x, y, z)``, body to world   --
+``10:13``  ``omega``    body rates (angular velocity in the body frame, FLU)  rad/s
+=========  ===========  ====================================================  =========
+
+Note the quaternion order: ours is ``(w, x, y, z)``; pybullet and :mod:`scipy.spatial.transform` use
+``(x, y, z, w)``. :func:`quat_wxyz_to_xyzw` and :func:`quat_xyzw_to_wxyz` convert. Backends report the
+quaternion with ``w >= 0`` (:func:`canonical_quaternion`): ``q`` and ``-q`` are the same attitude, and the
+fixed sign keeps the observation continuous around the hover attitude.
+
+The model (what every backend must do in one control step)
+-----------------------------------------------------------
+``step(rpm, w_body)`` advances one control period ``dt = 1/48`` s as ``substeps = 5`` physics steps of
+``1/240`` s. The motor speeds ``rpm`` and the disturbance ``w_body`` are held for the whole control step.
+At **every** substep, from the state at the start of that substep:
+
+.. math::
+
+    F_b &= F_\text{rotor}(rpm) + F_\text{drag}(rpm, R^\top v) + w_b, \qquad
+    \tau_b = \tau_\text{rotor}(rpm), \\
+    v &\leftarrow v + h\,(R F_b / m - g\,e_z), \qquad
+    \omega \leftarrow \omega + h\,J^{-1}(\tau_b - \omega\times J\omega), \\
+    p &\leftarrow p + h\,v, \qquad R \leftarrow R\,\exp([\omega]_\times h),
+
+with ``h = 1/240`` s, ``F_rotor, tau_rotor`` from :func:`gym_quad_adv.crazyflie.rotor_wrench`,
+``F_drag`` from :func:`gym_quad_adv.crazyflie.rotor_drag` (zero when drag is switched off), and the
+updated velocities used in the position and attitude updates (semi-implicit Euler with an exact
+exponential map for the attitude). This is what pybullet's multibody integrator does for a single free
+body: :func:`reference_substep` implements it in vectorized numpy, and ``tests/test_crazyflie.py``
+checks that the pybullet backend agrees with it to about 1e-12 over 2 s of random inputs. A vectorized
+backend that loops :func:`reference_substep` is therefore the same model as the pybullet one.
+
+The backend interface
+---------------------
+:class:`PhysicsBackend` is what :class:`gym_quad_adv.quad_track.QuadTrackEnv` talks to: ``reset(state)``,
+``step(rpm, w_body) -> state`` and ``close()``, plus the read-only ``state``. Shapes are ``(13,)``,
+``(4,)`` and ``(3,)`` for a single-drone backend (``num_drones == 1``, pybullet), or with a leading
+``(N,)`` for a batched one.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
+
+__all__ = [
+    "BODY_RATES",
+    "CONTROL_HZ",
+    "PHYSICS_HZ",
+    "POSITION",
+    "QUATERNION",
+    "STATE_DIM",
+    "SUBSTEPS",
+    "VELOCITY",
+    "PhysicsBackend",
+    "body_wrench",
+    "canonical_quaternion",
+    "euler_to_quat",
+    "make_state",
+    "quat_multiply",
+    "quat_to_euler",
+    "quat_to_matrix",
+    "quat_wxyz_to_xyzw",
+    "quat_xyzw_to_wxyz",
+    "reference_substep",
+]
+
+PHYSICS_HZ = 240
+CONTROL_HZ = 48
+SUBSTEPS = PHYSICS_HZ // CONTROL_HZ  # 5
+
+STATE_DIM = 13
+POSITION = slice(0, 3)
+VELOCITY = slice(3, 6)
+QUATERNION = slice(6, 10)
+BODY_RATES = slice(10, 13)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Quaternions (w, x, y, z), vectorized over leading dimensions
+# ----------------------------------------------------------------------------------------------------
+def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    """``(w, x, y, z)`` -> ``(x, y, z, w)`` (pybullet's and scipy's order)."""
+    q = np.asarray(q, dtype=np.float64)
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+
+
+def quat_xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    """``(x, y, z, w)`` -> ``(w, x, y, z)`` (our order)."""
+    q = np.asarray(q, dtype=np.float64)
+    return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
+
+
+def canonical_quaternion(q: np.ndarray) -> np.ndarray:
+    """``q`` or ``-q``, whichever has ``w >= 0`` (the sign every backend reports)."""
+    q = np.asarray(q, dtype=np.float64)
+    return np.where(q[..., :1] < 0.0, -q, q)
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a ⊗ b`` of ``(w, x, y, z)`` quaternions."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (body to world) of a unit ``(w, x, y, z)`` quaternion; shape ``(..., 3, 3)``."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def quat_to_euler(q: np.ndarray) -> np.ndarray:
+    """``(roll, pitch, yaw)`` (rad) of a unit ``(w, x, y, z)`` quaternion: ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    The same convention as pybullet's ``getEulerFromQuaternion`` (and scipy's ``as_euler("xyz")``, whose
+    extrinsic x-y-z is the intrinsic z-y'-x''): roll and yaw in ``(-pi, pi]``, pitch in ``[-pi/2, pi/2]``.
+    """
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - x * z), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def euler_to_quat(rpy: np.ndarray) -> np.ndarray:
+    """Unit ``(w, x, y, z)`` quaternion of ``(roll, pitch, yaw)``, the inverse of :func:`quat_to_euler`."""
+    roll, pitch, yaw = np.moveaxis(np.asarray(rpy, dtype=np.float64) * 0.5, -1, 0)
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    return np.stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ],
+        axis=-1,
+    )
+
+
+def make_state(
+    position: np.ndarray = (0.0, 0.0, 0.0),
+    velocity: np.ndarray = (0.0, 0.0, 0.0),
+    quaternion: np.ndarray = (1.0, 0.0, 0.0, 0.0),
+    body_rates: np.ndarray = (0.0, 0.0, 0.0),
+) -> np.ndarray:
+    """Pack ``(p, v, q (w, x, y, z), omega)`` into the 13-vector layout (broadcast over a batch)."""
+    parts = [np.asarray(x, dtype=np.float64) for x in (position, velocity, quaternion, body_rates)]
+    batch = np.broadcast_shapes(*(x.shape[:-1] for x in parts))
+    parts = [np.broadcast_to(x, (*batch, x.shape[-1])) for x in parts]
+    state = np.concatenate(parts, axis=-1)
+    if state.shape[-1] != STATE_DIM:
+        raise ValueError(f"a state has 3 + 3 + 4 + 3 components, got {[x.shape[-1] for x in parts]}")
+    state[..., QUATERNION] /= np.linalg.norm(state[..., QUATERNION], axis=-1, keepdims=True)
+    return state
+
+
+# ----------------------------------------------------------------------------------------------------
+# The model: forces and one integration substep
+# ----------------------------------------------------------------------------------------------------
+def body_wrench(
+    state: np.ndarray,
+    rpm: np.ndarray,
+    w_body: np.ndarray,
+    params: CrazyflieParams = CF2X,
+    drag: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Total body-frame force and torque on the drone at ``state``: rotors + rotor drag + disturbance.
+
+    :return: ``(force, torque)`` in the body frame, N and N m, shape ``(..., 3)`` each. Gravity is not
+        included (it acts in the world frame).
+    """
+    state = np.asarray(state, dtype=np.float64)
+    force, torque = rotor_wrench(rpm, params)
+    force = force + np.asarray(w_body, dtype=np.float64)
+    if drag:
+        rotation = quat_to_matrix(state[..., QUATERNION])
+        velocity_body = np.einsum("...ji,...j->...i", rotation, state[..., VELOCITY])
+        force = force + rotor_drag(rpm, velocity_body, params)
+    return force, torque
+
+
+def reference_substep(
+    state: np.ndarray,
+    rpm: np.ndarray,
+    w_body: np.ndarray,
+    h: float = 1.0 / PHYSICS_HZ,
+    params: CrazyflieParams = CF2X,
+    drag: bool = True,
+) -> np.ndarray:
+    """One physics substep of the model (see the module docstring), vectorized over a leading batch.
+
+    Semi-implicit Euler with the gyroscopic term and an exact exponential map for the attitude: the
+    integration pybullet's multibody solver performs for one free body, so a vectorized backend that
+    loops this function reproduces the pybullet backend.
+    """
+    state = np.asarray(state, dtype=np.float64)
+    force_b, torque_b = body_wrench(state, rpm, w_body, params, drag)
+    inertia = np.asarray(params.inertia, dtype=np.float64)
+    q = state[..., QUATERNION]
+    omega = state[..., BODY_RATES]
+    rotation = quat_to_matrix(q)
+    acceleration = np.einsum("...ij,...j->...i", rotation, force_b) / params.mass
+    acceleration[..., 2] -= params.gravity
+    omega_dot = (torque_b - np.cross(omega, inertia * omega)) / inertia
+    velocity = state[..., VELOCITY] + h * acceleration
+    omega = omega + h * omega_dot
+    position = state[..., POSITION] + h * velocity
+    # R <- R exp([omega]x h): right-multiply by the body-frame rotation of angle |omega| h.
+    angle = np.linalg.norm(omega, axis=-1, keepdims=True) * h
+    half = 0.5 * angle
+    axis_scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5) * h
+    delta = np.concatenate([np.cos(half), axis_scale * omega], axis=-1)
+    q = quat_multiply(q, delta)
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.concatenate([position, velocity, q, omega], axis=-1)
+
+
+# ----------------------------------------------------------------------------------------------------
+# The interface
+# ----------------------------------------------------------------------------------------------------
+class PhysicsBackend(abc.ABC):
+    """What :class:`~gym_quad_adv.quad_track.QuadTrackEnv` needs from a physics engine.
+
+    A backend simulates ``num_drones`` Crazyflies with the model of this module. Arrays have a leading
+    ``(num_drones,)`` dimension unless ``num_drones == 1`` and the backend is a single-drone one (then
+    ``state`` is ``(13,)``, ``rpm`` ``(4,)`` and ``w_body`` ``(3,)``).
+
+    :param params: the drone's parameters.
+    :param drag: apply the rotor drag :func:`~gym_quad_adv.crazyflie.rotor_drag` (``True``) or not.
+    """
+
+    #: control frequency (Hz): one :meth:`step` advances ``1 / control_hz`` seconds
+    control_hz: int = CONTROL_HZ
+    #: physics frequency (Hz)
+    physics_hz: int = PHYSICS_HZ
+    #: physics substeps per control step
+    substeps: int = SUBSTEPS
+    #: number of drones simulated together
+    num_drones: int = 1
+
+    def __init__(self, params: CrazyflieParams = CF2X, drag: bool = True) -> None:
+        self.params = params
+        self.drag = bool(drag)
+
+    @property
+    def dt(self) -> float:
+        """Control period in s (1/48)."""
+        return 1.0 / self.control_hz
+
+    @abc.abstractmethod
+    def reset(self, state: np.ndarray) -> None:
+        """Put the drone(s) in ``state`` (the 13-vector layout; the quaternion is normalized)."""
+
+    @abc.abstractmethod
+    def step(self, rpm: np.ndarray, w_body: np.ndarray) -> np.ndarray:
+        """Advance one control step with motor speeds ``rpm`` (RPM) and body-frame force ``w_body`` (N).
+
+        Both are held for the ``substeps`` physics steps; all forces are applied at every substep.
+        :return: the state after the step (a fresh array the caller may keep).
+        """
+
+    @property
+    @abc.abstractmethod
+    def state(self) -> np.ndarray:
+        """The current state (a copy), 13-vector layout."""
+
+    def close(self) -> None:  # noqa: B027 - optional for backends without resources
+        """Release the engine's resources. Safe to call twice."""
