@@ -245,43 +245,78 @@ def run_benchmark(
 
     table, records = studies.evaluate(
         policy_set, make_env, trajectories, episodes, disturbance, bound, **common
-    )  # fmt: skip
+    )
     results["protocol"] = _write_study(out / "protocol", table, seed, group="trajectory")
     _trajectory_figures(out / "protocol", records, make_env, trajectories, bound)
 
     if "nominal" in studies_to_run:
         table, _ = studies.evaluate(
-            policy_set, make_env, trajectories, episodes, "none", 0.0, columns={"disturbance": "none"},
-            record=(), **common,
-        )  # fmt: skip
+            policy_set,
+            make_env,
+            trajectories,
+            episodes,
+            "none",
+            0.0,
+            columns={"disturbance": "none"},
+            record=(),
+            **common,
+        )
         results["nominal"] = _write_study(out / "nominal", table, seed, group="trajectory")
     if "sweep" in studies_to_run:
         table = studies.magnitude_sweep(
-            policy_set, make_env, sweep_bounds, trajectories=trajectories,
-            n_episodes=sweep_episodes or episodes, disturbance=disturbance, **common,
-        )  # fmt: skip
+            policy_set,
+            make_env,
+            sweep_bounds,
+            trajectories=trajectories,
+            n_episodes=sweep_episodes or episodes,
+            disturbance=disturbance,
+            **common,
+        )
         results["sweep"] = _write_study(
             out / "sweep", table, seed, curve="bound", xlabel="disturbance bound (N)"
         )
     if "attack" in studies_to_run:
         attacked, random = studies.worst_case_study(
-            policy_set, make_env, trajectories, bound, attack_steps, n_episodes=attack_episodes or episodes,
+            policy_set,
+            make_env,
+            trajectories,
+            bound,
+            attack_steps,
+            n_episodes=attack_episodes or episodes,
             **common,
-        )  # fmt: skip
+        )
         table = pd.concat([random, attacked], ignore_index=True)
         results["attack"] = _write_study(out / "attack", table, seed, group="trajectory", by_attack=True)
     if "mismatch" in studies_to_run:
         table = studies.mismatch_study(
-            policy_set, make_env, mismatch_scales, mismatch_scales, mismatch_kwargs,
-            trajectories=trajectories, n_episodes=mismatch_episodes or episodes, disturbance="none",
-            bound=0.0, **common,
-        )  # fmt: skip
+            policy_set,
+            make_env,
+            mismatch_scales,
+            mismatch_scales,
+            mismatch_kwargs,
+            trajectories=trajectories,
+            n_episodes=mismatch_episodes or episodes,
+            disturbance="none",
+            bound=0.0,
+            **common,
+        )
         results["mismatch"] = _write_study(out / "mismatch", table, seed, mismatch=True)
     if "l2" in studies_to_run:
         results["l2"] = _l2_study(
-            out / "l2", policy_set, env_id, env_kwargs, l2_env_kwargs, l2_reset_options, l2_frequencies,
-            l2_amplitude or bound, l2_dt, attack_steps, eta, seed, progress,
-        )  # fmt: skip
+            out / "l2",
+            policy_set,
+            env_id,
+            env_kwargs,
+            l2_env_kwargs,
+            l2_reset_options,
+            l2_frequencies,
+            l2_amplitude or bound,
+            l2_dt,
+            attack_steps,
+            eta,
+            seed,
+            progress,
+        )
     _write_index(out, results)
     return results
 
@@ -384,8 +419,21 @@ def _positions(record) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def _l2_study(folder, policy_set, env_id, env_kwargs, l2_env_kwargs, reset_options, frequencies, amplitude,
-              dt, attack_steps, eta, seed, progress) -> dict[str, Any]:  # fmt: skip
+def _l2_study(
+    folder,
+    policy_set,
+    env_id,
+    env_kwargs,
+    l2_env_kwargs,
+    reset_options,
+    frequencies,
+    amplitude,
+    dt,
+    attack_steps,
+    eta,
+    seed,
+    progress,
+) -> dict[str, Any]:
     kwargs = {**(env_kwargs or {}), **(l2_env_kwargs or {})}
 
     def make_env(bound: float) -> gym.Env:
@@ -396,9 +444,16 @@ def _l2_study(folder, policy_set, env_id, env_kwargs, l2_env_kwargs, reset_optio
         dt = float(getattr(probe.unwrapped, "control_dt", getattr(probe.unwrapped, "dt", 1.0)))
         probe.close()
     sweep, attack = studies.l2_gain_study(
-        policy_set, make_env, frequencies, amplitude, dt, attack_steps=attack_steps,
-        reset_options=reset_options, seed=seed, progress=progress,
-    )  # fmt: skip
+        policy_set,
+        make_env,
+        frequencies,
+        amplitude,
+        dt,
+        attack_steps=attack_steps,
+        reset_options=reset_options,
+        seed=seed,
+        progress=progress,
+    )
     report.write_table(sweep, folder / "sweep")
     report.write_table(attack, folder / "attack")
     import matplotlib.pyplot as plt
@@ -440,8 +495,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("policies", nargs="+", help=policies_help)
     parser.add_argument("--env", default="QuadTrack-v0", help="gymnasium id (default: QuadTrack-v0)")
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="extra env kwargs as JSON")
-    parser.add_argument("--trajectories", nargs="+", default=["traj1", "traj2"],
-                        help="trajectories (default: traj1 traj2); 'none' for envs without one")  # fmt: skip
+    parser.add_argument(
+        "--trajectories",
+        nargs="+",
+        default=["traj1", "traj2"],
+        help="trajectories (default: traj1 traj2); 'none' for envs without one",
+    )
     parser.add_argument("--episodes", type=int, default=500, help="episodes per trajectory (default: 500)")
     parser.add_argument("--disturbance", default="uniform", help="disturbance model (default: uniform)")
     parser.add_argument("--bound", type=float, default=0.2, help="disturbance bound in N (default: 0.2)")
@@ -452,8 +511,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--sweep-bounds", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
     )
-    parser.add_argument("--study-episodes", type=int, default=None,
-                        help="episodes per condition in the studies (default: --episodes)")  # fmt: skip
+    parser.add_argument(
+        "--study-episodes",
+        type=int,
+        default=None,
+        help="episodes per condition in the studies (default: --episodes)",
+    )
     parser.add_argument(
         "--attack-steps", type=int, default=20_000, help="attacker training budget per policy"
     )
@@ -488,14 +551,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         probe.close()
         few = args.study_episodes
         run_benchmark(
-            policies, out=args.out, env_id=args.env, trajectories=trajectories, episodes=args.episodes,
-            disturbance=args.disturbance, bound=args.bound, seed=args.seed, studies_to_run=chosen,
-            env_kwargs=args.env_kwargs, sweep_bounds=args.sweep_bounds, sweep_episodes=few,
-            attack_steps=args.attack_steps, attack_episodes=few, mismatch_scales=args.mismatch_scales,
-            mismatch_episodes=few, l2_frequencies=args.l2_frequencies, l2_amplitude=args.l2_amplitude,
-            l2_env_kwargs=args.l2_env_kwargs, l2_reset_options=args.l2_reset_options, eta=args.eta,
-            horizon=args.horizon, progress=not args.no_progress,
-        )  # fmt: skip
+            policies,
+            out=args.out,
+            env_id=args.env,
+            trajectories=trajectories,
+            episodes=args.episodes,
+            disturbance=args.disturbance,
+            bound=args.bound,
+            seed=args.seed,
+            studies_to_run=chosen,
+            env_kwargs=args.env_kwargs,
+            sweep_bounds=args.sweep_bounds,
+            sweep_episodes=few,
+            attack_steps=args.attack_steps,
+            attack_episodes=few,
+            mismatch_scales=args.mismatch_scales,
+            mismatch_episodes=few,
+            l2_frequencies=args.l2_frequencies,
+            l2_amplitude=args.l2_amplitude,
+            l2_env_kwargs=args.l2_env_kwargs,
+            l2_reset_options=args.l2_reset_options,
+            eta=args.eta,
+            horizon=args.horizon,
+            progress=not args.no_progress,
+        )
     except (ValueError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -137,9 +137,14 @@ def measure_l2_gain(
         obs, reward, terminated, truncated, info = env.step(action)
         zs.append(z_squared(reward, info))
         ws.append(np.asarray(info["disturbance"], dtype=np.float64))
-        if terminated or truncated:
-            failed = bool(terminated)
+        if terminated:
+            failed = True
             break
+        if truncated and len(zs) < int(horizon):
+            raise ValueError(
+                f"the episode was truncated after {len(zs)} of the {int(horizon)} steps the gain needs; "
+                "make the env with a longer episode (max_episode_steps= or episode_steps=)"
+            )
     z2, w = np.asarray(zs)[discard:], np.asarray(ws)[discard:]
     energy_z, energy_w = float(np.sum(z2)), float(np.sum(w * w))
     gain = float(np.sqrt(energy_z / energy_w)) if energy_w > 0 else float("nan")
@@ -193,9 +198,14 @@ def sinusoid_sweep(
             w = np.zeros((len(k), dim))
             w[:, axis] = amplitude * np.cos(2 * np.pi * f * k * dt)
             res = measure_l2_gain(
-                policy, env, disturbance=w, reset_options=reset_options, seed=seed,
-                discard=int(transient), z_squared=z_squared,
-            )  # fmt: skip
+                policy,
+                env,
+                disturbance=w,
+                reset_options=reset_options,
+                seed=seed,
+                discard=int(transient),
+                z_squared=z_squared,
+            )
             row[f"gain_axis{axis}"] = res["gain"]
             any_failed |= res["failed"]
             if res["gain"] > best:

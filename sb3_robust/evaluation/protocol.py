@@ -139,16 +139,19 @@ def draw_scenarios(
 
 
 def episode_horizon(env: gym.Env, horizon: int | None = None) -> int:
-    """The episode length to draw sequences for: ``horizon`` or the env's ``spec.max_episode_steps``."""
+    """Steps to draw sequences for: ``horizon``, else ``spec.max_episode_steps``, else ``episode_steps``."""
     if horizon is not None:
         return int(horizon)
     spec = getattr(env, "spec", None)
     steps = getattr(spec, "max_episode_steps", None)
     if steps is None:
-        raise ValueError(
-            "the env has no max_episode_steps (no TimeLimit): pass horizon= the number of control steps "
-            "per episode"
-        )
+        try:  # an env that truncates by itself (QuadTrack-v0's episode_steps)
+            steps = env.get_wrapper_attr("episode_steps")
+        except AttributeError:
+            raise ValueError(
+                "the env has neither max_episode_steps (a TimeLimit) nor episode_steps: pass horizon= the "
+                "number of control steps per episode"
+            ) from None
     return int(steps)
 
 

@@ -149,9 +149,13 @@ def mismatch_study(
         ) from None
     for m, k in tqdm(grid, desc="model mismatch", disable=not kwargs.get("progress", True)):
         table, _ = evaluate(
-            policies, make_env, env_kwargs=mismatch_kwargs(m, k),
-            columns={"mass_scale": m, "kf_scale": k}, record=(), **kwargs,
-        )  # fmt: skip
+            policies,
+            make_env,
+            env_kwargs=mismatch_kwargs(m, k),
+            columns={"mass_scale": m, "kf_scale": k},
+            record=(),
+            **kwargs,
+        )
         tables.append(table)
     return pd.concat(tables, ignore_index=True)
 

@@ -1,0 +1,349 @@
+"""The evaluation protocol: its numbers against independent recomputations, on LinearGame-v0."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.linalg
+import scipy.stats
+from gymnasium.wrappers import TimeLimit
+
+import gym_quad_adv  # noqa: F401  (registers the env ids)
+from gym_quad_adv.linear_game import LinearGameEnv
+from gym_quad_adv.wrappers import DisturbanceChannel
+from sb3_robust import benchmark
+from sb3_robust.evaluation import (
+    FrozenPolicyAttackEnv,
+    compare,
+    draw_scenarios,
+    env_factory,
+    evaluate,
+    hinf_norm,
+    l2_gain,
+    rollout,
+    seed_summary,
+    sinusoid_sweep,
+    summarize,
+    train_attacker,
+)
+
+K_LQR = -0.657  # the plain LQR gain of the default game (see gym_quad_adv.linear_game)
+
+
+class Linear:
+    """u = K x, with SB3's predict signature."""
+
+    def __init__(self, K) -> None:
+        self.K = np.atleast_2d(np.asarray(K, dtype=np.float64))
+
+    def predict(self, obs, deterministic=True):
+        return self.K @ np.asarray(obs, dtype=np.float64), None
+
+
+class FailingGame(LinearGameEnv):
+    """The default game, terminated once |x| exceeds 3 (to exercise the failure flag)."""
+
+    def step(self, action):
+        obs, reward, _, truncated, info = super().step(action)
+        return obs, reward, bool(abs(self.state[0]) > 3.0), truncated, info
+
+
+def failing_env(bound: float) -> gym.Env:
+    return TimeLimit(DisturbanceChannel(FailingGame(), "none", bound), max_episode_steps=60)
+
+
+def simulate(x0: float, K: float, w: np.ndarray, limit: float | None = None):
+    """Independent closed-loop simulation of the default game: (total cost, failed, steps)."""
+    a, b, d, q, r, u_max, clip = 1.05, 1.0, 1.0, 1.0, 1.0, 5.0, 100.0
+    x, total = float(x0), 0.0
+    for k, wk in enumerate(w):
+        u = float(np.clip(K * np.float32(x), -u_max, u_max))
+        total += q * x * x + r * u * u
+        x = float(np.clip(a * x + b * u + d * wk, -clip, clip))
+        if limit is not None and abs(x) > limit:
+            return total, True, k + 1
+    return total, False, len(w)
+
+
+def test_protocol_numbers_equal_an_independent_recomputation():
+    env = gym.make("LinearGame-v0", disturbance_bound=0.3)
+    scenarios = draw_scenarios(6, 100, dim=1, bound=0.3, seed=11)
+    res = rollout(Linear([[K_LQR]]), env, scenarios, record=range(6))
+    for i in range(6):
+        x0 = env.reset(seed=int(scenarios.reset_seeds[i]))[0][0]
+        total, failed, steps = simulate(x0, K_LQR, scenarios.disturbances[i, :, 0])
+        assert res.cost[i] == pytest.approx(total, rel=1e-5)
+        assert (res.failed[i], res.length[i]) == (failed, steps)
+        # and from the env's own per-step cost terms
+        infos = res.records[i].infos
+        assert res.cost[i] == pytest.approx(sum(f["cost_state"] + f["cost_action"] for f in infos), rel=1e-12)
+    table, _ = evaluate(
+        {"lqr": [Linear([[K_LQR]])]},
+        env_factory("LinearGame-v0"),
+        n_episodes=6,
+        bound=0.3,
+        seed=11,
+        progress=False,
+    )
+    row = summarize(table).iloc[0]
+    assert row["mean"] == pytest.approx(np.mean(res.cost)) and row["median"] == pytest.approx(
+        np.median(res.cost)
+    )
+    assert row["std"] == pytest.approx(np.std(res.cost, ddof=1)) and row["failure_rate"] == 0.0
+    assert row["ci_low"] < row["mean"] < row["ci_high"]
+
+
+def test_failure_flag_and_rate_match_the_episodes_that_left_the_box():
+    scenarios = draw_scenarios(12, 60, dim=1, bound=0.2, seed=3)
+    env = failing_env(0.2)
+    zero = lambda obs: np.zeros(1)  # noqa: E731  (a callable policy works too)
+    res = rollout(zero, env, scenarios)
+    expected = []
+    for i in range(12):
+        x0 = env.reset(seed=int(scenarios.reset_seeds[i]))[0][0]
+        total, failed, steps = simulate(x0, 0.0, scenarios.disturbances[i, :, 0], limit=3.0)
+        assert res.cost[i] == pytest.approx(total, rel=1e-5) and res.length[i] == steps
+        expected.append(failed)
+    assert res.failed.tolist() == expected and 0 < sum(expected) < 12  # both outcomes occur
+    table, _ = evaluate(
+        {"zero": [zero]},
+        lambda traj, bound: failing_env(bound),
+        n_episodes=12,
+        bound=0.2,
+        seed=3,
+        horizon=60,
+        progress=False,
+    )
+    assert summarize(table).iloc[0]["failure_rate"] == pytest.approx(np.mean(expected))
+
+
+def test_common_random_numbers_two_policies_see_the_same_starts_and_forces():
+    env = gym.make("LinearGame-v0", disturbance_bound=0.5)
+    scenarios = draw_scenarios(4, 100, dim=1, bound=0.5, seed=5)
+    a = rollout(Linear([[K_LQR]]), env, scenarios, record=range(4))
+    b = rollout(Linear([[-1.0]]), env, scenarios, record=range(4))
+    for i in range(4):
+        np.testing.assert_array_equal(a.records[i].observations[0], b.records[i].observations[0])
+        np.testing.assert_array_equal(a.records[i].disturbances, b.records[i].disturbances)
+        np.testing.assert_array_equal(a.records[i].disturbances, scenarios.disturbances[i])
+    assert not np.allclose(a.cost, b.cost)  # the policies differ, the draws do not
+    again = draw_scenarios(4, 100, dim=1, bound=0.5, seed=5)
+    np.testing.assert_array_equal(again.disturbances, scenarios.disturbances)
+    other = draw_scenarios(4, 100, dim=1, bound=0.5, seed=6)
+    assert not np.array_equal(other.reset_seeds, scenarios.reset_seeds)
+    # the same seed at another bound: proportional uniform forces (common numbers across a sweep)
+    np.testing.assert_allclose(
+        draw_scenarios(4, 100, dim=1, bound=0.1, seed=5).disturbances, scenarios.disturbances / 5
+    )
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_result_files_are_byte_identical_for_the_same_seed(tmp_path):
+    policies = {"lqr": Linear([[K_LQR]]), "strong": Linear([[-1.0]])}
+    kwargs = {
+        "env_id": "LinearGame-v0",
+        "trajectories": (None,),
+        "episodes": 5,
+        "bound": 0.3,
+        "studies_to_run": ("sweep", "nominal"),
+        "sweep_bounds": (0.0, 0.3),
+        "progress": False,
+    }
+    benchmark.run_benchmark(policies, out=tmp_path / "a", seed=1, **kwargs)
+    benchmark.run_benchmark(policies, out=tmp_path / "b", seed=1, **kwargs)
+    benchmark.run_benchmark(policies, out=tmp_path / "c", seed=2, **kwargs)
+    a, b, c = (_digest(tmp_path / name) for name in "abc")
+    assert {
+        "protocol/episodes.csv",
+        "protocol/summary.json",
+        "protocol/costs.png",
+        "protocol/costs.svg",
+        "sweep/curve.svg",
+        "protocol/table.md",
+        "report.md",
+    } <= set(a)
+    assert a == b
+    assert a["protocol/episodes.csv"] != c["protocol/episodes.csv"]
+    svg = (tmp_path / "a" / "protocol" / "costs.svg").read_text()
+    assert "<dc:date>" not in svg
+
+
+def resonant_game():
+    """A lightly damped 2-state loop with one input channel: the gain peaks at a non-zero frequency."""
+    theta = 0.5
+    A = 0.97 * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    B = np.array([[0.0], [1.0]])
+    D = np.array([[1.0], [0.0]])
+    K = np.array([[0.0, -0.05]])
+    return A, B, D, np.eye(2), np.eye(1), K
+
+
+def test_l2_gain_of_a_linear_loop_equals_its_hinf_norm():
+    A, B, D, Q, R, K = resonant_game()
+    A_cl = A + B @ K
+    C = scipy.linalg.sqrtm(Q + K.T @ R @ K).real  # ||z||^2 = x'Qx + u'Ru = ||C x||^2
+    # independent: sup over a fine frequency grid of |T(e^{jw})|, T = C (zI - A_cl)^{-1} D
+    omegas = np.linspace(0.0, np.pi, 20001)
+    mags = np.array(
+        [np.linalg.norm(C @ np.linalg.solve(np.exp(1j * w) * np.eye(2) - A_cl, D)) for w in omegas]
+    )
+    peak, w_peak = mags.max(), omegas[mags.argmax()]
+    assert hinf_norm(A_cl, D, C)[0] == pytest.approx(peak, rel=1e-6)
+    assert peak > 5 * mags[0]  # resonant: the peak is not at DC
+
+    env = gym.make("LinearGame-v0", A=A, B=B, D=D, Q=Q, R=R, disturbance_bound=0.05, max_episode_steps=5000)
+    policy, options = Linear(K), {"state": [0.0, 0.0]}
+    f_peak = w_peak / (2 * np.pi)
+    freqs = [0.0, 0.05, f_peak, 0.3]
+    rows = sinusoid_sweep(
+        policy, env, freqs, 0.05, dt=1.0, min_steps=600, transient=300, reset_options=options
+    )
+    for f, row in zip(freqs, rows, strict=True):
+        expected = np.linalg.norm(C @ np.linalg.solve(np.exp(2j * np.pi * f) * np.eye(2) - A_cl, D))
+        assert row["gain"] == pytest.approx(expected, rel=0.02), f
+    coarse = sinusoid_sweep(
+        policy,
+        env,
+        np.linspace(0.0, 0.5, 61),
+        0.05,
+        dt=1.0,
+        min_steps=400,
+        transient=300,
+        reset_options=options,
+    )
+    assert max(r["gain"] for r in coarse) == pytest.approx(peak, rel=0.05)
+    assert all(r["gain"] <= peak * 1.01 for r in coarse)  # never above the H-infinity norm
+
+
+def test_l2_gain_formula_and_its_errors():
+    z = np.array([[3.0, 0.0], [0.0, 4.0]])
+    assert l2_gain(z, np.array([1.0, 0.0])) == pytest.approx(5.0)
+    with pytest.raises(ValueError, match="zero energy"):
+        l2_gain(z, np.zeros(2))
+    env = gym.make("LinearGame-v0", disturbance_bound=0.1)  # 100-step episodes
+    with pytest.raises(ValueError, match="truncated"):
+        sinusoid_sweep(Linear([[K_LQR]]), env, [0.1], 0.1, dt=1.0, min_steps=200, transient=10)
+
+
+def test_fresh_attacker_raises_the_cost_over_random_forces_of_the_same_bound():
+    bound = 0.5
+    policy = Linear([[K_LQR]])
+    env = gym.make("LinearGame-v0", disturbance_bound=bound)
+    attack_env = FrozenPolicyAttackEnv(gym.make("LinearGame-v0", disturbance_bound=bound), policy)
+    attack_env.reset(seed=0)
+    _, reward, *_, info = attack_env.step(np.array([0.3], dtype=np.float32))
+    assert reward == pytest.approx(info["cost_state"] + info["cost_action"])  # the attacker earns +c_user
+    assert attack_env.action_space.high[0] == pytest.approx(bound)
+
+    attacker = train_attacker(policy, gym.make("LinearGame-v0", disturbance_bound=bound), 800, seed=0)
+    scenarios = draw_scenarios(8, 100, dim=1, bound=bound, seed=0)
+    random = rollout(policy, env, scenarios)
+    attacked = rollout(policy, env, scenarios, adversary=attacker, record=[0])
+    assert np.all(np.abs(attacked.records[0].disturbances) <= bound + 1e-9)
+    assert attacked.cost.mean() > 3.0 * random.cost.mean()  # measured: 6.6x
+
+
+def test_seed_statistics_and_significance_against_scipy():
+    rng = np.random.default_rng(0)
+    rows = []
+    for policy, shift in (("a", 0.0), ("b", 1.0)):
+        for model in range(3):
+            for episode in range(20):
+                rows.append(
+                    {
+                        "trajectory": "t",
+                        "policy": policy,
+                        "model": model,
+                        "episode": episode,
+                        "reset_seed": episode,
+                        "cost": float(10 + shift + model * 0.1 + rng.normal()),
+                        "failed": False,
+                        "length": 1,
+                    }
+                )
+    table = pd.DataFrame(rows)
+    per_model = table.groupby(["policy", "model"])["cost"].mean()
+    seeds = seed_summary(table).set_index("policy")
+    assert seeds.loc["a", "mean_over_seeds"] == pytest.approx(per_model["a"].mean())
+    assert seeds.loc["a", "n_seeds"] == 3
+    test = compare(table).iloc[0]
+    assert test["test"] == "welch_t_over_seeds"
+    expected = scipy.stats.ttest_ind(per_model["a"], per_model["b"], equal_var=False).pvalue
+    assert test["p_value"] == pytest.approx(expected)
+    single = compare(table[table["model"] == 0]).iloc[0]
+    assert single["test"] == "wilcoxon_paired_episodes"
+    a0, b0 = (table[(table["model"] == 0) & (table["policy"] == p)]["cost"].to_numpy() for p in "ab")
+    assert single["p_value"] == pytest.approx(scipy.stats.wilcoxon(a0, b0).pvalue)
+
+
+def test_bad_inputs_give_clear_errors(tmp_path, capsys):
+    env = gym.make("LinearGame-v0")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        benchmark.load_policy(str(tmp_path / "missing.zip"), env)
+    assert (
+        benchmark.main(
+            [
+                "td3:" + str(tmp_path / "missing.zip"),
+                "--env",
+                "LinearGame-v0",
+                "--trajectories",
+                "none",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    assert "does not exist" in capsys.readouterr().err
+
+    from stable_baselines3 import TD3
+
+    TD3("MlpPolicy", env, learning_starts=10).save(tmp_path / "td3.zip")
+    assert benchmark.load_policy(str(tmp_path / "td3.zip"), env)[0].__class__ is TD3  # inferred from the zip
+    other = gym.make("LinearGame-v0", A=np.eye(2) * 0.5, B=np.ones((2, 1)), D=np.ones((2, 1)), Q=np.eye(2))
+    with pytest.raises(ValueError, match="trained for another env"):
+        benchmark.load_policy(str(tmp_path / "td3.zip"), other)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        benchmark.load_policy("nope:" + str(tmp_path / "td3.zip"), env)
+
+    policy = Linear([[K_LQR]])
+    with pytest.raises(ValueError, match="unknown studies"):
+        benchmark.run_benchmark(
+            {"p": policy},
+            out=tmp_path,
+            env_id="LinearGame-v0",
+            trajectories=(None,),
+            studies_to_run=("bogus",),
+        )
+    with pytest.raises(ValueError, match=r"disturbance_bound=0\.5"):
+        rollout(policy, gym.make("LinearGame-v0", disturbance_bound=0.1), draw_scenarios(1, 10, 1, bound=0.5))
+    with pytest.raises(ValueError, match="components"):
+        rollout(policy, env, draw_scenarios(1, 10, dim=3))
+    with pytest.raises(ValueError, match="unknown disturbance model"):
+        draw_scenarios(1, 10, 1, disturbance="hurricane")
+
+
+def test_unknown_trajectory_is_a_clear_error(tmp_path):
+    try:
+        gym.make("QuadTrack-v0", trajectory="traj1").close()
+    except Exception as err:  # pragma: no cover - QuadTrack-v0 not importable here
+        pytest.skip(f"QuadTrack-v0 unavailable: {err}")
+    with pytest.raises(ValueError, match="unknown trajectory"):
+        benchmark.run_benchmark(
+            {"zero": benchmark.ZeroPolicy(gym.spaces.Box(-1, 1, (4,)))},
+            out=tmp_path,
+            trajectories=("traj9",),
+            episodes=1,
+            progress=False,
+        )
