@@ -8,6 +8,7 @@ from sb3_robust.common.channel import CHANNEL_CONTRACT, get_disturbance_space
 from sb3_robust.common.noise import make_noise
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.policies import AdversarialTD3Policy
+from sb3_robust.common.two_player import TwoPlayerMixin
 
 __all__ = [
     "CHANNEL_CONTRACT",
@@ -15,6 +16,7 @@ __all__ = [
     "AdversarialTD3Policy",
     "GameReplayBuffer",
     "GameReplayBufferSamples",
+    "TwoPlayerMixin",
     "get_disturbance_space",
     "make_noise",
 ]

@@ -32,29 +32,18 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 
 from sb3_robust.common.buffers import GameReplayBuffer, scale_to_unit, unscale_from_unit
 from sb3_robust.common.channel import get_disturbance_space
 from sb3_robust.common.noise import make_noise
+from sb3_robust.common.two_player import TwoPlayerMixin, check_learning_rate
 
 __all__ = ["AdversarialOffPolicyMixin", "check_learning_rate"]
 
 
-def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
-    """Accept a positive finite float or a callable schedule; raise ``ValueError`` otherwise."""
-    if callable(value):
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-        raise ValueError(f"{name} must be a float or a schedule (callable of progress), got {value!r}")
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name}={value}: learning rates must be finite and > 0")
-    return float(value)
-
-
-class AdversarialOffPolicyMixin:
+class AdversarialOffPolicyMixin(TwoPlayerMixin):
     """Two-player additions to an SB3 off-policy algorithm (see the module docstring)."""
 
     # Set by the host algorithm / SB3; declared for readers and type checkers.
@@ -89,10 +78,7 @@ class AdversarialOffPolicyMixin:
                 "no saddle point exists)"
             )
         self.eta = float(eta)
-        self.adversary_learning_rate = check_learning_rate(adversary_learning_rate, "adversary_learning_rate")
-        self.critic_learning_rate = check_learning_rate(critic_learning_rate, "critic_learning_rate")
-        check_learning_rate(self.learning_rate, "learning_rate")
-        self.adversary_noise = adversary_noise  # type: ignore[assignment]  # made an ActionNoise in _setup_model
+        self._init_players(adversary_noise, adversary_learning_rate, critic_learning_rate)
         if self.env is not None:
             self.disturbance_space = get_disturbance_space(self.env)
             make_noise(adversary_noise, self.disturbance_space.shape[0], "adversary_noise")  # fail early
@@ -130,29 +116,6 @@ class AdversarialOffPolicyMixin:
         super()._setup_model()  # type: ignore[misc]
         self._update_learning_rates(log=False)
 
-    def _setup_lr_schedule(self) -> None:
-        super()._setup_lr_schedule()  # type: ignore[misc]
-        self.adversary_lr_schedule = FloatSchedule(self.adversary_learning_rate)
-        self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
-
-    def _create_aliases(self) -> None:
-        super()._create_aliases()  # type: ignore[misc]
-        self.adversary = self.policy.adversary
-        self.adversary_target = self.policy.adversary_target
-
-    def _update_learning_rates(self, log: bool = True) -> None:
-        """Set each player's and the critic's learning rate from its schedule (logged as train/...)."""
-        progress = self._current_progress_remaining
-        for key, optimizer, schedule in (
-            ("learning_rate", self.actor.optimizer, self.lr_schedule),
-            ("adversary_learning_rate", self.adversary.optimizer, self.adversary_lr_schedule),
-            ("critic_learning_rate", self.critic.optimizer, self.critic_lr_schedule),
-        ):
-            rate = schedule(progress)
-            update_learning_rate(optimizer, rate)
-            if log:
-                self.logger.record(f"train/{key}", rate)
-
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
         super().set_env(env, force_reset=force_reset)  # type: ignore[misc]
         space = get_disturbance_space(self.env)
@@ -171,13 +134,7 @@ class AdversarialOffPolicyMixin:
 
     # --- acting -------------------------------------------------------------------------------------
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
-        result = super()._setup_learn(*args, **kwargs)  # type: ignore[misc]
-        if (
-            self.adversary_noise is not None
-            and self.env.num_envs > 1
-            and not isinstance(self.adversary_noise, VectorizedActionNoise)
-        ):
-            self.adversary_noise = VectorizedActionNoise(self.adversary_noise, self.env.num_envs)
+        result = super()._setup_learn(*args, **kwargs)  # vectorizes adversary_noise (TwoPlayerMixin)
         self.replay_buffer.eta = self.eta
         return result
 
@@ -229,14 +186,8 @@ class AdversarialOffPolicyMixin:
         user_cost = -np.asarray(user_reward, dtype=np.float64).reshape(-1)
         game_cost = user_cost - self.eta**2 * np.sum(w * w, axis=1)
         self._game_stats += (np.abs(w).mean(axis=1).sum(), game_cost.sum(), user_cost.sum(), len(user_cost))
-        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)  # type: ignore[misc]
-        if self.adversary_noise is not None:
-            for i, done in enumerate(dones):
-                if done:
-                    kwargs = (
-                        {"indices": [i]} if isinstance(self.adversary_noise, VectorizedActionNoise) else {}
-                    )
-                    self.adversary_noise.reset(**kwargs)
+        # Stores, then resets the adversary's noise at episode ends (TwoPlayerMixin)
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
     def dump_logs(self) -> None:
         count = self._game_stats[3]
@@ -249,8 +200,4 @@ class AdversarialOffPolicyMixin:
 
     # --- saving -------------------------------------------------------------------------------------
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "adversary", "adversary_target", "_game_stats"]  # type: ignore[misc]
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        state_dicts, torch_vars = super()._get_torch_save_params()  # type: ignore[misc]
-        return [*state_dicts, "adversary.optimizer"], torch_vars
+        return [*super()._excluded_save_params(), "_game_stats"]  # the adversary's in TwoPlayerMixin
