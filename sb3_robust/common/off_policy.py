@@ -151,13 +151,18 @@ class AdversarialOffPolicyMixin(TwoPlayerMixin):
             scaled_w = np.random.uniform(-1.0, 1.0, size=(n_envs, self.disturbance_space.shape[0]))
         else:
             scaled_w = scale_to_unit(self.policy.predict_disturbance(self._last_obs), self.disturbance_space)
-            if self.adversary_noise is not None:
-                scaled_w = np.clip(scaled_w + self.adversary_noise(), -1.0, 1.0)
+            adversary_noise = self._adversary_exploration_noise()
+            if adversary_noise is not None:
+                scaled_w = np.clip(scaled_w + adversary_noise(), -1.0, 1.0)
         scaled_w = scaled_w.reshape(n_envs, -1).astype(np.float32)
         w = unscale_from_unit(scaled_w, self.disturbance_space)
         action = np.concatenate([np.reshape(action, (n_envs, -1)), w], axis=1)
         buffer_action = np.concatenate([np.reshape(buffer_action, (n_envs, -1)), scaled_w], axis=1)
         return action, buffer_action
+
+    def _adversary_exploration_noise(self) -> ActionNoise | None:
+        """The noise ``e_2`` added to ``mu(x)`` at this step (a hook: RARL's frozen adversary has none)."""
+        return self.adversary_noise
 
     def predict_disturbance(self, observation: np.ndarray, deterministic: bool = True) -> np.ndarray:
         """The adversary's ``w = mu(x)`` in the channel's physical units (no exploration noise)."""
