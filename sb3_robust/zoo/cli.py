@@ -1,0 +1,240 @@
+"""Command-line preparation: register, read the few flags the bridge needs, fill defaults, then hand over.
+
+The bridge never parses rl-zoo3's command line for it. It reads the flags it needs with
+:meth:`argparse.ArgumentParser.parse_known_args` (so every other flag passes through untouched), checks
+what rl-zoo3 would only report with a traceback (an unknown algorithm, an unknown hyperparameter), and
+appends the defaults rl-zoo3 lacks, each only when the user did not give that flag:
+
+* ``--conf-file <package>/hyperparams/<algo>.yml`` when the package ships a file for the algorithm
+  (rl-zoo3 would look in its own folder);
+* with ``-optimize``: ``--storage <log-folder>/<algo>/<env>_study.log`` (an Optuna journal file, so a study
+  survives the process and needs no server) and ``--study-name <algo>_<env>`` (so a restarted or second
+  worker joins the same study);
+* ``enjoy``/``record_video``: ``--folder logs`` (rl-zoo3's default would download from the hub).
+
+``--heartbeat-interval S`` is the bridge's own flag (see :mod:`sb3_robust.zoo.study`); it is removed
+before rl-zoo3 sees the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import inspect
+import os
+import sys
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sb3_robust.zoo import registry, study
+
+__all__ = ["ZOO_KEYS", "hyperparams_dir", "hyperparams_file", "prepare_argv", "validate_hyperparams"]
+
+# Keys of a yml entry that rl-zoo3 consumes itself instead of passing them to the algorithm's constructor.
+ZOO_KEYS = frozenset(
+    {
+        "n_timesteps",
+        "n_envs",
+        "normalize",
+        "env_wrapper",
+        "vec_env_wrapper",
+        "frame_stack",
+        "callback",
+        "monitor_kwargs",
+        "env_kwargs",
+        "noise_type",
+        "noise_std",
+    }
+)
+
+# Constructor arguments rl-zoo3 fills from its own flags: in a yml they would be passed twice.
+FLAG_KEYS = {"seed": "--seed", "verbose": "--verbose", "device": "--device", "tensorboard_log": "-tb"}
+
+
+def hyperparams_dir() -> Path:
+    """The package's ``hyperparams`` folder (package data: present after a plain ``pip install .``)."""
+    return Path(str(resources.files("sb3_robust") / "hyperparams"))
+
+
+def hyperparams_file(algo: str) -> Path | None:
+    """The shipped ``<algo>.yml``, or ``None`` when the package has none (rl-zoo3's own file is used)."""
+    path = hyperparams_dir() / f"{algo}.yml"
+    return path if path.is_file() else None
+
+
+def _has_entry(path: Path, env_id: str) -> bool:
+    with open(path) as f:
+        return env_id in (yaml.safe_load(f) or {})
+
+
+def _default_config(algo: str, env_id: str) -> str | None:
+    """The shipped file, unless only rl-zoo3's own file has an entry for this env (stock algorithms).
+
+    So ``--algo td3 --env Pendulum-v1`` keeps rl-zoo3's tuned Pendulum values, while ``QuadTrack-v0`` and
+    ``LinearGame-v0`` get the paper's; an env neither file names gets the shipped ``default``.
+    ``None`` leaves the choice to rl-zoo3.
+    """
+    import rl_zoo3
+
+    shipped = hyperparams_file(algo)
+    if shipped is None:
+        return None
+    zoo_own = Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml"
+    if not _has_entry(shipped, env_id) and zoo_own.is_file() and _has_entry(zoo_own, env_id):
+        return None
+    return str(shipped)
+
+
+def _bridge_parser(prog: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, add_help=False)
+    parser.add_argument("--heartbeat-interval", type=float, default=study.DEFAULT_HEARTBEAT_INTERVAL)
+    return parser
+
+
+def _peek_parser(prog: str, command: str) -> argparse.ArgumentParser:
+    """The subset of rl-zoo3's flags the bridge reads (same spellings, same types)."""
+    parser = argparse.ArgumentParser(prog=prog, add_help=False)
+    parser.add_argument("-h", "--help", action="store_true")
+    parser.add_argument("--algo", default="ppo")
+    parser.add_argument("--env", default="CartPole-v1")
+    if command == "train":
+        parser.add_argument("-conf", "--conf-file", default=None)
+        parser.add_argument("-f", "--log-folder", default="logs")
+        parser.add_argument("-optimize", "--optimize-hyperparameters", action="store_true")
+        parser.add_argument("--storage", default=None)
+        parser.add_argument("--study-name", default=None)
+        parser.add_argument("--trial-id", type=int, default=None)
+        parser.add_argument("-params", "--hyperparams", nargs="+", default=None)
+    else:
+        parser.add_argument("-f", "--folder", default=None)
+    return parser
+
+
+def _fail(parser: argparse.ArgumentParser, message: str) -> None:
+    """Exit like argparse (status 2) but without the partial usage line of the bridge's own parser."""
+    parser.exit(2, f"{parser.prog}: error: {message}\n")
+
+
+def _check_algo(parser: argparse.ArgumentParser, algo: str) -> None:
+    from rl_zoo3.utils import ALGOS
+
+    if algo in ALGOS:
+        return
+    if algo in registry.ALGORITHMS:
+        reason = registry.unavailable().get(algo, "it could not be imported")
+        _fail(parser, f"algorithm {algo!r} is declared by sb3_robust.zoo but not available: {reason}")
+    close = difflib.get_close_matches(algo, list(ALGOS), n=1)
+    hint = f" Did you mean {close[0]!r}?" if close else ""
+    _fail(parser, f"unknown algorithm --algo {algo!r}.{hint} Choose one of: {', '.join(sorted(ALGOS))}")
+
+
+def _entry(config: dict[str, Any], env_id: str) -> tuple[str, dict[str, Any]] | None:
+    """The entry rl-zoo3 will use: the env id's, else ``default`` (rl-zoo3 reports a missing one)."""
+    for key in (env_id, "default"):
+        if key in config:
+            return key, dict(config[key] or {})
+    return None
+
+
+def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
+    """Raise ``ValueError`` naming each key the algorithm's constructor does not take.
+
+    rl-zoo3 would pass such a key to the constructor and fail deep inside with a ``TypeError``.
+    """
+    from rl_zoo3.utils import ALGOS
+
+    parameters = inspect.signature(ALGOS[algo].__init__).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+        return
+    valid = (set(parameters) - {"self", "env", "_init_setup_model"} - set(FLAG_KEYS)) | ZOO_KEYS
+    for key in hyperparams:
+        if key in FLAG_KEYS:
+            raise ValueError(
+                f"{where}: {key!r} cannot be a hyperparameter: rl-zoo3 sets it from its flag {FLAG_KEYS[key]}"
+            )
+        if key not in valid:
+            close = difflib.get_close_matches(key, sorted(valid), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(
+                f"{where}: unknown hyperparameter {key!r} for {ALGOS[algo].__name__}{hint} "
+                f"Valid keys: {', '.join(sorted(valid))}"
+            )
+
+
+def _validate_config(parser: argparse.ArgumentParser, known: argparse.Namespace, config_path: str) -> None:
+    if not config_path.endswith((".yml", ".yaml")):
+        return  # a python file or package: rl-zoo3 executes it, nothing to check statically
+    if not os.path.isfile(config_path):
+        _fail(parser, f"--conf-file {config_path!r} does not exist")
+    with open(config_path) as f:
+        config = yaml.safe_load(f) or {}
+    found = _entry(config, known.env)
+    try:
+        if found is not None:
+            key, entry = found
+            validate_hyperparams(known.algo, entry, f"{config_path}, entry {key!r}")
+        overrides = {item.split(":", 1)[0]: None for item in known.hyperparams or []}
+        validate_hyperparams(known.algo, overrides, "-params")
+    except ValueError as error:
+        _fail(parser, str(error))
+
+
+def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
+    """Register everything, check the command line and return it with the bridge's defaults appended."""
+    registry.register()
+    own, rest = _bridge_parser(prog).parse_known_args(list(argv))
+    study.set_heartbeat_interval(own.heartbeat_interval)
+    parser = _peek_parser(prog, command)
+    known, _ = parser.parse_known_args(rest)
+    if known.help:
+        return rest  # let rl-zoo3 print its help
+    _check_algo(parser, known.algo)
+    out = list(rest)
+    if command != "train":
+        if known.folder is None:
+            out += ["--folder", "logs"]
+        return out
+
+    config = known.conf_file
+    if config is None:
+        config = _default_config(known.algo, known.env)
+        if config is not None:
+            out += ["--conf-file", config]
+    if config is not None:
+        _validate_config(parser, known, config)
+
+    if known.trial_id is not None:
+        if known.trial_id == 0:
+            _fail(
+                parser,
+                "--trial-id 0: rl-zoo3 2.9 tests the id for truth and would silently ignore trial 0; "
+                "reload another trial, or copy trial 0's parameters into -params",
+            )
+        if known.storage is None:
+            _fail(parser, "--trial-id needs the --storage (and --study-name) of the study to reload from")
+    storage = known.storage
+    if known.optimize_hyperparameters and storage is None:
+        storage = os.path.join(known.log_folder, known.algo, f"{known.env}_study.log")
+        out += ["--storage", storage]
+    if storage is not None and known.study_name is None:
+        if known.trial_id is not None:
+            _fail(parser, "--trial-id needs --study-name: the name of the study the trial belongs to")
+        out += ["--study-name", f"{known.algo}_{known.env}"]
+    if known.optimize_hyperparameters:
+        name = known.study_name or f"{known.algo}_{known.env}"
+        if storage.endswith(".log"):
+            os.makedirs(os.path.dirname(storage) or ".", exist_ok=True)
+        study.recover_study(storage, name)
+    return out
+
+
+def run(command: str, main: Any, argv: Sequence[str] | None = None) -> None:
+    """Prepare ``argv`` (default: ``sys.argv[1:]``) for ``command`` and call rl-zoo3's ``main()``."""
+    prog = f"sb3-robust-{command.replace('_', '-')}"
+    args = prepare_argv(sys.argv[1:] if argv is None else argv, command, prog)
+    sys.argv = [prog, *args]
+    main()

@@ -1,0 +1,120 @@
+"""The one table of algorithms the zoo bridge knows, and their registration into rl-zoo3's dicts.
+
+rl-zoo3 2.9 has no plug-in hook: its commands look algorithms up in the plain dicts
+``rl_zoo3.utils.ALGOS``, ``rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER`` and ``HYPERPARAMS_CONVERTER``,
+and its ``train``/``enjoy`` read them when they build their argument parsers. :func:`register` fills those
+dicts in place (every rl-zoo3 module holds a reference to the same dict objects), so a command started
+after it sees the new algorithms. Adding an algorithm is one line in :data:`ALGORITHMS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import optuna
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from sb3_robust.zoo import samplers, study
+
+__all__ = ["ALGORITHMS", "ZooAlgorithm", "available_algorithms", "load_algorithm", "register", "unavailable"]
+
+Sampler = Callable[[optuna.Trial, int, int, dict], dict[str, Any]]
+Converter = Callable[[dict[str, Any]], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class ZooAlgorithm:
+    """One row of the table: where the class lives and how Optuna samples and reloads its parameters.
+
+    :param target: ``"module:attribute"`` of the algorithm class, imported lazily.
+    :param sampler: ``sampler(trial, n_actions, n_envs, additional_args) -> kwargs`` (rl-zoo3's signature).
+    :param converter: ``converter(trial.params) -> hyperparameters`` for ``--trial-id`` reloads.
+    """
+
+    target: str
+    sampler: Sampler
+    converter: Converter
+
+
+# The algorithms the bridge adds to rl-zoo3 (stock ``td3`` is already there and keeps its own sampler).
+# ``td3_dr`` is a configuration, not a class: TD3 trained under random forces (see hyperparams/td3_dr.yml).
+ALGORITHMS: dict[str, ZooAlgorithm] = {
+    "td3_dr": ZooAlgorithm("stable_baselines3:TD3", samplers.sample_td3_params, samplers.convert_td3_params),
+    "rddpg": ZooAlgorithm(
+        "sb3_robust.rddpg:RDDPG", samplers.sample_rddpg_params, samplers.convert_rddpg_params
+    ),
+    "rdpg": ZooAlgorithm("sb3_robust.rddpg:RDPG", samplers.sample_rdpg_params, samplers.convert_rdpg_params),
+    "rarl": ZooAlgorithm("sb3_robust.rarl:RARL", samplers.sample_rarl_params, samplers.convert_rarl_params),
+    "prmdp": ZooAlgorithm(
+        "sb3_robust.ar_mdp:PRMDP", samplers.sample_armdp_params, samplers.convert_armdp_params
+    ),
+    "nrmdp": ZooAlgorithm(
+        "sb3_robust.ar_mdp:NRMDP", samplers.sample_armdp_params, samplers.convert_armdp_params
+    ),
+}
+
+# Algorithms whose module is not in this installation yet (name -> reason), filled by :func:`register`.
+_UNAVAILABLE: dict[str, str] = {}
+
+
+def load_algorithm(name: str) -> type[BaseAlgorithm] | None:
+    """Import the class of ``ALGORITHMS[name]``; ``None`` when its module does not exist (not built yet).
+
+    Any other import error (a bug inside an existing module) propagates: hiding it would make a broken
+    algorithm look merely absent.
+    """
+    module_name, _, attribute = ALGORITHMS[name].target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as error:
+        if error.name is not None and module_name.startswith(error.name):
+            _UNAVAILABLE[name] = f"module {module_name!r} is not part of this installation"
+            return None
+        raise
+    cls = getattr(module, attribute, None)
+    if cls is None:
+        _UNAVAILABLE[name] = f"module {module_name!r} defines no {attribute!r}"
+        return None
+    return cls
+
+
+def register() -> list[str]:
+    """Register the env ids and every importable algorithm with rl-zoo3; return the names registered.
+
+    Idempotent. Importing :mod:`gym_quad_adv` registers ``QuadTrack-v0`` and ``LinearGame-v0``.
+    """
+    from rl_zoo3 import hyperparams_opt, utils
+
+    import gym_quad_adv  # noqa: F401  (registers the env ids with gymnasium)
+
+    registered = []
+    for name, entry in ALGORITHMS.items():
+        cls = load_algorithm(name)
+        if cls is None:
+            continue
+        _UNAVAILABLE.pop(name, None)
+        utils.ALGOS[name] = cls
+        hyperparams_opt.HYPERPARAMS_SAMPLER[name] = study.track_workers(entry.sampler)
+        hyperparams_opt.HYPERPARAMS_CONVERTER[name] = entry.converter
+        registered.append(name)
+    # Stock rl-zoo3 samplers get the same worker bookkeeping (crash recovery), nothing else changes.
+    for name, sampler in list(hyperparams_opt.HYPERPARAMS_SAMPLER.items()):
+        if not getattr(sampler, "_sb3_robust_tracked", False):
+            hyperparams_opt.HYPERPARAMS_SAMPLER[name] = study.track_workers(sampler)
+    return registered
+
+
+def available_algorithms() -> list[str]:
+    """Every algorithm name rl-zoo3 accepts after :func:`register`."""
+    from rl_zoo3 import utils
+
+    register()
+    return sorted(utils.ALGOS)
+
+
+def unavailable() -> dict[str, str]:
+    """Algorithms of :data:`ALGORITHMS` that could not be registered, with the reason."""
+    return dict(_UNAVAILABLE)
