@@ -200,7 +200,10 @@ def _zoo_algo(path: Path) -> str:
 
 
 def _mismatch_kwargs(mass: float, kf: float) -> dict[str, Any]:
-    return {"mass_scale": mass, "kf_scale": kf}
+    """``QuadTrack-v0``'s mismatch: the simulated drone's mass and K_F scaled (the policy is unchanged)."""
+    from gym_quad_adv.crazyflie import CF2X
+
+    return {"params": CF2X.scaled(mass=mass, k_f=kf)}
 
 
 def run_benchmark(
@@ -227,7 +230,9 @@ def run_benchmark(
     l2_reset_options: dict[str, Any] | None = None,
     l2_dt: float | None = None,
     eta: float | None = None,
+    l2_sweep_kwargs: dict[str, Any] | None = None,
     horizon: int | None = None,
+    backend: str = "sequential",
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the protocol (and the chosen studies), write every file under ``out``, return the tables."""
@@ -240,7 +245,7 @@ def run_benchmark(
     policy_set = {k: (list(v) if isinstance(v, list | tuple) else [v]) for k, v in policies.items()}
     make_env = studies.env_factory(env_id, **(env_kwargs or {}))
     _check_trajectories(make_env, trajectories, bound)
-    common = {"seed": seed, "horizon": horizon, "progress": progress}
+    common = {"seed": seed, "horizon": horizon, "progress": progress, "backend": backend}
     results: dict[str, Any] = {}
 
     table, records = studies.evaluate(
@@ -306,16 +311,16 @@ def run_benchmark(
             out / "l2",
             policy_set,
             env_id,
-            env_kwargs,
-            l2_env_kwargs,
-            l2_reset_options,
-            l2_frequencies,
-            l2_amplitude or bound,
-            l2_dt,
-            attack_steps,
-            eta,
-            seed,
-            progress,
+            {**(env_kwargs or {}), **(_l2_defaults(env_id) if l2_env_kwargs is None else l2_env_kwargs)},
+            reset_options=l2_reset_options,
+            frequencies=l2_frequencies,
+            amplitude=l2_amplitude or bound,
+            dt=l2_dt,
+            attack_steps=attack_steps,
+            eta=eta,
+            seed=seed,
+            progress=progress,
+            **(l2_sweep_kwargs or {}),
         )
     _write_index(out, results)
     return results
@@ -349,6 +354,11 @@ def _write_study(
     report.write_table(per_seed, folder / "seeds")
     report.write_table(tests, folder / "significance")
     markdown = report.markdown_table(summary)
+    if int(per_seed["n_seeds"].max()) > 1:
+        markdown += "\nAcross training seeds (95 % bootstrap CI over the seeds' means):\n\n"
+        markdown += report.frame_markdown(per_seed)
+    if not tests.empty:
+        markdown += "\nSignificance (two-sided p-values):\n\n" + report.frame_markdown(tests)
     if mismatch:
         worst = studies.worst_of(summary, keys=[c for c in ("trajectory", "policy") if c in summary])
         report.write_table(worst, folder / "worst_case")
@@ -419,23 +429,29 @@ def _positions(record) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def _l2_study(
-    folder,
-    policy_set,
-    env_id,
-    env_kwargs,
-    l2_env_kwargs,
-    reset_options,
-    frequencies,
-    amplitude,
-    dt,
-    attack_steps,
-    eta,
-    seed,
-    progress,
-) -> dict[str, Any]:
-    kwargs = {**(env_kwargs or {}), **(l2_env_kwargs or {})}
+def _l2_defaults(env_id: str) -> dict[str, Any]:
+    if env_id == "QuadTrack-v0":
+        # The equilibrium: hover at the target with no start perturbation, long enough for every window.
+        return {"trajectory": "hover", "reset_noise_scale": 0.0, "episode_steps": 100_000}
+    return {}
 
+
+def _l2_study(
+    folder: Path,
+    policy_set: dict[str, list[PolicyLike]],
+    env_id: str,
+    kwargs: dict[str, Any],
+    *,
+    reset_options: dict[str, Any] | None,
+    frequencies: Sequence[float],
+    amplitude: float,
+    dt: float | None,
+    attack_steps: int,
+    eta: float | None,
+    seed: int,
+    progress: bool,
+    **sweep_kwargs: Any,
+) -> dict[str, Any]:
     def make_env(bound: float) -> gym.Env:
         return gym.make(env_id, disturbance="none", disturbance_bound=float(bound), **kwargs)
 
@@ -453,6 +469,7 @@ def _l2_study(
         reset_options=reset_options,
         seed=seed,
         progress=progress,
+        **sweep_kwargs,
     )
     report.write_table(sweep, folder / "sweep")
     report.write_table(attack, folder / "attack")
@@ -534,6 +551,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--l2-reset-options", type=json.loads, default=None, help="reset options: the equilibrium"
     )
     parser.add_argument("--eta", type=float, default=None, help="draw eta on the gain figure")
+    parser.add_argument("--backend", default="sequential", help="rollout backend (default: sequential)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     return parser
 
@@ -573,6 +591,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             l2_reset_options=args.l2_reset_options,
             eta=args.eta,
             horizon=args.horizon,
+            backend=args.backend,
             progress=not args.no_progress,
         )
     except (ValueError, FileNotFoundError) as err:

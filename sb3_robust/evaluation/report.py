@@ -191,9 +191,10 @@ def plot_trajectory(
     :param paths: ``{policy: (target (T, 3), flown (T, 3))}`` in metres, one episode each.
     :param dt: control period in seconds (the time axis of the per-axis panels).
     """
-    fig = plt.figure(figsize=(11, 4.2))
-    ax3d = fig.add_subplot(1, 4, 1, projection="3d")
-    axes = [fig.add_subplot(1, 4, k + 2) for k in range(3)]
+    fig = plt.figure(figsize=(13, 4.2))
+    grid = fig.add_gridspec(1, 4, width_ratios=[1.5, 1, 1, 1])
+    ax3d = fig.add_subplot(grid[0], projection="3d")
+    axes = [fig.add_subplot(grid[k + 1]) for k in range(3)]
     first = next(iter(paths.values()))[0]
     ax3d.plot(*first.T, "k--", lw=1.2, label="target")
     for j, ax in enumerate(axes):
