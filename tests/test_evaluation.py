@@ -347,3 +347,31 @@ def test_unknown_trajectory_is_a_clear_error(tmp_path):
             episodes=1,
             progress=False,
         )
+
+
+def test_zoo_log_folder_gives_one_model_per_seed_and_applies_vecnormalize(tmp_path):
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env = gym.make("LinearGame-v0")
+    for run in (1, 2):
+        folder = tmp_path / "logs" / "td3" / f"LinearGame-v0_{run}"
+        folder.mkdir(parents=True)
+        TD3("MlpPolicy", env, learning_starts=10, seed=run).save(folder / "LinearGame-v0.zip")
+    vec = VecNormalize(DummyVecEnv([lambda: gym.make("LinearGame-v0")]))
+    vec.obs_rms.mean[:], vec.obs_rms.var[:] = 2.0, 4.0
+    (tmp_path / "logs" / "td3" / "LinearGame-v0_2" / "LinearGame-v0").mkdir()
+    vec.save(tmp_path / "logs" / "td3" / "LinearGame-v0_2" / "LinearGame-v0" / "vecnormalize.pkl")
+    policies = benchmark.parse_policies([str(tmp_path / "logs")], env)
+    assert list(policies) == ["td3"] and len(policies["td3"]) == 2
+    plain, normalized = policies["td3"]
+    assert isinstance(normalized, benchmark.NormalizedPolicy) and not isinstance(
+        plain, benchmark.NormalizedPolicy
+    )
+    obs = np.array([3.0], dtype=np.float32)
+    expected = normalized.model.predict(
+        np.array([(3.0 - 2.0) / np.sqrt(4.0 + 1e-8)], dtype=np.float32), deterministic=True
+    )[0]
+    np.testing.assert_allclose(normalized.predict(obs)[0], expected, rtol=1e-6)
+    named = benchmark.parse_policies([f"mine={tmp_path / 'logs' / 'td3'}"], env)
+    assert list(named) == ["mine"] and len(named["mine"]) == 2
