@@ -64,12 +64,25 @@ class DisturbanceModel:
         """Start a new episode (or ``batch_shape`` episodes at once)."""
         self.batch_shape = tuple(batch_shape)
         self.step_index = 0
+        # per-episode step counters, so that one episode of a batch can restart (vectorized auto-reset)
+        self._k = np.zeros(self.batch_shape, dtype=np.int64)
+        self._redraw(rng, np.ones(self.batch_shape, dtype=bool))
+
+    def reset_where(self, rng: np.random.Generator, mask: np.ndarray) -> None:
+        """Restart only the batched episodes where ``mask`` (shape ``batch_shape``) is True."""
+        mask = np.asarray(mask, dtype=bool)
+        self._k[mask] = 0
+        self._redraw(rng, mask)
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """Return ``w_k`` with shape ``batch_shape + (dim,)`` and advance ``k``."""
         w = self._draw(rng)
         self.step_index += 1
+        self._k += 1
         return w
+
+    def _redraw(self, rng: np.random.Generator, mask: np.ndarray) -> None:
+        """Draw the per-episode state (held value, phase...) of the episodes in ``mask``."""
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
@@ -95,9 +108,9 @@ class Uniform(DisturbanceModel):
 class Constant(DisturbanceModel):
     name = "constant"
 
-    def reset(self, rng: np.random.Generator, batch_shape: tuple[int, ...] = ()) -> None:
-        super().reset(rng, batch_shape)
-        self._value = rng.uniform(-self.bound, self.bound, size=self.shape)
+    def _redraw(self, rng: np.random.Generator, mask: np.ndarray) -> None:
+        fresh = rng.uniform(-self.bound, self.bound, size=self.shape)
+        self._value = fresh if mask.all() else np.where(mask[..., None], fresh, self._value)
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         return self._value.copy()
@@ -114,9 +127,9 @@ class Gusts(DisturbanceModel):
             raise ValueError(f"gusts: mean_hold_steps must be >= 1, got {mean_hold_steps!r}")
         self.switch_probability = 1.0 / float(mean_hold_steps)
 
-    def reset(self, rng: np.random.Generator, batch_shape: tuple[int, ...] = ()) -> None:
-        super().reset(rng, batch_shape)
-        self._value = rng.uniform(-self.bound, self.bound, size=self.shape)
+    def _redraw(self, rng: np.random.Generator, mask: np.ndarray) -> None:
+        fresh = rng.uniform(-self.bound, self.bound, size=self.shape)
+        self._value = fresh if mask.all() else np.where(mask[..., None], fresh, self._value)
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         switch = rng.random(size=(*self.batch_shape, 1)) < self.switch_probability
@@ -147,15 +160,15 @@ class Sinusoid(DisturbanceModel):
         self.fixed_phase = None if phase is None else np.broadcast_to(np.asarray(phase, float), (dim,))
         self.dt = float(dt)
 
-    def reset(self, rng: np.random.Generator, batch_shape: tuple[int, ...] = ()) -> None:
-        super().reset(rng, batch_shape)
+    def _redraw(self, rng: np.random.Generator, mask: np.ndarray) -> None:
         if self.fixed_phase is None:
-            self._phase = rng.uniform(0.0, 2 * np.pi, size=self.shape)
+            fresh = rng.uniform(0.0, 2 * np.pi, size=self.shape)
         else:
-            self._phase = np.broadcast_to(self.fixed_phase, self.shape).copy()
+            fresh = np.broadcast_to(self.fixed_phase, self.shape).copy()
+        self._phase = fresh if mask.all() else np.where(mask[..., None], fresh, self._phase)
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
-        t = self.step_index * self.dt
+        t = self._k[..., None] * self.dt
         return self.bound * np.sin(2 * np.pi * self.frequency * t + self._phase)
 
 
@@ -172,9 +185,14 @@ class Sequence(DisturbanceModel):
         self.values = values
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
-        if self.step_index < len(self.values):
-            return np.broadcast_to(self.values[self.step_index], self.shape).copy()
-        return np.zeros(self.shape)
+        if self.batch_shape == ():
+            k = int(self._k)
+            return self.values[k].copy() if k < len(self.values) else np.zeros(self.shape)
+        # a batch: values of shape (T, *batch, dim); each episode reads its own step k (zero after T)
+        values = np.broadcast_to(self.values, (len(self.values), *self.shape))
+        k = np.minimum(self._k, len(self.values) - 1)
+        w = np.take_along_axis(values, k[None, ..., None], axis=0)[0]
+        return np.where((self._k < len(self.values))[..., None], w, 0.0)
 
 
 DISTURBANCE_MODELS: dict[str, type[DisturbanceModel]] = {

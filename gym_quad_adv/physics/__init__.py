@@ -46,8 +46,14 @@ def _pybullet(**kwargs: Any) -> PhysicsBackend:
     return PyBulletBackend(**kwargs)
 
 
-#: backend name -> factory taking ``params`` and ``drag`` keywords
-BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {"pybullet": _pybullet}
+def _numpy(**kwargs: Any) -> PhysicsBackend:
+    from gym_quad_adv.physics.numpy_backend import NumpyBackend
+
+    return NumpyBackend(**kwargs)
+
+
+#: backend name -> factory taking ``params`` and ``drag`` keywords (``numpy`` also takes ``num_drones``)
+BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {"pybullet": _pybullet, "numpy": _numpy}
 
 
 def make_backend(name: str = "pybullet", **kwargs: Any) -> PhysicsBackend:
