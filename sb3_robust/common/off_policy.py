@@ -104,9 +104,8 @@ class AdversarialOffPolicyMixin(TwoPlayerMixin):
             )
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "disturbance_space": self.disturbance_space}
         self.replay_buffer_kwargs["eta"] = self.eta
-        self.policy_kwargs["disturbance_space"] = (
-            self.disturbance_space
-        )  # as SB3 sets policy_kwargs["use_sde"]
+        # A copy: the caller's dict may be reused for another algorithm (whose policy has no such argument)
+        self.policy_kwargs = {**self.policy_kwargs, "disturbance_space": self.disturbance_space}
         self.action_noise = make_noise(
             self.action_noise, int(np.prod(self.action_space.shape)), "action_noise"
         )
