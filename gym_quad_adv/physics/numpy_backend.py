@@ -1,9 +1,13 @@
 """The vectorized numpy backend: ``N`` Crazyflies stepped at once with the pybullet backend's model.
 
-Each control step loops :func:`gym_quad_adv.physics.base.reference_substep` ``substeps`` times over the
-whole ``(N, 13)`` state array: the same forces (rotor thrust and torque, rotor drag, body-frame
-disturbance), the same semi-implicit Euler integration and the same exponential-map attitude update as
-the pybullet multibody integrator. ``tests/test_backends.py`` checks the two backends against each other.
+Each control step runs ``substeps`` physics substeps over the whole batch: the same forces (rotor thrust
+and torque, rotor drag, body-frame disturbance), the same semi-implicit Euler integration and the same
+exponential-map attitude update as :func:`gym_quad_adv.physics.base.reference_substep`, which the
+pybullet backend matches. :func:`fused_substeps` writes that substep out component by component on
+``(N,)`` arrays (numpy's cost is per call, so a handful of long vector operations beats many small
+ones) and hoists what is constant over a control step: the rotor wrench and the drag gain depend on the
+motor speeds alone. ``tests/test_backends.py`` checks it against ``reference_substep`` (to 1e-12) and
+against the pybullet backend.
 
 With ``num_drones=1`` it is a drop-in single-drone backend for :class:`~gym_quad_adv.quad_track.QuadTrackEnv`
 (``backend="numpy"``): arrays then have shapes ``(13,)``, ``(4,)`` and ``(3,)``.
@@ -13,17 +17,81 @@ from __future__ import annotations
 
 import numpy as np
 
-from gym_quad_adv.crazyflie import CF2X, CrazyflieParams
+from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_wrench
 from gym_quad_adv.physics.base import (
     PHYSICS_HZ,
     QUATERNION,
     STATE_DIM,
     PhysicsBackend,
     canonical_quaternion,
-    reference_substep,
 )
 
-__all__ = ["NumpyBackend"]
+__all__ = ["NumpyBackend", "fused_substeps"]
+
+
+def fused_substeps(
+    state: np.ndarray,
+    rpm: np.ndarray,
+    w_body: np.ndarray,
+    substeps: int,
+    h: float,
+    params: CrazyflieParams = CF2X,
+    drag: bool = True,
+) -> np.ndarray:
+    """``substeps`` applications of :func:`reference_substep` to an ``(N, 13)`` batch, fused.
+
+    :return: the new ``(N, 13)`` state (quaternion normalized, sign not canonicalized).
+    """
+    force, torque = rotor_wrench(rpm, params)  # constant over the control step
+    thrust = force[:, 2]
+    ix, iy, iz = params.inertia
+    tx, ty, tz = (torque[:, 0] / ix, torque[:, 1] / iy, torque[:, 2] / iz)
+    wx, wy, wz = w_body[:, 0], w_body[:, 1], w_body[:, 2]
+    if drag:
+        omega_sum = (2 * np.pi / 60.0) * rpm.sum(axis=1)
+        dxy, dz = -params.drag_xy * omega_sum, -params.drag_z * omega_sum
+    inv_mass, gravity = 1.0 / params.mass, params.gravity
+    px, py, pz, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = np.array(state, dtype=np.float64).T.copy()
+    for _ in range(substeps):
+        # rotation matrix (body to world) of the normalized quaternion
+        r00 = 1 - 2 * (qy * qy + qz * qz)
+        r01 = 2 * (qx * qy - qw * qz)
+        r02 = 2 * (qx * qz + qw * qy)
+        r10 = 2 * (qx * qy + qw * qz)
+        r11 = 1 - 2 * (qx * qx + qz * qz)
+        r12 = 2 * (qy * qz - qw * qx)
+        r20 = 2 * (qx * qz - qw * qy)
+        r21 = 2 * (qy * qz + qw * qx)
+        r22 = 1 - 2 * (qx * qx + qy * qy)
+        fx, fy, fz = wx, wy, thrust + wz  # body-frame force: rotors + disturbance
+        if drag:  # + rotor drag -diag(k_xy, k_xy, k_z) (sum omega_i) R' v
+            fx = fx + dxy * (r00 * vx + r10 * vy + r20 * vz)
+            fy = fy + dxy * (r01 * vx + r11 * vy + r21 * vz)
+            fz = fz + dz * (r02 * vx + r12 * vy + r22 * vz)
+        # v <- v + h (R F / m - g e_z);  omega <- omega + h J^-1 (tau - omega x J omega)
+        vx = vx + h * inv_mass * (r00 * fx + r01 * fy + r02 * fz)
+        vy = vy + h * inv_mass * (r10 * fx + r11 * fy + r12 * fz)
+        vz = vz + h * (inv_mass * (r20 * fx + r21 * fy + r22 * fz) - gravity)
+        ox, oy, oz = (
+            ox + h * (tx - oy * oz * (iz - iy) / ix),
+            oy + h * (ty - oz * ox * (ix - iz) / iy),
+            oz + h * (tz - ox * oy * (iy - ix) / iz),
+        )
+        px, py, pz = px + h * vx, py + h * vy, pz + h * vz
+        # q <- q (x) exp(omega h / 2), then normalize
+        angle = np.sqrt(ox * ox + oy * oy + oz * oz) * h
+        half = 0.5 * angle
+        scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5) * h
+        bw, bx, by, bz = np.cos(half), scale * ox, scale * oy, scale * oz
+        qw, qx, qy, qz = (
+            qw * bw - qx * bx - qy * by - qz * bz,
+            qw * bx + qx * bw + qy * bz - qz * by,
+            qw * by - qx * bz + qy * bw + qz * bx,
+            qw * bz + qx * by - qy * bx + qz * bw,
+        )
+        norm = 1.0 / np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        qw, qx, qy, qz = qw * norm, qx * norm, qy * norm, qz * norm
+    return np.stack([px, py, pz, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz], axis=1)
 
 
 class NumpyBackend(PhysicsBackend):
@@ -71,11 +139,9 @@ class NumpyBackend(PhysicsBackend):
     def step(self, rpm: np.ndarray, w_body: np.ndarray) -> None:
         rpm = self._batch(rpm, 4, "rpm")
         w_body = self._batch(w_body, 3, "w_body")
-        state = self._state
-        h = 1.0 / PHYSICS_HZ
-        for _ in range(self.substeps):
-            state = reference_substep(state, rpm, w_body, h, self.params, self.drag)
-        self._state = state
+        self._state = fused_substeps(
+            self._state, rpm, w_body, self.substeps, 1.0 / PHYSICS_HZ, self.params, self.drag
+        )
 
     @property
     def state(self) -> np.ndarray:

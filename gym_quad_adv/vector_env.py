@@ -1,0 +1,267 @@
+"""``QuadTrackVecEnv``: ``N`` QuadTrack-v0 drones stepped together on the vectorized numpy backend.
+
+An SB3 :class:`~stable_baselines3.common.vec_env.VecEnv`, so SB3 algorithms train on it and the
+evaluation steps hundreds of episodes with one batched policy forward per step. It is the same task as
+``gymnasium.make("QuadTrack-v0", backend="numpy")``:
+
+* resets go through one :class:`~gym_quad_adv.quad_track.QuadTrackEnv` per slot (with ``backend="numpy"``),
+  so a slot seeded with ``s`` starts from exactly the state and target of ``reset(seed=s)``;
+* the step is batched: one :class:`~gym_quad_adv.physics.numpy_backend.NumpyBackend` for all drones,
+  the targets precomputed per episode, :func:`gym_quad_adv.cost.user_cost` on the whole batch;
+* it offers the disturbance channel: ``get_attr("disturbance_space")``, actions of shape ``(N, 4)``
+  (``w`` from the configured model) or ``(N, 7)`` (``[u, w]``, ``w`` from an adversary), clipping, and
+  ``info["disturbance"]``; ``set_options([{"disturbance_sequence": W_i}, ...])`` replays ``W_i`` in slot
+  ``i`` for its next episode, as the single env's reset option does;
+* finished slots reset automatically, with SB3's ``terminal_observation`` and ``TimeLimit.truncated``.
+
+``last_costs`` holds the cost terms of the last step as arrays of shape ``(N,)``, and ``last_disturbance``
+the applied ``w`` ``(N, 3)``, for batched evaluation without per-slot dictionaries.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
+
+from gym_quad_adv.cost import COST_TERMS, user_cost
+from gym_quad_adv.disturbances import DisturbanceModel, make_disturbance
+from gym_quad_adv.physics.base import (
+    BODY_RATES,
+    POSITION,
+    QUATERNION,
+    STATE_DIM,
+    VELOCITY,
+    canonical_quaternion,
+    quat_to_euler,
+)
+from gym_quad_adv.physics.numpy_backend import NumpyBackend
+from gym_quad_adv.quad_track import QuadTrackEnv, action_to_rpm
+
+__all__ = ["QuadTrackVecEnv"]
+
+
+class QuadTrackVecEnv(VecEnv):
+    """``num_envs`` QuadTrack-v0 episodes in one batch (see the module docstring).
+
+    :param num_envs: number of drones ``N``.
+    :param disturbance: model for ``w`` when the actions hold ``u`` alone (as for ``QuadTrack-v0``).
+    :param disturbance_bound: half-width of ``disturbance_space`` in N (default 0.1, the training bound).
+    :param disturbance_kwargs: extra arguments of the disturbance model.
+    :param frame_stack: frames stacked in the observation (4 as in the paper).
+    :param seed: seed of slot ``i`` is ``seed + i`` at the first reset; the channel's draws use ``seed``.
+    :param detailed_info: put every cost term, ``failure`` and ``disturbance_source`` in each slot's
+        ``info`` as the single env does; by default ``info`` holds ``disturbance`` and ``cost_user`` only
+        (the full terms are in :attr:`last_costs`).
+    :param env_kwargs: the other :class:`~gym_quad_adv.quad_track.QuadTrackEnv` arguments (``trajectory``,
+        ``episode_steps``, ``drag``, cost weights, ``params``...); ``backend`` is always ``"numpy"``.
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        disturbance: str | DisturbanceModel = "none",
+        disturbance_bound: float = 0.1,
+        disturbance_kwargs: dict[str, Any] | None = None,
+        frame_stack: int = 4,
+        seed: int | None = None,
+        detailed_info: bool = False,
+        **env_kwargs: Any,
+    ) -> None:
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if int(frame_stack) != frame_stack or frame_stack < 1:
+            raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
+        if env_kwargs.pop("backend", "numpy") != "numpy":
+            raise ValueError("QuadTrackVecEnv always uses the numpy backend; drop the backend argument")
+        n = int(num_envs)
+        self._slots = [QuadTrackEnv(backend="numpy", **env_kwargs) for _ in range(n)]
+        first = self._slots[0]
+        self.episode_steps = first.episode_steps
+        self.cost_weights = first.cost_weights
+        self.dt = first.dt
+        self.frame_stack = int(frame_stack)
+        self.detailed_info = bool(detailed_info)
+        self.backend = NumpyBackend(params=first.params, drag=first.backend.drag, num_drones=n)
+        self._model = make_disturbance(
+            disturbance, dim=3, bound=disturbance_bound, **(disturbance_kwargs or {})
+        )
+        bound = self._model.bound
+        self.disturbance_space = spaces.Box(-bound, bound, shape=(3,), dtype=np.float32)
+        observation_space = spaces.Box(
+            -np.inf, np.inf, shape=(STATE_DIM * self.frame_stack,), dtype=np.float32
+        )
+        super().__init__(n, observation_space, first.action_space)
+
+        self._rng = np.random.default_rng(None if seed is None else [int(seed), 0xD15])
+        if seed is not None:
+            self.seed(int(seed))
+        self._k = np.zeros(n, dtype=np.int64)
+        self._frames = np.zeros((n, self.frame_stack, STATE_DIM), dtype=np.float32)
+        self._target_position = np.zeros((n, self.episode_steps + 1, 3))
+        self._target_velocity = np.zeros((n, self.episode_steps + 1, 3))
+        self._sequence = np.zeros((n, 0, 3))
+        self._has_sequence = np.zeros(n, dtype=bool)
+        self._model.reset(self._rng, batch_shape=(n,))
+        self._actions = np.zeros((n, 4))
+        self.last_costs: dict[str, np.ndarray] = {}
+        self.last_disturbance = np.zeros((n, 3))
+        self.trajectories: list[Any] = [None] * n
+
+    # -- resets ---------------------------------------------------------------------------------------
+    def _reset_slots(
+        self, index: Iterable[int], seeds: Sequence[int | None], options: Sequence[dict]
+    ) -> None:
+        index = list(index)
+        states, sequences = [], {}
+        for i, seed, opts in zip(index, seeds, options, strict=True):
+            opts = dict(opts or {})
+            sequence = opts.pop("disturbance_sequence", None)
+            slot = self._slots[i]
+            slot.reset(seed=seed, options=opts or None)
+            states.append(slot.state)
+            trajectory = slot.current_trajectory
+            self.trajectories[i] = trajectory
+            times = np.arange(self.episode_steps + 1) * self.dt
+            self._target_position[i], self._target_velocity[i] = trajectory.sample(times)
+            if sequence is not None:
+                sequences[i] = np.asarray(sequence, dtype=np.float64)
+        self.backend.reset_drones(np.array(index), np.array(states))
+        self._k[index] = 0
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[index] = True
+        self._model.reset_where(self._rng, mask)
+        self._has_sequence[index] = False
+        for i, sequence in sequences.items():
+            if sequence.ndim != 2 or sequence.shape[1] != 3 or not np.all(np.isfinite(sequence)):
+                raise ValueError(f"disturbance_sequence of slot {i} must be a finite (T, 3) array")
+            if sequence.shape[0] > self._sequence.shape[1]:
+                grown = np.zeros((self.num_envs, sequence.shape[0], 3))
+                grown[:, : self._sequence.shape[1]] = self._sequence
+                self._sequence = grown
+            self._sequence[i] = 0.0
+            self._sequence[i, : len(sequence)] = sequence
+            self._has_sequence[i] = True
+        frame = self._observe(np.array(index))[0]
+        self._frames[index] = frame[:, None, :]
+
+    def reset(self) -> VecEnvObs:
+        seeds = list(self._seeds)
+        if seeds[0] is not None:  # SB3's seed(): slot i gets seed + i; the channel draws from seed
+            self._rng = np.random.default_rng([int(seeds[0]), 0xD15])
+        self._reset_slots(range(self.num_envs), seeds, list(self._options))
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._frames.reshape(self.num_envs, -1).copy()
+
+    # -- stepping -------------------------------------------------------------------------------------
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.ndim == 1 and self.num_envs == 1:
+            actions = actions[None]
+        if actions.shape not in ((self.num_envs, 4), (self.num_envs, 7)):
+            raise ValueError(
+                f"actions have shape {actions.shape}; expected ({self.num_envs}, 4) for u or "
+                f"({self.num_envs}, 7) for [u, w]"
+            )
+        if not np.all(np.isfinite(actions)):
+            raise ValueError("actions contain NaN or infinite values; check the policy's output")
+        self._actions = actions
+
+    def _disturbance(self) -> tuple[np.ndarray, str]:
+        if self._actions.shape[1] == 7:
+            w, source = self._actions[:, 4:], "adversary"
+        else:
+            w, source = self._model.sample(self._rng), "model"
+            if self._has_sequence.any():
+                k = np.minimum(self._k, max(self._sequence.shape[1] - 1, 0))
+                replay = self._sequence[np.arange(self.num_envs), k] if self._sequence.shape[1] else 0.0
+                replay = np.where((self._k < self._sequence.shape[1])[:, None], replay, 0.0)
+                w = np.where(self._has_sequence[:, None], replay, w)
+        return np.clip(w, self.disturbance_space.low, self.disturbance_space.high).astype(np.float64), source
+
+    def _observe(self, index: np.ndarray | slice | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        index = slice(None) if index is None else index
+        state = self.backend._state[index]
+        rows = np.arange(self.num_envs)[index]
+        k = self._k[index]
+        e_p = self._target_position[rows, k] - state[:, POSITION]
+        e_v = self._target_velocity[rows, k] - state[:, VELOCITY]
+        q = canonical_quaternion(state[:, QUATERNION])
+        costs = user_cost(e_p, e_v, quat_to_euler(q), self.cost_weights)
+        frame = np.concatenate([e_p, e_v, q, state[:, BODY_RATES]], axis=1).astype(np.float32)
+        return frame, costs
+
+    def step_wait(self) -> VecEnvStepReturn:
+        w, source = self._disturbance()
+        self.backend.step(action_to_rpm(self._actions[:, :4]), w)
+        self._k += 1
+        frame, costs = self._observe()
+        self._frames[:, :-1] = self._frames[:, 1:]
+        self._frames[:, -1] = frame
+        observations = self._frames.reshape(self.num_envs, -1).copy()
+        terminated = costs["failure"]
+        truncated = self._k >= self.episode_steps
+        dones = terminated | truncated
+        self.last_costs, self.last_disturbance = costs, w
+        if self.detailed_info:
+            infos: list[dict[str, Any]] = [
+                {
+                    **{term: float(costs[term][i]) for term in COST_TERMS},
+                    "failure": bool(terminated[i]),
+                    "disturbance": w[i],
+                    "disturbance_source": source,
+                }
+                for i in range(self.num_envs)
+            ]
+        else:  # what the algorithms read; the rest is in last_costs (per-slot dicts cost more than physics)
+            cost_user = costs["cost_user"].tolist()
+            infos = [{"disturbance": w[i], "cost_user": cost_user[i]} for i in range(self.num_envs)]
+        done_index = np.flatnonzero(dones)
+        if done_index.size:
+            for i in done_index:
+                infos[i]["terminal_observation"] = observations[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            self._reset_slots(done_index, [None] * done_index.size, [{}] * done_index.size)
+            observations[done_index] = self._frames[done_index].reshape(done_index.size, -1)
+        return observations, -costs["cost_user"].astype(np.float32), dones, infos
+
+    # -- VecEnv plumbing ------------------------------------------------------------------------------
+    def _indices(self, indices: None | int | Iterable[int]) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        return [indices] if isinstance(indices, int) else list(indices)
+
+    def get_attr(self, attr_name: str, indices: None | int | Iterable[int] = None) -> list[Any]:
+        index = self._indices(indices)
+        if attr_name in ("disturbance_space", "disturbance_model", "episode_steps", "cost_weights"):
+            value = self._model if attr_name == "disturbance_model" else getattr(self, attr_name)
+            return [value] * len(index)
+        return [getattr(self._slots[i], attr_name) for i in index]
+
+    def set_attr(self, attr_name: str, value: Any, indices: None | int | Iterable[int] = None) -> None:
+        for i in self._indices(indices):
+            setattr(self._slots[i], attr_name, value)
+
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: None | int | Iterable[int] = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
+        return [
+            getattr(self._slots[i], method_name)(*method_args, **method_kwargs)
+            for i in self._indices(indices)
+        ]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: None | int | Iterable[int] = None) -> list[bool]:
+        return [False] * len(self._indices(indices))
+
+    def close(self) -> None:
+        for slot in self._slots:
+            slot.close()

@@ -1,0 +1,117 @@
+"""The vectorized numpy backend and QuadTrackVecEnv against the pybullet backend and the single env."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import gym_quad_adv  # noqa: F401
+from gym_quad_adv.crazyflie import HOVER_RPM, MAX_RPM
+from gym_quad_adv.physics import make_backend, make_state, reference_substep
+from gym_quad_adv.physics.numpy_backend import fused_substeps
+from gym_quad_adv.vector_env import QuadTrackVecEnv
+
+
+@pytest.mark.parametrize("drag", [True, False])
+def test_fused_substeps_equal_the_reference_substep(drag):
+    rng = np.random.default_rng(0)
+    n = 32
+    state = make_state(
+        rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), rng.normal(size=(n, 4)), 3 * rng.normal(size=(n, 3))
+    )
+    rpm = rng.uniform(0, MAX_RPM, size=(n, 4))
+    w = rng.uniform(-0.2, 0.2, size=(n, 3))
+    expected = state
+    for _ in range(5):
+        expected = reference_substep(expected, rpm, w, 1 / 240, drag=drag)
+    np.testing.assert_allclose(fused_substeps(state, rpm, w, 5, 1 / 240, drag=drag), expected, atol=1e-12)
+
+
+def test_numpy_and_pybullet_backends_agree_over_two_seconds_of_random_actions():
+    """Tolerance 1 cm in position: what a tracking cost can resolve (alpha ||e_p||^2 changes by < 0.01)."""
+    rng = np.random.default_rng(1)
+    pybullet, numpy_backend = make_backend("pybullet"), make_backend("numpy")
+    start = make_state([0.0, 0.0, 1.0], [0.1, -0.2, 0.0], [1.0, 0.02, -0.01, 0.0], [0.1, 0.0, -0.1])
+    pybullet.reset(start)
+    numpy_backend.reset(start)
+    worst = 0.0
+    for _ in range(96):  # 2 s at 48 Hz
+        rpm = HOVER_RPM * (1 + 0.05 * rng.standard_normal(4))
+        w = rng.uniform(-0.2, 0.2, 3)
+        pybullet.step(rpm, w)
+        numpy_backend.step(rpm, w)
+        worst = max(worst, float(np.max(np.abs(pybullet.state[:3] - numpy_backend.state[:3]))))
+    pybullet.close()
+    assert worst < 0.01
+    np.testing.assert_allclose(numpy_backend.state, pybullet.state, atol=1e-6)
+
+
+def test_a_batch_equals_its_drones_stepped_one_by_one():
+    rng = np.random.default_rng(2)
+    n = 5
+    batch = make_backend("numpy", num_drones=n)
+    states = make_state(rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), [1.0, 0, 0, 0], [0.0, 0, 0])
+    batch.reset(states)
+    rpm = rng.uniform(0.9, 1.1, size=(n, 4)) * HOVER_RPM
+    w = rng.uniform(-0.1, 0.1, size=(n, 3))
+    batch.step(rpm, w)
+    for i in range(n):
+        single = make_backend("numpy")
+        single.reset(states[i])
+        single.step(rpm[i], w[i])
+        np.testing.assert_allclose(batch.state[i], single.state, atol=1e-14)
+
+
+def test_vec_env_equals_sequential_single_envs_with_the_same_seeds_and_disturbances():
+    n, steps = 4, 60
+    rng = np.random.default_rng(3)
+    sequences = rng.uniform(-0.2, 0.2, size=(n, steps, 3))
+    actions = rng.uniform(-0.1, 0.1, size=(steps, n, 4))
+    venv = QuadTrackVecEnv(n, trajectory="traj1", disturbance="uniform", disturbance_bound=0.2, seed=10)
+    venv.set_options([{"disturbance_sequence": sequences[i]} for i in range(n)])
+    obs = [venv.reset()]
+    rewards, dones = [], []
+    for t in range(steps):
+        o, r, d, _ = venv.step(actions[t])
+        obs.append(o), rewards.append(r), dones.append(d)
+    for i in range(n):
+        env = gym.make(
+            "QuadTrack-v0", trajectory="traj1", backend="numpy", disturbance="uniform", disturbance_bound=0.2
+        )
+        o, _ = env.reset(seed=10 + i, options={"disturbance_sequence": sequences[i]})
+        np.testing.assert_allclose(obs[0][i], o, atol=1e-6)
+        for t in range(steps):
+            o, r, terminated, truncated, info = env.step(actions[t, i])
+            np.testing.assert_allclose(info["disturbance"], sequences[i, t])
+            assert rewards[t][i] == pytest.approx(r, rel=1e-6)
+            assert dones[t][i] == (terminated or truncated)
+            if dones[t][i]:
+                break
+            np.testing.assert_allclose(obs[t + 1][i], o, atol=1e-5)
+        env.close()
+
+
+def test_vec_env_offers_the_channel_and_auto_resets():
+    venv = QuadTrackVecEnv(3, trajectory="hover", episode_steps=5, disturbance_bound=0.1, seed=0)
+    assert venv.get_attr("disturbance_space")[0].high.tolist() == pytest.approx([0.1] * 3)
+    venv.reset()
+    joint = np.concatenate([np.zeros((3, 4)), np.array([[0.05, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])], axis=1)
+    infos = None
+    for _ in range(5):
+        obs, _, dones, infos = venv.step(joint)
+    np.testing.assert_allclose([i["disturbance"] for i in infos], [[0.05, 0, 0], [0, 0.1, 0], [0, 0, -0.1]])
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    assert all("terminal_observation" in i for i in infos)
+    assert not np.allclose(obs, np.stack([i["terminal_observation"] for i in infos]))  # fresh episodes
+
+
+@pytest.mark.parametrize("actions", [np.zeros((2, 5)), np.full((2, 4), np.nan)])
+def test_vec_env_rejects_bad_actions(actions):
+    venv = QuadTrackVecEnv(2, seed=0)
+    venv.reset()
+    with pytest.raises(ValueError, match=r"shape|NaN"):
+        venv.step(actions)
+
+
+def test_vec_env_rejects_another_backend():
+    with pytest.raises(ValueError, match="numpy backend"):
+        QuadTrackVecEnv(2, backend="pybullet")
