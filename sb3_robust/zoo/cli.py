@@ -10,6 +10,8 @@ appends the defaults rl-zoo3 lacks, each only when the user did not give that fl
 * with ``-optimize``: ``--storage <log-folder>/<algo>/<env>_study.log`` (an Optuna journal file, so a study
   survives the process and needs no server) and ``--study-name <algo>_<env>`` (so a restarted or second
   worker joins the same study);
+* ``--storage postgresql://...`` becomes ``postgresql+psycopg2://...`` unless psycopg 3 is installed
+  (SQLAlchemy 2.1's default driver; the ``zoo`` extra declares psycopg2);
 * ``enjoy``/``record_video``: ``--folder logs`` (rl-zoo3's default would download from the hub).
 
 ``--heartbeat-interval S`` is the bridge's own flag (see :mod:`sb3_robust.zoo.study`); it is removed
@@ -207,6 +209,11 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
     if config is not None:
         _validate_config(parser, known, config)
 
+    return out + _study_args(parser, known)
+
+
+def _study_args(parser: argparse.ArgumentParser, known: argparse.Namespace) -> list[str]:
+    """Check ``--trial-id``, fill ``--storage``/``--study-name``, and recover a study before joining it."""
     if known.trial_id is not None:
         if known.trial_id == 0:
             _fail(
@@ -216,7 +223,11 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
             )
         if known.storage is None:
             _fail(parser, "--trial-id needs the --storage (and --study-name) of the study to reload from")
+    out: list[str] = []
     storage = known.storage
+    if storage is not None and study.storage_url(storage) != storage:
+        storage = study.storage_url(storage)
+        out += ["--storage", storage]  # the last occurrence of a flag wins
     if known.optimize_hyperparameters and storage is None:
         storage = os.path.join(known.log_folder, known.algo, f"{known.env}_study.log")
         out += ["--storage", storage]
@@ -225,10 +236,10 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
             _fail(parser, "--trial-id needs --study-name: the name of the study the trial belongs to")
         out += ["--study-name", f"{known.algo}_{known.env}"]
     if known.optimize_hyperparameters:
-        name = known.study_name or f"{known.algo}_{known.env}"
+        assert storage is not None
         if storage.endswith(".log"):
             os.makedirs(os.path.dirname(storage) or ".", exist_ok=True)
-        study.recover_study(storage, name)
+        study.recover_study(storage, known.study_name or f"{known.algo}_{known.env}")
     return out
 
 

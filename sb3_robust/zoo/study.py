@@ -21,8 +21,11 @@ from __future__ import annotations
 
 import functools
 import os
+import random
 import socket
 import threading
+import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -36,6 +39,7 @@ __all__ = [
     "make_storage",
     "recover_study",
     "set_heartbeat_interval",
+    "storage_url",
     "track_workers",
 ]
 
@@ -57,11 +61,43 @@ def worker_id() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
+def storage_url(url: str) -> str:
+    """``postgresql://`` with the declared driver, psycopg2, unless psycopg 3 is installed.
+
+    SQLAlchemy 2.1 made psycopg 3 the default driver of ``postgresql://``; the ``zoo`` extra declares
+    psycopg2-binary, so a plain URL names it explicitly. Any other URL is returned unchanged.
+    """
+    scheme, sep, rest = url.partition("://")
+    if scheme not in ("postgresql", "postgres") or not sep:
+        return url
+    try:
+        import psycopg  # noqa: F401
+    except ImportError:
+        return f"postgresql+psycopg2://{rest}"
+    return url
+
+
 def make_storage(url: str) -> BaseStorage:
     """The Optuna storage behind a ``--storage`` value, as rl-zoo3 reads it (``*.log`` = journal file)."""
+    url = storage_url(url)
     if url.endswith(".log"):
         return JournalStorage(optuna.storages.journal.JournalFileBackend(url))
-    return RDBStorage(url)
+    return _rdb_storage(url)
+
+
+def _rdb_storage(url: str, **kwargs: Any) -> RDBStorage:
+    """``RDBStorage(url)``, retried: workers started together on a fresh database race to create Optuna's
+    tables, and the loser gets a unique-violation error although the schema is then complete."""
+    import sqlalchemy.exc
+
+    for attempt in range(5):
+        try:
+            return RDBStorage(url, **kwargs)
+        except sqlalchemy.exc.DatabaseError:
+            if attempt == 4:
+                raise
+            time.sleep(0.5 + random.random())
+    raise AssertionError("unreachable")
 
 
 def _start_heartbeat(storage: BaseStorage, trial_id: int) -> None:
@@ -99,6 +135,12 @@ def track_workers(
     return tracked
 
 
+def _retry_once() -> RetryFailedTrialCallback:
+    with warnings.catch_warnings():  # "experimental since v2.8": stable enough for what we use
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return RetryFailedTrialCallback(max_retry=1)
+
+
 def _process_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -124,11 +166,11 @@ def recover_study(url: str, study_name: str, heartbeat_interval: float | None = 
     storage = make_storage(url)
     if isinstance(storage, RDBStorage):
         # The same database, seen through a storage with Optuna's heartbeat switched on.
-        storage = RDBStorage(
-            url,
+        storage = _rdb_storage(
+            storage_url(url),
             heartbeat_interval=max(1, round(interval)),
             grace_period=max(1, round(3 * interval)),
-            failed_trial_callback=RetryFailedTrialCallback(max_retry=1),
+            failed_trial_callback=_retry_once(),
         )
     if study_name not in {summary.study_name for summary in storage.get_all_studies()}:
         return []
@@ -137,7 +179,7 @@ def recover_study(url: str, study_name: str, heartbeat_interval: float | None = 
     if isinstance(storage, RDBStorage):
         optuna.storages.fail_stale_trials(study)
     else:
-        retry = RetryFailedTrialCallback(max_retry=1)
+        retry = _retry_once()
         for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
             if _dead_local_worker(trial) and storage.set_trial_state_values(trial._trial_id, TrialState.FAIL):
                 retry(study, storage.get_trial(trial._trial_id))

@@ -1,0 +1,515 @@
+"""The rl-zoo3 bridge: commands run as a user runs them (subprocesses, tiny budgets), plus the pieces.
+
+Every subprocess uses one torch thread: on a shared 2-core machine, torch's default of 2 threads per
+process made a 300-step TD3 run 10x slower.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import optuna
+import pytest
+import yaml
+from optuna.trial import TrialState
+
+from sb3_robust import zoo
+from sb3_robust.zoo import samplers, study
+from sb3_robust.zoo.cli import prepare_argv
+
+REPO = Path(__file__).resolve().parents[1]
+REGISTERED = zoo.register()  # the algorithms of zoo.ALGORITHMS that exist in this checkout
+EVERY_ALGO = ["td3", *REGISTERED]
+ENV = "LinearGame-v0"
+# learning_starts 100: the 500-step runs do gradient steps (the yml's 1000 would only collect data).
+FAST = ["--num-threads", "1", "--seed", "0", "-params", "learning_starts:100"]
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+
+
+def _cmd(module: str, *args: str) -> list[str]:
+    return [sys.executable, "-m", f"sb3_robust.{module}", *args]
+
+
+def run(
+    module: str, *args: str, cwd: Path, timeout: float = 240, check: bool = True
+) -> subprocess.CompletedProcess:
+    """Run ``python -m sb3_robust.<module> args`` in ``cwd``; on failure show its output."""
+    result = subprocess.run(
+        _cmd(module, *args), cwd=cwd, env=_env(), capture_output=True, text=True, timeout=timeout
+    )
+    if check and result.returncode != 0:
+        raise AssertionError(
+            f"exit {result.returncode}\nstdout:\n{result.stdout[-3000:]}\nstderr:\n{result.stderr[-3000:]}"
+        )
+    return result
+
+
+def _latest_run(folder: Path) -> Path:
+    return max(folder.glob(f"{ENV}_*"), key=lambda p: int(p.name.rsplit("_", 1)[1]))
+
+
+def _load_yaml(path: Path) -> Any:
+    with open(path) as f:
+        return yaml.load(f, Loader=yaml.UnsafeLoader)  # rl-zoo3 writes OrderedDicts
+
+
+# ---------------------------------------------------------------------------------------------------
+# Training every algorithm, then enjoy and plots on the saved models
+# ---------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``train -n 500`` for every algorithm, all at once (startup dominates: run them side by side)."""
+    folder = tmp_path_factory.mktemp("zoo_train")
+    procs = {
+        algo: subprocess.Popen(
+            _cmd(
+                "train", "--algo", algo, "--env", ENV, "-n", "500", "--eval-freq", "-1", "-f", "logs", *FAST
+            ),
+            cwd=folder,
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for algo in EVERY_ALGO
+    }
+    failures = []
+    for algo, proc in procs.items():
+        out, _ = proc.communicate(timeout=400)
+        (folder / f"{algo}.log").write_text(out)
+        if proc.returncode != 0:
+            failures.append(f"{algo}: exit {proc.returncode}\n{out[-3000:]}")
+    assert not failures, "\n\n".join(failures)
+    return folder
+
+
+@pytest.mark.parametrize("algo", EVERY_ALGO)
+def test_train_uses_the_shipped_hyperparameters(trained: Path, algo: str) -> None:
+    from rl_zoo3.utils import ALGOS
+
+    run_dir = trained / "logs" / algo / f"{ENV}_1"
+    model = ALGOS[algo].load(run_dir / f"{ENV}.zip", device="cpu")
+    assert model.num_timesteps == 500
+    config = dict(_load_yaml(run_dir / ENV / "config.yml"))
+    shipped = yaml.safe_load((zoo.hyperparams_dir() / f"{algo}.yml").read_text())[ENV]
+    # The run used the package's file (rl-zoo3 has no entry for this env), with the -params override.
+    assert config == {**shipped, "learning_starts": 100}
+    assert model.batch_size == shipped["batch_size"] and model.gamma == shipped["gamma"]
+    if "eta" in shipped:
+        assert model.eta == shipped["eta"]
+    if algo == "td3_dr":  # domain randomisation: the training env draws uniform forces
+        assert _load_yaml(run_dir / ENV / "args.yml")["env_kwargs"] is None
+        assert config["env_kwargs"] == {"disturbance": "uniform"}
+
+
+def test_enjoy_replays_the_saved_model(trained: Path) -> None:
+    algo = "rddpg" if "rddpg" in REGISTERED else "td3"
+    result = run(
+        "enjoy", "--algo", algo, "--env", ENV, "--no-render", "-n", "250", "--num-threads", "1", cwd=trained
+    )
+    assert f"logs/{algo}/{ENV}_1/{ENV}.zip" in result.stdout  # found in ./logs without -f
+    assert "2 Episodes" in result.stdout and "Mean reward" in result.stdout
+
+
+def test_plot_train_reads_the_training_logs(trained: Path) -> None:
+    result = run("plots", "plot_train", "--algo", "td3", "--env", ENV, "-f", "logs", cwd=trained)
+    assert result.returncode == 0, result.stderr
+
+
+# ---------------------------------------------------------------------------------------------------
+# Tuning: sqlite study, --trial-id reload, pruning
+# ---------------------------------------------------------------------------------------------------
+
+TUNE_ALGO = "rddpg" if "rddpg" in REGISTERED else "td3_dr"
+
+
+@pytest.fixture(scope="module")
+def sqlite_study(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, str]:
+    """Two trials of ``-optimize``, evaluated under the uniform disturbance (the robust objective)."""
+    folder = tmp_path_factory.mktemp("zoo_tune")
+    storage = f"sqlite:///{folder / 'study.db'}"
+    result = run(
+        "train", "--algo", TUNE_ALGO, "--env", ENV, "-n", "200", "-optimize", "--n-trials", "2",
+        "--n-evaluations", "2", "--eval-episodes", "1", "--storage", storage, "--study-name", "tune",
+        "--eval-env-kwargs", "disturbance:'uniform'", "--no-optim-plots", "-f", "logs", *FAST,
+        cwd=folder,
+    )  # fmt: skip
+    assert "eval_env_kwargs={'disturbance': 'uniform'}" in result.stdout
+    return folder, storage, result.stdout
+
+
+def test_optimize_two_trials_on_sqlite(sqlite_study: tuple[Path, str, str]) -> None:
+    folder, storage, _ = sqlite_study
+    trials = optuna.load_study(study_name="tune", storage=storage).trials
+    assert len(trials) == 2
+    for trial in trials:
+        assert trial.state in (TrialState.COMPLETE, TrialState.PRUNED)
+        assert set(trial.intermediate_values) <= {1, 2} and 1 in trial.intermediate_values  # reported
+        assert trial.user_attrs[study.WORKER_ATTR].endswith(tuple("0123456789"))
+        assert (
+            samplers.LEARNING_RATE_RANGE[0]
+            <= trial.params["learning_rate"]
+            <= samplers.LEARNING_RATE_RANGE[1]
+        )
+        assert 2 ** trial.params["batch_size_pow"] in (64, 128, 256, 512)
+        if TUNE_ALGO == "rddpg":
+            assert samplers.ETA_RANGE[0] <= trial.params["eta"] <= samplers.ETA_RANGE[1]
+    assert list((folder / "logs" / TUNE_ALGO).glob(f"report_{ENV}_2-trials-200-*.csv"))
+
+
+def test_trial_id_reloads_the_trial_through_the_converter(sqlite_study: tuple[Path, str, str]) -> None:
+    from rl_zoo3.utils import ALGOS
+
+    folder, storage, _ = sqlite_study
+    params = optuna.load_study(study_name="tune", storage=storage).trials[1].params
+    run(
+        "train", "--algo", TUNE_ALGO, "--env", ENV, "-n", "150", "--eval-freq", "-1", "--storage", storage,
+        "--study-name", "tune", "--trial-id", "1", "-f", "logs", *FAST, cwd=folder,
+    )  # fmt: skip
+    run_dir = _latest_run(folder / "logs" / TUNE_ALGO)  # -optimize made an (empty) run folder too
+    config = dict(_load_yaml(run_dir / ENV / "config.yml"))
+    assert config["batch_size"] == 2 ** params["batch_size_pow"]
+    assert config["policy_kwargs"] == {"net_arch": [params["net_width"]] * 2}
+    assert config["learning_rate"] == pytest.approx(params["learning_rate"])
+    model = ALGOS[TUNE_ALGO].load(run_dir / f"{ENV}.zip", device="cpu")
+    assert model.batch_size == 2 ** params["batch_size_pow"]
+    if TUNE_ALGO == "rddpg":
+        assert model.eta == pytest.approx(params["eta"])
+        assert config["adversary_noise"] == pytest.approx(params["adversary_noise_std"])
+
+
+def test_pruning_stops_trials_below_the_median(tmp_path: Path) -> None:
+    """Stock TD3, random sampler, fixed seed: the run is deterministic and prunes trial 2 (seed chosen so)."""
+    storage = f"sqlite:///{tmp_path / 'prune.db'}"
+    run(
+        "train", "--algo", "td3", "--env", ENV, "-n", "300", "-optimize", "--n-trials", "3",
+        "--n-evaluations", "2", "--eval-episodes", "2", "--storage", storage, "--study-name", "prune",
+        "--sampler", "random", "--pruner", "median", "--n-startup-trials", "1", "--no-optim-plots",
+        "-f", "logs", "--num-threads", "1", "--seed", "2", "-params", "learning_starts:100", cwd=tmp_path,
+    )  # fmt: skip
+    trials = optuna.load_study(study_name="prune", storage=storage).trials
+    pruned = [t for t in trials if t.state == TrialState.PRUNED]
+    assert pruned, [(t.state, t.intermediate_values) for t in trials]
+    completed = [t for t in trials if t.state == TrialState.COMPLETE]
+    for trial in pruned:  # below the median of the trials completed before it, at the step it stopped
+        step = trial.last_step
+        others = [t.intermediate_values[step] for t in completed if t.number < trial.number]
+        assert others and max(trial.intermediate_values.values()) < float(np.median(others))
+
+
+# ---------------------------------------------------------------------------------------------------
+# PostgreSQL: two workers on one study; a worker killed mid-study
+# ---------------------------------------------------------------------------------------------------
+
+
+def _reachable(url: str) -> bool:
+    import psycopg2
+
+    try:
+        psycopg2.connect(url, connect_timeout=3).close()
+    except psycopg2.OperationalError:
+        return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def postgres_url() -> Iterator[str]:
+    """``SB3_ROBUST_POSTGRES_URL`` (set by .ci/run), else a local server started by .ci/start_postgres.sh."""
+    url = os.environ.get("SB3_ROBUST_POSTGRES_URL")
+    if not url:
+        started = subprocess.run(
+            ["bash", str(REPO / ".ci" / "start_postgres.sh")],
+            env={**os.environ, "SB3_ROBUST_PG_NO_INSTALL": "1"},
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        url = (
+            started.stdout.strip().splitlines()[-1]
+            if started.returncode == 0 and started.stdout.strip()
+            else ""
+        )
+    if not url or not _reachable(url):
+        message = (
+            "no PostgreSQL server could be started locally: install Debian's postgresql package and run "
+            ".ci/start_postgres.sh as root, or set SB3_ROBUST_POSTGRES_URL"
+        )
+        if os.environ.get("CI"):
+            pytest.fail(f"{message} (.ci/run starts one: this must not be skipped in CI)")
+        pytest.skip(message)
+    yield url
+
+
+def _worker(url: str, name: str, cwd: Path, n_trials: int, n_timesteps: int, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        _cmd(
+            "train", "--algo", "td3_dr", "--env", ENV, "-n", str(n_timesteps), "-optimize", "--n-trials",
+            str(n_trials), "--n-evaluations", "1", "--eval-episodes", "1", "--storage", url, "--study-name",
+            name, "--no-optim-plots", "-f", "logs", "--num-threads", "1", "-params", "learning_starts:100",
+            *extra,
+        ),
+        cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+
+
+def test_two_workers_share_one_postgres_study(postgres_url: str, tmp_path: Path) -> None:
+    name = f"two-workers-{uuid.uuid4().hex[:8]}"
+    workers = [_worker(postgres_url, name, tmp_path, 2, 200, "--seed", str(seed)) for seed in (1, 2)]
+    for proc in workers:
+        out, _ = proc.communicate(timeout=400)
+        assert proc.returncode == 0, out[-3000:]
+    trials = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
+    assert sorted(t.number for t in trials) == [0, 1, 2, 3]
+    assert all(t.state in (TrialState.COMPLETE, TrialState.PRUNED) for t in trials)
+    workers_seen = {t.user_attrs[study.WORKER_ATTR] for t in trials}
+    assert workers_seen == {f"{os.uname().nodename}:{p.pid}" for p in workers}
+
+
+def test_killed_worker_keeps_finished_trials_and_restart_continues(postgres_url: str, tmp_path: Path) -> None:
+    name = f"crash-{uuid.uuid4().hex[:8]}"
+    victim = _worker(postgres_url, name, tmp_path, 50, 300, "--seed", "1", "--heartbeat-interval", "1")
+    deadline = time.monotonic() + 300
+    try:
+        while time.monotonic() < deadline:  # wait for >= 1 finished trial and one in flight, then SIGKILL
+            time.sleep(0.3)
+            try:
+                trials = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
+            except KeyError:
+                continue
+            finished = [t for t in trials if t.state.is_finished()]
+            if finished and trials[-1].state == TrialState.RUNNING and trials[-1].params:
+                victim.send_signal(signal.SIGKILL)
+                break
+        else:
+            pytest.fail("the worker finished no trial in time")
+    finally:
+        victim.kill()
+        victim.communicate()
+    assert victim.returncode == -signal.SIGKILL
+    before = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
+    kept = {t.number: t.value for t in before if t.state.is_finished()}
+    zombie = next(t for t in before if t.state == TrialState.RUNNING)
+
+    time.sleep(3.5)  # past the grace period (3 heartbeat intervals of 1 s)
+    restarted = _worker(postgres_url, name, tmp_path, 1, 200, "--seed", "2", "--heartbeat-interval", "1")
+    out, _ = restarted.communicate(timeout=300)
+    assert restarted.returncode == 0, out[-3000:]
+    assert f"failed the trials [{zombie.number}] of dead workers" in out
+
+    after = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
+    assert {t.number: t.value for t in after if t.number in kept} == kept  # every finished trial kept
+    assert after[zombie.number].state == TrialState.FAIL
+    retry = [t for t in after if t.system_attrs.get("failed_trial") == zombie.number]  # set by the retry
+    assert len(retry) == 1 and retry[0].state in (TrialState.COMPLETE, TrialState.PRUNED)
+    assert retry[0].params == zombie.params  # the interrupted configuration is rerun, in the same study
+
+
+def test_journal_recovery_fails_trials_of_dead_local_workers(tmp_path: Path) -> None:
+    path = str(tmp_path / "study.log")
+    journal = optuna.create_study(study_name="j", storage=study.make_storage(path))
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    zombie = journal.ask({"x": optuna.distributions.FloatDistribution(0, 1)})
+    zombie.set_user_attr(study.WORKER_ATTR, f"{os.uname().nodename}:{dead.pid}")
+    alive = journal.ask({"x": optuna.distributions.FloatDistribution(0, 1)})
+    alive.set_user_attr(study.WORKER_ATTR, study.worker_id())
+    done = journal.ask({"x": optuna.distributions.FloatDistribution(0, 1)})
+    journal.tell(done, 1.0)
+
+    assert study.recover_study(path, "j") == [zombie.number]
+    trials = optuna.load_study(study_name="j", storage=study.make_storage(path)).trials
+    states = [t.state for t in trials]
+    assert states[:3] == [TrialState.FAIL, TrialState.RUNNING, TrialState.COMPLETE]
+    assert states[3] == TrialState.WAITING and trials[3].params == zombie.params
+    assert study.recover_study(path, "j") == []  # idempotent
+    assert study.recover_study(path, "no-such-study") == []
+
+
+# ---------------------------------------------------------------------------------------------------
+# Errors a user can make
+# ---------------------------------------------------------------------------------------------------
+
+
+def test_bad_algorithm_name_is_a_clear_cli_error(tmp_path: Path) -> None:
+    result = run("train", "--algo", "rdpgg", "--env", ENV, cwd=tmp_path, check=False)
+    assert result.returncode == 2
+    assert "unknown algorithm --algo 'rdpgg'" in result.stderr and "Did you mean" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_bad_hyperparameter_in_the_yml_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    algo = TUNE_ALGO
+    entry = dict(yaml.safe_load((zoo.hyperparams_dir() / f"{algo}.yml").read_text())[ENV])
+    entry["learning_rat"] = 1e-3
+    bad = tmp_path / "bad.yml"
+    bad.write_text(yaml.safe_dump({ENV: entry}))
+    with pytest.raises(SystemExit) as exit_info:
+        prepare_argv(["--algo", algo, "--env", ENV, "-conf", str(bad)], "train", "sb3-robust-train")
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"{bad}, entry '{ENV}': unknown hyperparameter 'learning_rat'" in err and "'learning_rate'" in err
+    # The same check covers -params, and keys rl-zoo3 sets from its own flags.
+    for params, expected in (["gama:0.9"], "'gama'"), (["seed:3"], "from its flag --seed"):
+        with pytest.raises(SystemExit):
+            prepare_argv(["--algo", algo, "--env", ENV, "-params", *params], "train", "sb3-robust-train")
+        assert expected in capsys.readouterr().err
+
+
+def test_declared_but_missing_algorithm_says_so(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    entry = zoo.ZooAlgorithm(
+        "sb3_robust.not_built_yet:Ghost", samplers.sample_td3_params, samplers.convert_td3_params
+    )
+    monkeypatch.setitem(zoo.ALGORITHMS, "ghost", entry)
+    with pytest.raises(SystemExit):
+        prepare_argv(["--algo", "ghost", "--env", ENV], "train", "sb3-robust-train")
+    assert "'ghost' is declared by sb3_robust.zoo but not available" in capsys.readouterr().err
+
+
+def test_trial_id_without_its_study_is_an_error(capsys: pytest.CaptureFixture) -> None:
+    for argv, expected in (
+        (["--trial-id", "3"], "--trial-id needs the --storage"),
+        (["--trial-id", "3", "--storage", "sqlite:///x.db"], "--trial-id needs --study-name"),
+        (["--trial-id", "0", "--storage", "sqlite:///x.db", "--study-name", "s"], "silently ignore trial 0"),
+    ):
+        with pytest.raises(SystemExit):
+            prepare_argv(["--algo", "td3", "--env", ENV, *argv], "train", "sb3-robust-train")
+        assert expected in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------------
+# Defaults the bridge adds, samplers, hyperparameter files, packaging
+# ---------------------------------------------------------------------------------------------------
+
+
+def test_defaults_added_only_when_missing(tmp_path: Path) -> None:
+    folder = str(tmp_path)
+    argv = prepare_argv(["--algo", "td3", "--env", ENV, "-optimize", "-f", folder], "train", "p")
+    assert argv[-6:] == [
+        "--conf-file", str(zoo.hyperparams_file("td3")),
+        "--storage", f"{folder}/td3/{ENV}_study.log",
+        "--study-name", f"td3_{ENV}",
+    ]  # fmt: skip
+    own = ["--algo", "td3", "--env", ENV, "-optimize", "--storage", "sqlite:///s.db", "--study-name", "s"]
+    assert prepare_argv([*own, "-conf", "my.py"], "train", "p") == [*own, "-conf", "my.py"]
+    # Stock algorithm on a stock env: rl-zoo3's own tuned entry (Pendulum-v1 is in its td3.yml).
+    assert "--conf-file" not in prepare_argv(["--algo", "td3", "--env", "Pendulum-v1"], "train", "p")
+    assert prepare_argv(["--algo", "td3", "--env", ENV], "enjoy", "p")[-2:] == ["--folder", "logs"]
+    # The bridge's own flag never reaches rl-zoo3.
+    assert "--heartbeat-interval" not in prepare_argv(
+        ["--algo", "td3", "--heartbeat-interval", "2"], "enjoy", "p"
+    )
+
+
+@pytest.mark.parametrize("algo", ["td3", *REGISTERED])
+def test_sampler_builds_the_algorithm_and_converter_round_trips(algo: str) -> None:
+    from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
+    from rl_zoo3.utils import ALGOS
+
+    env = gym.make(ENV)
+    trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)).ask()
+    kwargs = HYPERPARAMS_SAMPLER[algo](trial, 1, 1, {"using_her_replay_buffer": False, "her_kwargs": {}})
+    model = ALGOS[algo]("MlpPolicy", env, **kwargs, device="cpu")
+    if algo == "td3":
+        return  # rl-zoo3's own search space, left as it is
+    converted = HYPERPARAMS_CONVERTER[algo](trial.params)
+    zoo.validate_hyperparams(algo, converted, "converter")
+    assert model.batch_size == converted["batch_size"]
+    assert model.policy_kwargs["net_arch"] == converted["policy_kwargs"]["net_arch"]
+    if "eta" in converted:
+        assert model.eta == converted["eta"]
+    with pytest.raises(ValueError, match="sampled for another algorithm"):
+        HYPERPARAMS_CONVERTER[algo]({"unrelated": 1})
+
+
+# The paper's table ("Algorithm parameters"), the same for every algorithm on QuadTrack-v0.
+PAPER = {"batch_size": 256, "gamma": 0.99}
+
+
+@pytest.mark.parametrize("algo", ["td3", *zoo.ALGORITHMS])
+def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(algo: str) -> None:
+    path = zoo.hyperparams_file(algo)
+    assert path is not None, f"hyperparams/{algo}.yml is missing"
+    config = yaml.safe_load(path.read_text())
+    assert {"QuadTrack-v0", "LinearGame-v0", "default"} <= set(config)
+    quad = config["QuadTrack-v0"]
+    assert {k: quad[k] for k in PAPER} == PAPER
+    noise = quad.get("action_noise", quad.get("noise_std"))
+    assert noise == 0.2
+    if algo in ("rddpg", "rdpg"):
+        assert (quad["learning_rate"], quad["adversary_learning_rate"], quad["critic_learning_rate"]) == (
+            1e-4,
+            1e-4,
+            1e-3,
+        )
+        assert quad["eta"] == 10.0
+    if algo in ("prmdp", "nrmdp"):
+        assert quad["alpha"] == 0.1
+    if algo in REGISTERED or algo == "td3":
+        for key, entry in config.items():
+            zoo.validate_hyperparams(algo, entry, f"{path}, entry {key!r}")
+
+
+def test_top_level_hyperparams_folder_is_the_package_data() -> None:
+    assert (REPO / "hyperparams").resolve() == zoo.hyperparams_dir().resolve()
+
+
+def test_wheel_ships_the_hyperparameters_and_console_scripts(tmp_path: Path) -> None:
+    """A non-editable install finds the files: build the wheel, install it into a folder, look them up."""
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(REPO),
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    (wheel,) = tmp_path.glob("sb3_robust-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    for algo in ["td3", *zoo.ALGORITHMS]:
+        assert f"sb3_robust/hyperparams/{algo}.yml" in names
+    entry_points = next(n for n in names if n.endswith("entry_points.txt"))
+    scripts = zipfile.ZipFile(wheel).read(entry_points).decode()
+    for script in ("sb3-robust-train", "sb3-robust-enjoy", "sb3-robust-record-video", "sb3-robust-plots"):
+        assert script in scripts
+    site = tmp_path / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    probe = "from sb3_robust.zoo import hyperparams_file; print(hyperparams_file('rddpg'))"
+    out = subprocess.run(
+        [sys.executable, "-c", probe], cwd=tmp_path, env={**_env(), "PYTHONPATH": str(site)},
+        capture_output=True, text=True, check=True, timeout=120,
+    ).stdout.strip()  # fmt: skip
+    assert out == str(site / "sb3_robust" / "hyperparams" / "rddpg.yml") and Path(out).is_file()
