@@ -4,6 +4,7 @@
 The core is generic over any env that offers the disturbance channel (:mod:`gym_quad_adv.wrappers`).
 """
 
+from sb3_robust.evaluation import batched  # noqa: F401  (registers the "batched" rollout backend)
 from sb3_robust.evaluation.attacks import FrozenPolicyAttackEnv, train_attacker
 from sb3_robust.evaluation.l2_gain import hinf_norm, l2_gain, measure_l2_gain, sinusoid_sweep
 from sb3_robust.evaluation.protocol import (

@@ -1,0 +1,54 @@
+"""The batched rollout backend gives the sequential backend's per-episode costs (issue: performance)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import gym_quad_adv  # noqa: F401
+from sb3_robust.evaluation import draw_scenarios, rollout
+
+
+def hover_pd(obs: np.ndarray) -> np.ndarray:
+    """A crude deterministic policy: thrust on the altitude error, damping on the body rates."""
+    frame = np.asarray(obs)[..., -13:]
+    e_z, e_vz = frame[..., 2], frame[..., 5]
+    collective = np.clip(0.5 * e_z + 0.2 * e_vz, -0.5, 0.5)[..., None]
+    rates = frame[..., 10:13]
+    mix = np.ones(4) * collective - 0.01 * rates[..., :1]
+    return np.clip(mix, -1, 1)
+
+
+@pytest.mark.parametrize("trajectory", ["traj1", "traj2"])
+def test_batched_costs_equal_sequential_costs_on_the_numpy_backend(trajectory):
+    scenarios = draw_scenarios(6, horizon=120, bound=0.2, seed=4)
+    env = gym.make(
+        "QuadTrack-v0", trajectory=trajectory, episode_steps=120, backend="numpy", disturbance_bound=0.2
+    )
+    sequential = rollout(hover_pd, env, scenarios, record=[0, 5])
+    batched = rollout(hover_pd, env, scenarios, record=[0, 5], backend="batched")
+    np.testing.assert_allclose(batched.cost, sequential.cost, rtol=1e-9)
+    np.testing.assert_array_equal(batched.failed, sequential.failed)
+    np.testing.assert_array_equal(batched.length, sequential.length)
+    for i in (0, 5):
+        np.testing.assert_allclose(batched.records[i].costs, sequential.records[i].costs, rtol=1e-9)
+        np.testing.assert_allclose(batched.records[i].disturbances, sequential.records[i].disturbances)
+        np.testing.assert_allclose(
+            batched.records[i].observations, sequential.records[i].observations, atol=1e-5
+        )
+
+
+def test_batched_splits_into_batches_with_the_same_result():
+    from sb3_robust.evaluation.batched import batched_rollout
+
+    scenarios = draw_scenarios(5, horizon=40, bound=0.2, seed=1)
+    env = gym.make("QuadTrack-v0", trajectory="traj1", episode_steps=40, disturbance_bound=0.2)
+    whole = batched_rollout(hover_pd, env, scenarios, None, (), None, False)
+    split = batched_rollout(hover_pd, env, scenarios, None, (), None, False, batch_size=2)
+    np.testing.assert_allclose(split.cost, whole.cost)
+
+
+def test_batched_backend_needs_quadtrack():
+    scenarios = draw_scenarios(2, horizon=10, dim=1, bound=0.5, seed=0)
+    env = gym.make("LinearGame-v0", disturbance_bound=1.0)
+    with pytest.raises(ValueError, match="sequential"):
+        rollout(lambda obs: -obs, env, scenarios, backend="batched")
