@@ -4,8 +4,9 @@ An SB3 :class:`~stable_baselines3.common.vec_env.VecEnv`, so SB3 algorithms trai
 evaluation steps hundreds of episodes with one batched policy forward per step. It is the same task as
 ``gymnasium.make("QuadTrack-v0", backend="numpy")``:
 
-* resets go through one :class:`~gym_quad_adv.quad_track.QuadTrackEnv` per slot (with ``backend="numpy"``),
-  so a slot seeded with ``s`` starts from exactly the state and target of ``reset(seed=s)``;
+* resets go through :meth:`QuadTrackEnv.reset <gym_quad_adv.quad_track.QuadTrackEnv.reset>` itself (one
+  ``backend="numpy"`` env, lent each slot's own generator in turn), so a slot seeded with ``s`` starts from
+  exactly the state and target of ``reset(seed=s)``, and later resets continue that slot's stream;
 * the step is batched: one :class:`~gym_quad_adv.physics.numpy_backend.NumpyBackend` for all drones,
   the targets precomputed per episode, :func:`gym_quad_adv.cost.user_cost` on the whole batch;
 * it offers the disturbance channel: ``get_attr("disturbance_space")``, actions of shape ``(N, 4)``
@@ -53,6 +54,8 @@ class QuadTrackVecEnv(VecEnv):
     :param disturbance_kwargs: extra arguments of the disturbance model.
     :param frame_stack: frames stacked in the observation (4 as in the paper).
     :param seed: seed of slot ``i`` is ``seed + i`` at the first reset; the channel's draws use ``seed``.
+    :param auto_reset: reset finished slots (SB3's convention, for training); ``False`` leaves them at
+        their terminal state until :meth:`reset` (the batched evaluation steps each episode once).
     :param detailed_info: put every cost term, ``failure`` and ``disturbance_source`` in each slot's
         ``info`` as the single env does; by default ``info`` holds ``disturbance`` and ``cost_user`` only
         (the full terms are in :attr:`last_costs`).
@@ -68,6 +71,7 @@ class QuadTrackVecEnv(VecEnv):
         disturbance_kwargs: dict[str, Any] | None = None,
         frame_stack: int = 4,
         seed: int | None = None,
+        auto_reset: bool = True,
         detailed_info: bool = False,
         **env_kwargs: Any,
     ) -> None:
@@ -78,13 +82,16 @@ class QuadTrackVecEnv(VecEnv):
         if env_kwargs.pop("backend", "numpy") != "numpy":
             raise ValueError("QuadTrackVecEnv always uses the numpy backend; drop the backend argument")
         n = int(num_envs)
-        self._slots = [QuadTrackEnv(backend="numpy", **env_kwargs) for _ in range(n)]
-        first = self._slots[0]
+        # One env draws every slot's resets, with the slot's own generator (gymnasium's np_random).
+        self._shell = first = QuadTrackEnv(backend="numpy", **env_kwargs)
+        self._slot_rngs: list[np.random.Generator | None] = [None] * n
+        self._cached_targets: tuple[Any, np.ndarray, np.ndarray] | None = None
         self.episode_steps = first.episode_steps
         self.cost_weights = first.cost_weights
         self.dt = first.dt
         self.frame_stack = int(frame_stack)
         self.detailed_info = bool(detailed_info)
+        self.auto_reset = bool(auto_reset)
         self.backend = NumpyBackend(params=first.params, drag=first.backend.drag, num_drones=n)
         self._model = make_disturbance(
             disturbance, dim=3, bound=disturbance_bound, **(disturbance_kwargs or {})
@@ -120,13 +127,17 @@ class QuadTrackVecEnv(VecEnv):
         for i, seed, opts in zip(index, seeds, options, strict=True):
             opts = dict(opts or {})
             sequence = opts.pop("disturbance_sequence", None)
-            slot = self._slots[i]
-            slot.reset(seed=seed, options=opts or None)
-            states.append(slot.state)
-            trajectory = slot.current_trajectory
+            shell = self._shell
+            if seed is None and self._slot_rngs[i] is None:
+                self._slot_rngs[i] = np.random.default_rng()
+            if seed is None:
+                shell._np_random = self._slot_rngs[i]
+            shell.reset(seed=seed, options=opts or None)
+            self._slot_rngs[i] = shell._np_random  # reset(seed=s) made a fresh one, as gymnasium does
+            states.append(shell.state)
+            trajectory = shell.current_trajectory
             self.trajectories[i] = trajectory
-            times = np.arange(self.episode_steps + 1) * self.dt
-            self._target_position[i], self._target_velocity[i] = trajectory.sample(times)
+            self._target_position[i], self._target_velocity[i] = self._targets(trajectory)
             if sequence is not None:
                 sequences[i] = np.asarray(sequence, dtype=np.float64)
         self.backend.reset_drones(np.array(index), np.array(states))
@@ -147,6 +158,16 @@ class QuadTrackVecEnv(VecEnv):
             self._has_sequence[i] = True
         frame = self._observe(np.array(index))[0]
         self._frames[index] = frame[:, None, :]
+
+    def _targets(self, trajectory: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The episode's target positions and velocities; fixed trajectories are computed once."""
+        cached = self._cached_targets
+        if cached is not None and cached[0] is trajectory:
+            return cached[1], cached[2]
+        position, velocity = trajectory.sample(np.arange(self.episode_steps + 1) * self.dt)
+        if trajectory.name != "random":
+            self._cached_targets = (trajectory, position, velocity)
+        return position, velocity
 
     def reset(self) -> VecEnvObs:
         seeds = list(self._seeds)
@@ -188,7 +209,7 @@ class QuadTrackVecEnv(VecEnv):
         index = slice(None) if index is None else index
         state = self.backend._state[index]
         rows = np.arange(self.num_envs)[index]
-        k = self._k[index]
+        k = np.minimum(self._k[index], self.episode_steps)  # finished slots without auto-reset hold still
         e_p = self._target_position[rows, k] - state[:, POSITION]
         e_v = self._target_velocity[rows, k] - state[:, VELOCITY]
         q = canonical_quaternion(state[:, QUATERNION])
@@ -222,7 +243,7 @@ class QuadTrackVecEnv(VecEnv):
             cost_user = costs["cost_user"].tolist()
             infos = [{"disturbance": w[i], "cost_user": cost_user[i]} for i in range(self.num_envs)]
         done_index = np.flatnonzero(dones)
-        if done_index.size:
+        if done_index.size and self.auto_reset:
             for i in done_index:
                 infos[i]["terminal_observation"] = observations[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
@@ -238,14 +259,18 @@ class QuadTrackVecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: None | int | Iterable[int] = None) -> list[Any]:
         index = self._indices(indices)
-        if attr_name in ("disturbance_space", "disturbance_model", "episode_steps", "cost_weights"):
-            value = self._model if attr_name == "disturbance_model" else getattr(self, attr_name)
-            return [value] * len(index)
-        return [getattr(self._slots[i], attr_name) for i in index]
+        if attr_name == "disturbance_model":
+            return [self._model] * len(index)
+        if attr_name == "trajectory":
+            return [self.trajectories[i] for i in index]
+        owner = self if hasattr(self, attr_name) else self._shell
+        return [getattr(owner, attr_name)] * len(index)
 
     def set_attr(self, attr_name: str, value: Any, indices: None | int | Iterable[int] = None) -> None:
-        for i in self._indices(indices):
-            setattr(self._slots[i], attr_name, value)
+        raise AttributeError(
+            f"QuadTrackVecEnv shares one configuration across slots; cannot set {attr_name!r} per slot: "
+            "build a new QuadTrackVecEnv with the changed argument"
+        )
 
     def env_method(
         self,
@@ -255,13 +280,11 @@ class QuadTrackVecEnv(VecEnv):
         **method_kwargs: Any,
     ) -> list[Any]:
         return [
-            getattr(self._slots[i], method_name)(*method_args, **method_kwargs)
-            for i in self._indices(indices)
+            getattr(self._shell, method_name)(*method_args, **method_kwargs) for _ in self._indices(indices)
         ]
 
     def env_is_wrapped(self, wrapper_class: type, indices: None | int | Iterable[int] = None) -> list[bool]:
         return [False] * len(self._indices(indices))
 
     def close(self) -> None:
-        for slot in self._slots:
-            slot.close()
+        self._shell.close()

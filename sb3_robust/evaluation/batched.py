@@ -5,7 +5,7 @@
 rebuilds the env's configuration (``env.spec.kwargs``) as a
 :class:`~gym_quad_adv.vector_env.QuadTrackVecEnv` on the vectorized numpy backend, seeds slot ``i`` with
 the scenario's reset seed and replays its disturbance sequence, and steps up to ``batch_size`` episodes
-at once. Episodes that end keep their totals; their slots' automatic resets are ignored.
+at once. Episodes that end keep their totals and their slots stay at the terminal state.
 
 The numpy backend is the pybullet backend's model (``tests/test_backends.py`` checks them against each
 other), and ``tests/test_batched_evaluation.py`` checks that the batched costs equal the sequential ones
@@ -51,6 +51,7 @@ def vec_env_for(env: gym.Env, num_envs: int) -> QuadTrackVecEnv:
     channel = {key: kwargs.pop(key) for key in _CHANNEL_KWARGS if key in kwargs}
     return QuadTrackVecEnv(
         num_envs,
+        auto_reset=False,  # each slot flies its scenario once
         disturbance="none",  # the scenarios' sequences are replayed
         disturbance_bound=channel.get("disturbance_bound", 0.1),
         **kwargs,
@@ -115,9 +116,9 @@ def batched_rollout(
             ended_failed |= active & venv.last_costs["failure"]
             if keep:
                 traces["act"].append(u.copy()), traces["w"].append(venv.last_disturbance.copy())
-                flown = obs.copy()  # an ended slot shows its terminal observation, not the next episode's
+                flown = obs.copy()  # an ended slot shows its terminal observation
                 for slot in np.flatnonzero(dones):
-                    flown[slot] = infos[slot]["terminal_observation"]
+                    flown[slot] = infos[slot].get("terminal_observation", flown[slot])
                 traces["c"].append(step_cost.copy()), traces["obs"].append(flown)
             active &= ~dones
             if not active.any():
