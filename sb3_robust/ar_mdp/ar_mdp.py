@@ -30,18 +30,12 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.ar_mdp.policies import ActionRobustPolicy, MlpPolicy
-from sb3_robust.common.noise import make_noise
-from sb3_robust.common.two_player import TwoPlayerMixin
+from sb3_robust.common.noise import check_noise_scales, make_noise, smooth_target_action
+from sb3_robust.common.two_player import TwoPlayerMixin, check_int
 
 __all__ = ["NRMDP", "PRMDP", "ActionRobustTD3"]
 
 SelfActionRobustTD3 = TypeVar("SelfActionRobustTD3", bound="ActionRobustTD3")
-
-
-def _check_int(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name}={value!r} must be an integer >= {minimum}")
-    return int(value)
 
 
 class ActionRobustTD3(TwoPlayerMixin, TD3):
@@ -124,17 +118,15 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
                 "alpha = 1 would leave the user no say in the executed action"
             )
         self.alpha = float(alpha)
-        self.n_actor_updates = _check_int(n_actor_updates, "n_actor_updates", 1)
-        self.n_adversary_updates = _check_int(n_adversary_updates, "n_adversary_updates", 0)
-        _check_int(policy_delay, "policy_delay", 1)
-        for key, value in (
-            ("target_policy_noise", target_policy_noise),
-            ("target_noise_clip", target_noise_clip),
-            ("adversary_target_noise", adversary_target_noise),
-            ("adversary_target_noise_clip", adversary_target_noise_clip),
-        ):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{key}={value}: noise scales must be finite and >= 0")
+        self.n_actor_updates = check_int(n_actor_updates, "n_actor_updates", 1)
+        self.n_adversary_updates = check_int(n_adversary_updates, "n_adversary_updates", 0)
+        check_int(policy_delay, "policy_delay", 1)
+        check_noise_scales(
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            adversary_target_noise=adversary_target_noise,
+            adversary_target_noise_clip=adversary_target_noise_clip,
+        )
         if not 0 < gamma <= 1 or not 0 < tau <= 1:
             raise ValueError(f"need 0 < gamma <= 1 and 0 < tau <= 1, got gamma={gamma}, tau={tau}")
         if self.env is not None:
@@ -195,15 +187,12 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
         return self.policy.predict_disturbance(observation)
 
     # --- training -----------------------------------------------------------------------------------
-    def _smoothed(self, action: th.Tensor, std: float, clip: float) -> th.Tensor:
-        """``a + clip(eps, -delta, delta)``, ``eps ~ N(0, std^2)``, kept in the normalized box."""
-        noise = th.randn_like(action).mul_(std).clamp_(-clip, clip)
-        return (action + noise).clamp(-1, 1)
-
     def _target_actions(self, next_obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """TD3's smoothed target actions ``pi~ = pi'(x') + clip(eps)`` and ``mu~ = mu'(x') + clip(eps)``."""
-        next_u = self._smoothed(self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip)
-        next_u_adv = self._smoothed(
+        next_u = smooth_target_action(
+            self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip
+        )
+        next_u_adv = smooth_target_action(
             self.adversary_target(next_obs), self.adversary_target_noise, self.adversary_target_noise_clip
         )
         return next_u, next_u_adv

@@ -2,15 +2,17 @@
 
 Both are SB3 :class:`~stable_baselines3.common.noise.ActionNoise` objects acting on the *normalized*
 action in ``[-1, 1]`` (as SB3's ``action_noise``), so a standard deviation of 0.2 means 20 % of the
-half-width of the box, for ``u`` and for ``w`` alike.
+half-width of the box, for ``u`` and for ``w`` alike. :func:`smooth_target_action` is TD3's target policy
+smoothing (the paper's ``epsilon_1``, ``epsilon_2``), in the same normalized units.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, VectorizedActionNoise
 
-__all__ = ["make_noise"]
+__all__ = ["check_noise_scales", "make_noise", "smooth_target_action"]
 
 
 def make_noise(noise: ActionNoise | float | None, dim: int, name: str) -> ActionNoise | None:
@@ -41,3 +43,18 @@ def make_noise(noise: ActionNoise | float | None, dim: int, name: str) -> Action
             return None
         return NormalActionNoise(mean=np.zeros(dim), sigma=sigma * np.ones(dim))
     raise ValueError(f"{name} must be None, a float standard deviation or an ActionNoise, got {noise!r}")
+
+
+def smooth_target_action(action: th.Tensor, std: float, clip: float) -> th.Tensor:
+    """TD3's target smoothing: ``a + clip(eps, -clip, clip)``, ``eps ~ N(0, std^2)``, kept in ``[-1, 1]``."""
+    noise = th.randn_like(action).mul_(std).clamp_(-clip, clip)
+    return (action + noise).clamp(-1, 1)
+
+
+def check_noise_scales(**scales: float) -> None:
+    """Raise ``ValueError`` naming the first scale (std or clip) that is negative or not finite."""
+    for name, value in scales.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+            raise ValueError(f"{name}={value!r} must be a number")
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name}={value}: noise scales must be finite and >= 0")

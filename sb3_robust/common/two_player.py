@@ -25,7 +25,7 @@ from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 
-__all__ = ["TwoPlayerMixin", "check_learning_rate"]
+__all__ = ["TwoPlayerMixin", "check_int", "check_learning_rate"]
 
 
 def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
@@ -37,6 +37,13 @@ def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
     if not (np.isfinite(value) and value > 0):
         raise ValueError(f"{name}={value}: learning rates must be finite and > 0")
     return float(value)
+
+
+def check_int(value: Any, name: str, minimum: int) -> int:
+    """Accept an integer ``>= minimum`` (not a bool); raise ``ValueError`` naming the argument otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name}={value!r} must be an integer >= {minimum}")
+    return int(value)
 
 
 class TwoPlayerMixin:

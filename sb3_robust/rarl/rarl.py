@@ -16,7 +16,9 @@ from stable_baselines3.td3.policies import Actor
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
+from sb3_robust.common.noise import check_noise_scales, smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
+from sb3_robust.common.two_player import check_int
 from sb3_robust.rarl.policies import MlpPolicy, RARLPolicy
 
 __all__ = ["RARL"]
@@ -36,12 +38,6 @@ class _Learner(NamedTuple):
     target_noise: float
     noise_clip: float
     batch_norm_stats: list[tuple[list[th.Tensor], list[th.Tensor]]]
-
-
-def _check_positive_int(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name}={value!r} must be an integer >= 1")
-    return int(value)
 
 
 class RARL(AdversarialOffPolicyMixin, TD3):
@@ -173,17 +169,15 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             device=device,
             _init_setup_model=False,
         )
-        self.n_user_steps = _check_positive_int(n_user_steps, "n_user_steps")
-        self.n_adversary_steps = _check_positive_int(n_adversary_steps, "n_adversary_steps")
-        _check_positive_int(policy_delay, "policy_delay")
-        for name, value in (
-            ("target_policy_noise", target_policy_noise),
-            ("target_noise_clip", target_noise_clip),
-            ("adversary_target_noise", adversary_target_noise),
-            ("adversary_target_noise_clip", adversary_target_noise_clip),
-        ):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}={value}: noise scales must be finite and >= 0")
+        self.n_user_steps = check_int(n_user_steps, "n_user_steps", 1)
+        self.n_adversary_steps = check_int(n_adversary_steps, "n_adversary_steps", 1)
+        check_int(policy_delay, "policy_delay", 1)
+        check_noise_scales(
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            adversary_target_noise=adversary_target_noise,
+            adversary_target_noise_clip=adversary_target_noise_clip,
+        )
         if not 0 < gamma <= 1 or not 0 < tau <= 1:
             raise ValueError(f"need 0 < gamma <= 1 and 0 < tau <= 1, got gamma={gamma}, tau={tau}")
         self.adversary_target_noise = adversary_target_noise
@@ -239,12 +233,6 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         return self.adversary_noise if self._rollout_learner == "adversary" else None
 
     # --- training -----------------------------------------------------------------------------------
-    @staticmethod
-    def _smoothed(action: th.Tensor, std: float, clip: float) -> th.Tensor:
-        """``a + clip(eps, -delta, delta)``, ``eps ~ N(0, std^2)``, kept in the normalized box."""
-        noise = th.randn_like(action).mul_(std).clamp_(-clip, clip)
-        return (action + noise).clamp(-1, 1)
-
     def _learner(self, player: Player) -> _Learner:
         """The networks and the target smoothing of one player's TD3 learner."""
         if player == "user":
@@ -285,7 +273,7 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         obs, next_obs = batch.observations, batch.next_observations
         with th.no_grad():
             # a~ = pi'(x') + clip(eps, -delta, delta);   y = r + gamma * min_i Q'_i(x', a~)
-            next_actions = self._smoothed(
+            next_actions = smooth_target_action(
                 learner.actor_target(next_obs), learner.target_noise, learner.noise_clip
             )
             next_q = th.cat(learner.critic_target(next_obs, next_actions), dim=1)
