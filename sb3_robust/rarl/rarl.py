@@ -60,11 +60,12 @@ class RARL(AdversarialOffPolicyMixin, TD3):
     Neither critic sees both actions, unlike RDDPG's ``Q(x, u, w)``: to each player the other one is part of
     the environment, whose current policy it can only learn from samples.
 
-    The players alternate in phases counted in env steps: ``n_user_steps`` in which the user learns, then
-    ``n_adversary_steps`` in which the adversary learns, and so on from step 0. While one learns, the other's
-    current policy acts, without exploration noise, and none of its networks change. Each gradient step
-    belongs to the phase of the last step collected before it: make both phase lengths multiples of
-    ``train_freq`` for exact phases. Both learners sample one shared replay buffer of ``[u, w]``.
+    The players alternate in phases counted in env steps (``num_timesteps``, summed over the envs):
+    ``n_user_steps`` in which the user learns, then ``n_adversary_steps`` in which the adversary learns, and
+    so on from step 0. While one learns, the other's current policy acts, without exploration noise, and
+    none of its networks change. Each gradient step belongs to the phase of the last step collected before
+    it: make both phase lengths multiples of ``train_freq * n_envs`` for exact phases. Both learners sample
+    one shared replay buffer of ``[u, w]``.
 
     ``predict(obs)`` returns ``u`` only; :meth:`predict_disturbance` returns ``w``.
 
