@@ -20,6 +20,7 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 import scipy.linalg
+import torch
 
 import gym_quad_adv  # noqa: F401
 from sb3_robust import benchmark
@@ -83,11 +84,16 @@ def main() -> None:
     parser.add_argument("--out", default="runs/evaluation_example")
     parser.add_argument("--episodes", type=int, default=20)
     args = parser.parse_args()
+    torch.set_num_threads(1)  # small networks: one thread is fastest, and the machine is shared
     out = Path(args.out)
     DOCS.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     probe = gym.make("QuadTrack-v0", trajectory="traj1", disturbance_bound=0.2)
-    policies = benchmark.parse_policies(["controller", "zero"], probe)
+    try:
+        policies = benchmark.parse_policies(["controller", "zero"], probe)
+    except ValueError as err:  # the classical controller is not built yet: the zero action alone
+        print(f"warning: {err}; evaluating the zero action only")
+        policies = benchmark.parse_policies(["zero"], probe)
     probe.close()
     benchmark.run_benchmark(
         policies,
@@ -96,7 +102,7 @@ def main() -> None:
         studies_to_run=benchmark.STUDIES,
         sweep_bounds=(0.0, 0.1, 0.2, 0.3),
         sweep_episodes=10,
-        attack_steps=3000,
+        attack_steps=2000,
         attack_episodes=10,
         mismatch_scales=(0.7, 1.0, 1.3),
         mismatch_episodes=5,

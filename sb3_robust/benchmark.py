@@ -157,10 +157,10 @@ def _controller(env: gym.Env) -> PolicyLike:
         from gym_quad_adv import controllers
     except ImportError:
         raise ValueError("the classical controller (gym_quad_adv.controllers) is not available") from None
-    for name in ("CascadedController", "CascadedPIDController", "PIDController", "GeometricController"):
-        if hasattr(controllers, name):
-            return getattr(controllers, name)(env)
-    raise ValueError("gym_quad_adv.controllers defines no controller class this benchmark knows")
+    if not hasattr(controllers, "CascadedController"):
+        raise ValueError("gym_quad_adv.controllers defines no CascadedController")
+    # The nominal model and gains: under model mismatch the controller, like a policy, does not know.
+    return controllers.CascadedController()
 
 
 def parse_policies(specs: Sequence[str], env: gym.Env) -> dict[str, list[PolicyLike]]:

@@ -109,6 +109,11 @@ def evaluate(
                         "length": int(res.length[i]),
                     }
                 )
+            recorded = res.records.get(record[0]) if record else None
+            if record and backend != "sequential" and (recorded is None or not recorded.infos):
+                # Batched backends keep no infos (positions): replay the recorded episode sequentially.
+                sub = rollout(model, env, scenarios.subset(record[:1]), adversary=adversary, record=[0])
+                res.records = {record[0]: sub.records[0]}
             for i, rec in res.records.items():
                 if i == record[0]:
                     records[(label, j, trajectory)] = rec
@@ -180,9 +185,11 @@ def worst_case_study(
         _labels(policies), desc="training attackers", disable=not kwargs.get("progress", True)
     ):
         for trajectory in trajectories:
-            adversaries[(label, j, trajectory)] = train_attacker(
+            attacker = train_attacker(
                 model, make_env(trajectory, bound), attack_steps, seed=seed, **(attack_kwargs or {})
             )
+            attacker.get_env().close()  # only its predict is needed from here on
+            adversaries[(label, j, trajectory)] = attacker
     common = {"trajectories": trajectories, "bound": bound, "seed": seed, "record": (), **kwargs}
     attacked, _ = evaluate(policies, make_env, adversaries=adversaries, columns={"attack": "td3"}, **common)
     random, _ = evaluate(policies, make_env, columns={"attack": "uniform"}, **common)
@@ -216,6 +223,7 @@ def l2_gain_study(
             sweep_rows.append({"policy": label, "model": j, **row})
         if attack_steps > 0:
             attacker = train_attacker(model, make_env(amplitude), attack_steps, seed=seed)
+            attacker.get_env().close()
             res = measure_l2_gain(
                 model, env, adversary=attacker, horizon=attack_horizon, reset_options=reset_options, seed=seed
             )
