@@ -375,3 +375,24 @@ def test_zoo_log_folder_gives_one_model_per_seed_and_applies_vecnormalize(tmp_pa
     np.testing.assert_allclose(normalized.predict(obs)[0], expected, rtol=1e-6)
     named = benchmark.parse_policies([f"mine={tmp_path / 'logs' / 'td3'}"], env)
     assert list(named) == ["mine"] and len(named["mine"]) == 2
+
+
+def test_quadtrack_totals_equal_the_sum_of_the_cost_terms_and_forces_are_common():
+    env = gym.make("QuadTrack-v0", trajectory="traj1", disturbance_bound=0.2, episode_steps=120)
+    scenarios = draw_scenarios(3, 120, dim=3, bound=0.2, seed=4)
+    zero = benchmark.ZeroPolicy(env.action_space)
+    tilt = lambda obs: np.array([0.1, -0.1, 0.1, -0.1])  # noqa: E731  (a yawing, otherwise hovering policy)
+    a = rollout(zero, env, scenarios, record=range(3))
+    b = rollout(tilt, env, scenarios, record=range(3))
+    for i in range(3):
+        infos = a.records[i].infos
+        terms = sum(
+            f["cost_position"] + f["cost_velocity"] + f["cost_angle"] + f["cost_penalty"] for f in infos
+        )
+        assert a.cost[i] == pytest.approx(terms, rel=1e-9)
+        assert a.failed[i] == infos[-1]["failure"] and a.length[i] == len(infos)
+        n = min(a.length[i], b.length[i])
+        np.testing.assert_array_equal(a.records[i].observations[0], b.records[i].observations[0])
+        np.testing.assert_array_equal(a.records[i].disturbances[:n], b.records[i].disturbances[:n])
+        np.testing.assert_allclose(a.records[i].disturbances, scenarios.disturbances[i, : a.length[i]])
+    assert not np.allclose(a.cost, b.cost)
