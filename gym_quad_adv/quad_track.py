@@ -12,7 +12,7 @@ from gymnasium import spaces
 from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost_scalar
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
-from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory
+from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory, random_trajectories
 
 __all__ = [
     "DEFAULT_EPISODE_STEPS",
@@ -27,7 +27,11 @@ __all__ = [
 DEFAULT_EPISODE_STEPS = 480
 #: the keys ``reset(options=...)`` accepts
 RESET_OPTIONS = ("trajectory", "position", "velocity", "attitude", "body_rates")
+_RESET_OPTION_SET = frozenset(RESET_OPTIONS)
+_NO_FORCE = (0.0, 0.0, 0.0)
 
+_CHUNK = 24  # target evaluation chunk: 0.5 s of control steps
+_CHUNK_STEPS = np.arange(_CHUNK)
 _H = HOVER_RPM
 _UP = MAX_RPM - HOVER_RPM
 
@@ -249,11 +253,12 @@ class QuadTrackEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(STATE_DIM,), dtype=np.float32)
 
         self.backend: PhysicsBackend = make_backend(backend, params=params, drag=drag)
-        self._w = [0.0, 0.0, 0.0]
+        self._w: tuple[float, ...] | list[float] = _NO_FORCE
         self._step_index = 0
         self._state = [0.0] * STATE_DIM
         self.current_trajectory: Trajectory | None = None
-        self._target = make_trajectory("hover").scalar_evaluator()
+        self._episode_targets: tuple[Any, list, list] = (None, [], [])
+        self._set_trajectory(make_trajectory("hover"))
 
     # -- the disturbance channel's hook ---------------------------------------------------------------
     def set_disturbance(self, w: np.ndarray) -> None:
@@ -262,8 +267,9 @@ class QuadTrackEnv(gym.Env):
         The :class:`~gym_quad_adv.wrappers.DisturbanceChannel` calls this before every step (and clips
         ``w`` to its bound first); without a call, the next step has no disturbance.
         """
-        values = w.tolist() if isinstance(w, np.ndarray) else list(np.asarray(w, dtype=np.float64).ravel())
-        if len(values) != 3 or np.ndim(w) != 1 or not all(math.isfinite(v) for v in values):
+        array = w if type(w) is np.ndarray else np.asarray(w, dtype=np.float64)
+        values = array.tolist()
+        if array.shape != (3,) or not all(map(math.isfinite, values)):
             raise ValueError(f"the disturbance must be a finite vector of 3 forces (N), got {w!r}")
         self._w = values
 
@@ -283,47 +289,48 @@ class QuadTrackEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
+        options = options or {}
+        if options and not set(options) <= _RESET_OPTION_SET:
+            unknown = sorted(set(options) - _RESET_OPTION_SET)
             raise ValueError(f"unknown reset option(s) {unknown}; QuadTrackEnv accepts {list(RESET_OPTIONS)}")
         rng = self.np_random
         spec = options.get("trajectory", self.trajectory)
         if spec == "random":
-            from gym_quad_adv.trajectories import random_trajectories
-
             trajectory = random_trajectories(rng, hover_probability=self.hover_probability)
         else:
             trajectory = make_trajectory(spec, rng)
-        if trajectory.batch_shape != ():
-            raise ValueError(
-                f"reset option 'trajectory' must be a single trajectory, got {trajectory.batch_shape}"
-            )
-        self.current_trajectory = trajectory
-        self._target = trajectory.scalar_evaluator()
+            if trajectory.batch_shape != ():
+                raise ValueError(
+                    f"reset option 'trajectory' must be a single trajectory, got {trajectory.batch_shape}"
+                )
+        self._set_trajectory(trajectory)
 
-        # the random perturbation is always drawn, so an option does not shift the other draws
-        noise = (self.reset_noise_scale * rng.uniform(-0.2, 0.2, size=(4, 3))).tolist()
-        p0, v0 = self._target(0.0)
-        position = (
-            _vector(options["position"], 3, "position") if "position" in options else _add(p0, noise[0])
-        )
-        velocity = (
-            _vector(options["velocity"], 3, "velocity") if "velocity" in options else _add(v0, noise[1])
-        )
-        attitude = _attitude(options["attitude"]) if "attitude" in options else _quat_from_rpy(*noise[2])
-        rates = _vector(options["body_rates"], 3, "body_rates") if "body_rates" in options else noise[3]
+        # the start's perturbation is always drawn, so an option does not shift the other draws
+        scale = 0.4 * self.reset_noise_scale
+        u = [scale * (x - 0.5) for x in rng.random(12).tolist()]  # U(-0.2, 0.2) * reset_noise_scale
+        p0, v0 = self._target(0)
+        if "position" in options:
+            position = _vector(options["position"], 3, "position")
+        else:
+            position = [p0[0] + u[0], p0[1] + u[1], p0[2] + u[2]]
+        if "velocity" in options:
+            velocity = _vector(options["velocity"], 3, "velocity")
+        else:
+            velocity = [v0[0] + u[3], v0[1] + u[4], v0[2] + u[5]]
+        attitude = _attitude(options["attitude"]) if "attitude" in options else _quat_from_rpy(*u[6:9])
+        rates = _vector(options["body_rates"], 3, "body_rates") if "body_rates" in options else u[9:12]
 
-        self.backend.reset(np.array([*position, *velocity, *attitude, *rates]))
-        self._state = self.backend.state.tolist()
+        self.backend.reset([*position, *velocity, *attitude, *rates])
+        self._state = self.backend.state_list()
         self._step_index = 0
-        self._w = [0.0, 0.0, 0.0]
-        observation, cost = self._observe()
-        info = {"time": 0.0, "trajectory": trajectory.name, **cost}
+        self._w = _NO_FORCE
+        observation, info = self._observe()
+        info["time"] = 0.0
+        info["trajectory"] = trajectory.name
         return observation, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if isinstance(action, np.ndarray) and action.shape == (4,):
+        if type(action) is np.ndarray and action.shape == (4,):
             values = action.tolist()
         else:
             array = np.asarray(action, dtype=np.float64)
@@ -339,8 +346,9 @@ class QuadTrackEnv(gym.Env):
             a = 1.0 if a > 1.0 else -1.0 if a < -1.0 else a  # clip to the action space
             rpm.append(_H * (1.0 + a) if a <= 0.0 else _H + a * _UP)
 
-        w, self._w = self._w, [0.0, 0.0, 0.0]
-        self._state = self.backend.step(rpm, w).tolist()
+        w, self._w = self._w, _NO_FORCE
+        self.backend.step(rpm, w)
+        self._state = self.backend.state_list()
         self._step_index += 1
         observation, cost = self._observe()
         terminated = cost["failure"]
@@ -355,7 +363,7 @@ class QuadTrackEnv(gym.Env):
     def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation ``[e_p, e_v, q, omega]`` and the cost terms of the current state."""
         s = self._state
-        tp, tv = self._target(self._step_index * self.dt)
+        tp, tv = self._target(self._step_index)
         e_p = (tp[0] - s[0], tp[1] - s[1], tp[2] - s[2])
         e_v = (tv[0] - s[3], tv[1] - s[4], tv[2] - s[5])
         c_p, c_v, c_rho, c_tr, total, failure = user_cost_scalar(
@@ -373,6 +381,34 @@ class QuadTrackEnv(gym.Env):
             "target_position": np.array(tp),
         }
         return observation, info
+
+    def _set_trajectory(self, trajectory: Trajectory) -> None:
+        self.current_trajectory = trajectory
+        cached = self._episode_targets if self._episode_targets[0] is trajectory else None
+        if cached is None:
+            self._chunk_start = 0
+            self._chunk_position: list[list[float]] = []
+            self._chunk_velocity: list[list[float]] = []
+        else:  # the same fixed trajectory as last episode: reuse its whole-episode targets
+            self._chunk_start, self._chunk_position, self._chunk_velocity = 0, cached[1], cached[2]
+        if trajectory.name != "random" and cached is None:
+            times = np.arange(self.episode_steps + 1) * self.dt
+            self._episode_targets = (trajectory, *trajectory.series(times))
+            self._chunk_position, self._chunk_velocity = self._episode_targets[1], self._episode_targets[2]
+
+    def _target(self, k: int) -> tuple[list[float], list[float]]:
+        """Target position and velocity at control step ``k``, evaluated in chunks of ``_CHUNK`` steps.
+
+        numpy's cost is per call rather than per element, so the episode's targets are computed
+        ``_CHUNK`` steps at a time, when first needed (episodes that fail early pay for one chunk).
+        """
+        i = k - self._chunk_start
+        if not 0 <= i < len(self._chunk_position):
+            assert self.current_trajectory is not None
+            self._chunk_start, i = k, 0
+            times = (k + _CHUNK_STEPS) * self.dt
+            self._chunk_position, self._chunk_velocity = self.current_trajectory.series(times)
+        return self._chunk_position[i], self._chunk_velocity[i]
 
     @property
     def state(self) -> np.ndarray:

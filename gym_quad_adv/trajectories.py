@@ -28,9 +28,8 @@ Traj (1) and Traj (2) are shown only as figures in the paper; these are our clos
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -134,35 +133,37 @@ class Trajectory:
         """``(position, velocity)`` at ``t``."""
         return self.position(t), self.velocity(t)
 
-    def scalar_evaluator(self) -> Callable[[float], tuple[list[float], list[float]]]:
-        """A function ``t -> (position, velocity)`` on plain floats, for a single trajectory.
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(position, velocity)`` at the times ``t``: :meth:`position` and :meth:`velocity` in one pass."""
+        t = np.asarray(t, dtype=np.float64)
+        angle = self.frequency * t[..., None, None] + self.phase
+        position = self.center + self.rate * t[..., None] + np.sum(self.amplitude * np.sin(angle), axis=-2)
+        velocity = self.rate + np.sum(self.amplitude * self.frequency * np.cos(angle), axis=-2)
+        return position, velocity
 
-        The same formula as :meth:`position` and :meth:`velocity`, without numpy's per-call overhead (the
-        environment evaluates its target once per control step with it); zero-amplitude sines are skipped.
+    def series(self, t: np.ndarray) -> tuple[list[list[float]], list[list[float]]]:
+        """``(position, velocity)`` of a single trajectory at the 1-D times ``t``, as nested lists.
+
+        The same formula as :meth:`sample`, arranged as two small matrix products (numpy's cost here is per
+        call, not per element): the environment evaluates its target with it, a chunk of steps at a time.
         """
         if self.batch_shape != ():
-            raise ValueError("scalar_evaluator() needs a single trajectory")
-        center, rate = self.center.tolist(), self.rate.tolist()
-        terms = [
-            (axis, a, f, ph)
-            for a_k, f_k, ph_k in zip(
-                self.amplitude.tolist(), self.frequency.tolist(), self.phase.tolist(), strict=True
-            )
-            for axis, (a, f, ph) in enumerate(zip(a_k, f_k, ph_k, strict=True))
-            if a != 0.0
-        ]
-        sin, cos = math.sin, math.cos
-
-        def evaluate(t: float) -> tuple[list[float], list[float]]:
-            position = [center[0] + rate[0] * t, center[1] + rate[1] * t, center[2] + rate[2] * t]
-            velocity = list(rate)
-            for axis, a, f, ph in terms:
-                angle = f * t + ph
-                position[axis] += a * sin(angle)
-                velocity[axis] += a * f * cos(angle)
-            return position, velocity
-
-        return evaluate
+            raise ValueError("series() needs a single trajectory")
+        scatter = self.__dict__.get("_scatter")
+        if scatter is None:  # (3K, 3) matrices mapping the flat sines onto their axes, built once
+            count = self.amplitude.size
+            rows, axes = np.arange(count), np.arange(count) % 3
+            a_scatter, af_scatter = np.zeros((count, 3)), np.zeros((count, 3))
+            a_scatter[rows, axes] = self.amplitude.ravel()
+            af_scatter[rows, axes] = (self.amplitude * self.frequency).ravel()
+            scatter = (self.frequency.ravel(), self.phase.ravel(), a_scatter, af_scatter)
+            object.__setattr__(self, "_scatter", scatter)
+        frequency, phase, a_scatter, af_scatter = scatter
+        t = np.asarray(t, dtype=np.float64)
+        angle = np.multiply.outer(t, frequency) + phase
+        position = np.sin(angle) @ a_scatter + np.multiply.outer(t, self.rate) + self.center
+        velocity = np.cos(angle) @ af_scatter + self.rate
+        return position.tolist(), velocity.tolist()
 
     def repeat(self, n: int) -> Trajectory:
         """A batch of ``n`` copies of a single trajectory (for batched rollouts)."""
@@ -264,6 +265,12 @@ _SINE_SCALE = np.array([[[0.6, 0.6, 0.25]], [[1.0, 1.0, 1.0]], [[2 * np.pi, 2 * 
 _SINE_LOW = np.array([[[0.0, 0.0, 0.0]], [[0.2, 0.2, 0.2]], [[0.0, 0.0, 0.0]]])
 
 
+@cache
+def _named(name: str) -> Trajectory:
+    # a Trajectory's arrays are read-only views, so one shared instance per name is safe
+    return {"traj1": traj1, "traj2": traj2, "hover": hover}[name]()
+
+
 #: the names ``make_trajectory`` (and the env's ``trajectory`` argument) accepts
 TRAJECTORIES = ("random", "traj1", "traj2", "hover")
 
@@ -272,12 +279,8 @@ def make_trajectory(name: str | Trajectory, rng: np.random.Generator | None = No
     """A trajectory by name (one of :data:`TRAJECTORIES`), or ``name`` itself if it is a ``Trajectory``."""
     if isinstance(name, Trajectory):
         return name
-    if name == "traj1":
-        return traj1()
-    if name == "traj2":
-        return traj2()
-    if name == "hover":
-        return hover()
     if name == "random":
         return random_trajectories(rng if rng is not None else np.random.default_rng())
+    if name in ("traj1", "traj2", "hover"):
+        return _named(name)
     raise ValueError(f"unknown trajectory {name!r}; choose one of {list(TRAJECTORIES)} or pass a Trajectory")

@@ -24,6 +24,7 @@ callable ``hook(w)`` that makes the next ``step`` apply ``w``. By default it use
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -46,7 +47,7 @@ def split_joint_action(
             f"action has shape {array.shape}; the disturbance channel expects u of shape ({user_dim},) "
             f"or the concatenation [u, w] of shape ({user_dim + disturbance_dim},)"
         )
-    if not np.all(np.isfinite(array)):
+    if not all(map(math.isfinite, array.tolist())):  # faster than np.isfinite(...).all() on short vectors
         raise ValueError(f"action contains NaN or infinite values: {array}; check the policy's output")
     if array.shape == (user_dim,):
         return array, None
@@ -97,6 +98,11 @@ class DisturbanceChannel(gym.Wrapper):
         )
         bound = self._model.bound
         self.disturbance_space = spaces.Box(-bound, bound, shape=(int(disturbance_dim),), dtype=np.float32)
+        # the per-step path uses these plain copies (attribute chains and np.clip cost more than the step)
+        self._user_dim = int(env.action_space.shape[0])
+        self._disturbance_dim = int(disturbance_dim)
+        self._low = self.disturbance_space.low.astype(np.float64)
+        self._high = self.disturbance_space.high.astype(np.float64)
         self._episode_model: DisturbanceModel = self._model
         self._rng = np.random.default_rng()
 
@@ -123,11 +129,9 @@ class DisturbanceChannel(gym.Wrapper):
         return self.env.reset(seed=seed, options=options or None)
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        user_action, adversary_w = split_joint_action(
-            action, self.action_space.shape[0], self.disturbance_space.shape[0]
-        )
+        user_action, adversary_w = split_joint_action(action, self._user_dim, self._disturbance_dim)
         w = self._episode_model.sample(self._rng) if adversary_w is None else adversary_w
-        w = np.clip(w, self.disturbance_space.low, self.disturbance_space.high).astype(np.float64)
+        w = np.minimum(np.maximum(w, self._low), self._high)  # clip to disturbance_space, as float64
         self._hook(w)
         obs, reward, terminated, truncated, info = self.env.step(user_action)
         info["disturbance"] = w

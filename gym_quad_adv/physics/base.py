@@ -43,7 +43,8 @@ backend that loops :func:`reference_substep` is therefore the same model as the 
 The backend interface
 ---------------------
 :class:`PhysicsBackend` is what :class:`gym_quad_adv.quad_track.QuadTrackEnv` talks to: ``reset(state)``,
-``step(rpm, w_body) -> state`` and ``close()``, plus the read-only ``state``. Shapes are ``(13,)``,
+``step(rpm, w_body)`` and ``close()``, plus the read-only ``state`` (and ``state_list()``, the same as
+plain floats). Shapes are ``(13,)``,
 ``(4,)`` and ``(3,)`` for a single-drone backend (``num_drones == 1``, pybullet), or with a leading
 ``(N,)`` for a batched one.
 """
@@ -288,17 +289,21 @@ class PhysicsBackend(abc.ABC):
         """Put the drone(s) in ``state`` (the 13-vector layout; the quaternion is normalized)."""
 
     @abc.abstractmethod
-    def step(self, rpm: np.ndarray, w_body: np.ndarray) -> np.ndarray:
+    def step(self, rpm: np.ndarray, w_body: np.ndarray) -> None:
         """Advance one control step with motor speeds ``rpm`` (RPM) and body-frame force ``w_body`` (N).
 
-        Both are held for the ``substeps`` physics steps; all forces are applied at every substep.
-        :return: the state after the step (a fresh array the caller may keep).
+        Both are held for the ``substeps`` physics steps; all forces are applied at every substep. Read
+        the result from :attr:`state` (or :meth:`state_list`).
         """
 
     @property
     @abc.abstractmethod
     def state(self) -> np.ndarray:
-        """The current state (a copy), 13-vector layout."""
+        """The current state (a fresh array), 13-vector layout, quaternion with ``w >= 0``."""
+
+    def state_list(self) -> list:
+        """:attr:`state` as (nested) Python lists; single-drone backends override it to skip numpy."""
+        return self.state.tolist()
 
     def close(self) -> None:  # noqa: B027 - optional for backends without resources
         """Release the engine's resources. Safe to call twice."""

@@ -108,10 +108,15 @@ class PyBulletBackend(PhysicsBackend):
 
     # -- the interface --------------------------------------------------------------------------------
     def reset(self, state: np.ndarray) -> None:
-        state = np.asarray(state, dtype=np.float64)
-        if state.shape != (STATE_DIM,) or not np.all(np.isfinite(state)):
+        try:
+            values = (
+                [float(v) for v in state] if isinstance(state, list) else np.asarray(state, float).tolist()
+            )
+        except (TypeError, ValueError):
+            values = []
+        if len(values) != STATE_DIM or not all(isinstance(v, float) and math.isfinite(v) for v in values):
             raise ValueError(f"a state must be a finite vector of shape ({STATE_DIM},), got {state!r}")
-        px, py, pz, vx, vy, vz, w, x, y, z, ox, oy, oz = state.tolist()
+        px, py, pz, vx, vy, vz, w, x, y, z, ox, oy, oz = values
         norm = math.sqrt(w * w + x * x + y * y + z * z)
         if not norm > 1e-9:
             raise ValueError(f"the state's quaternion must be nonzero, got {(w, x, y, z)}")
@@ -123,7 +128,7 @@ class PyBulletBackend(PhysicsBackend):
         pybullet.resetBaseVelocity(self._body, (vx, vy, vz), angular_world, physicsClientId=c)
         self._read()
 
-    def step(self, rpm: np.ndarray, w_body: np.ndarray) -> np.ndarray:
+    def step(self, rpm: np.ndarray, w_body: np.ndarray) -> None:
         r0, r1, r2, r3 = rpm.tolist() if isinstance(rpm, np.ndarray) else map(float, rpm)
         wx, wy, wz = w_body.tolist() if isinstance(w_body, np.ndarray) else map(float, w_body)
         s0, s1, s2, s3 = r0 * r0, r1 * r1, r2 * r2, r3 * r3
@@ -146,10 +151,11 @@ class PyBulletBackend(PhysicsBackend):
             gx, gy, gz = cx * rpm_sum, cy * rpm_sum, cz * rpm_sum
             get_matrix = pybullet.getMatrixFromQuaternion
             get_pose, get_velocity = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
-            orn, (vx, vy, vz) = self._orn, self._lin
+            pos, orn, lin, ang = self._pos, self._orn, self._lin, self._ang
             for _ in range(self.substeps):
                 # rotor drag from the body-frame velocity v_b = R^T v at the start of the substep
                 a, b, d, e, f, g, h, i, j = get_matrix(orn)
+                vx, vy, vz = lin
                 force = (
                     fx + gx * (a * vx + e * vy + h * vz),
                     fy + gy * (b * vx + f * vy + i * vz),
@@ -158,23 +164,22 @@ class PyBulletBackend(PhysicsBackend):
                 apply_force(body, -1, force, _ORIGIN, _LINK_FRAME, c)
                 apply_torque(body, -1, torque, _LINK_FRAME, c)
                 step_simulation(c)
-                orn = get_pose(body, c)[1]
-                vx, vy, vz = get_velocity(body, c)[0]
+                pos, orn = get_pose(body, c)
+                lin, ang = get_velocity(body, c)
+            self._pos, self._orn, self._lin, self._ang = pos, orn, lin, ang
         else:
             force = (fx, fy, fz)
             for _ in range(self.substeps):
                 apply_force(body, -1, force, _ORIGIN, _LINK_FRAME, c)
                 apply_torque(body, -1, torque, _LINK_FRAME, c)
                 step_simulation(c)
-        self._read()
-        return self.state
+            self._read()
 
     @property
     def state(self) -> np.ndarray:
         return np.array(self.state_list())
 
     def state_list(self) -> list[float]:
-        """The state as a plain list of 13 floats (what :attr:`state` holds, without numpy's overhead)."""
         px, py, pz = self._pos
         x, y, z, w = self._orn
         if w < 0.0:  # report the quaternion with w >= 0 (q and -q are the same attitude)
