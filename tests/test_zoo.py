@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 import optuna
 import pytest
 import yaml
@@ -72,30 +71,28 @@ def _load_yaml(path: Path) -> Any:
 # ---------------------------------------------------------------------------------------------------
 
 
+# One process runs the command for every algorithm in turn, exactly as the console script does
+# (sb3_robust.train.main(argv)): the imports (about 5 s of CPU each) are paid once, not per algorithm.
+TRAIN_EACH = (
+    "import sys\nfrom sb3_robust.train import main\nalgos, args = sys.argv[1].split(','), sys.argv[2:]\n"
+    "for a in algos:\n    main(['--algo', a, *args])"
+)
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``train -n 500`` for every algorithm, all at once (startup dominates: run them side by side)."""
+    """``train -n 500`` for every algorithm on LinearGame-v0."""
     folder = tmp_path_factory.mktemp("zoo_train")
-    procs = {
-        algo: subprocess.Popen(
-            _cmd(
-                "train", "--algo", algo, "--env", ENV, "-n", "500", "--eval-freq", "-1", "-f", "logs", *FAST
-            ),
-            cwd=folder,
-            env=_env(),
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        for algo in EVERY_ALGO
-    }
-    failures = []
-    for algo, proc in procs.items():
-        out, _ = proc.communicate(timeout=400)
-        (folder / f"{algo}.log").write_text(out)
-        if proc.returncode != 0:
-            failures.append(f"{algo}: exit {proc.returncode}\n{out[-3000:]}")
-    assert not failures, "\n\n".join(failures)
+    args = ["--env", ENV, "-n", "500", "--eval-freq", "-1", "-f", "logs", *FAST]
+    result = subprocess.run(
+        [sys.executable, "-c", TRAIN_EACH, ",".join(EVERY_ALGO), *args],
+        cwd=folder,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, f"{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
     return folder
 
 
@@ -136,18 +133,24 @@ def test_plot_train_reads_the_training_logs(trained: Path) -> None:
 # Tuning: sqlite study, --trial-id reload, pruning
 # ---------------------------------------------------------------------------------------------------
 
-TUNE_ALGO = "rddpg" if "rddpg" in REGISTERED else "td3_dr"
+TUNE_ALGO = "td3_dr"  # stock TD3 underneath: with a fixed seed the whole study is deterministic
 
 
 @pytest.fixture(scope="module")
 def sqlite_study(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, str]:
-    """Two trials of ``-optimize``, evaluated under the uniform disturbance (the robust objective)."""
+    """Two trials of ``-optimize`` on sqlite, evaluated under the uniform disturbance (robust objective).
+
+    Random sampler, median pruner active from the second trial, seed 1: trial 1 ends up below trial 0 and
+    is pruned (the run is deterministic, so the test can say so).
+    """
     folder = tmp_path_factory.mktemp("zoo_tune")
     storage = f"sqlite:///{folder / 'study.db'}"
     result = run(
         "train", "--algo", TUNE_ALGO, "--env", ENV, "-n", "200", "-optimize", "--n-trials", "2",
         "--n-evaluations", "2", "--eval-episodes", "1", "--storage", storage, "--study-name", "tune",
-        "--eval-env-kwargs", "disturbance:'uniform'", "--no-optim-plots", "-f", "logs", *FAST,
+        "--sampler", "random", "--pruner", "median", "--n-startup-trials", "1",
+        "--eval-env-kwargs", "disturbance:'uniform'", "--no-optim-plots", "-f", "logs",
+        "--num-threads", "1", "--seed", "1", "-params", "learning_starts:100",
         cwd=folder,
     )  # fmt: skip
     assert "eval_env_kwargs={'disturbance': 'uniform'}" in result.stdout
@@ -160,7 +163,7 @@ def test_optimize_two_trials_on_sqlite(sqlite_study: tuple[Path, str, str]) -> N
     assert len(trials) == 2
     for trial in trials:
         assert trial.state in (TrialState.COMPLETE, TrialState.PRUNED)
-        assert set(trial.intermediate_values) <= {1, 2} and 1 in trial.intermediate_values  # reported
+        assert 1 in trial.intermediate_values  # the evaluation callback reported to Optuna
         assert trial.user_attrs[study.WORKER_ATTR].endswith(tuple("0123456789"))
         assert (
             samplers.LEARNING_RATE_RANGE[0]
@@ -168,9 +171,17 @@ def test_optimize_two_trials_on_sqlite(sqlite_study: tuple[Path, str, str]) -> N
             <= samplers.LEARNING_RATE_RANGE[1]
         )
         assert 2 ** trial.params["batch_size_pow"] in (64, 128, 256, 512)
-        if TUNE_ALGO == "rddpg":
-            assert samplers.ETA_RANGE[0] <= trial.params["eta"] <= samplers.ETA_RANGE[1]
+        assert trial.params["net_width"] in samplers.NET_WIDTHS
     assert list((folder / "logs" / TUNE_ALGO).glob(f"report_{ENV}_2-trials-200-*.csv"))
+
+
+def test_pruning_stops_a_trial_below_the_median(sqlite_study: tuple[Path, str, str]) -> None:
+    _, storage, _ = sqlite_study
+    first, second = optuna.load_study(study_name="tune", storage=storage).trials
+    assert first.state == TrialState.COMPLETE and set(first.intermediate_values) == {1, 2}
+    assert second.state == TrialState.PRUNED, (first.intermediate_values, second.intermediate_values)
+    # The median pruner's rule: the trial's best value so far is below the completed trials' median.
+    assert max(second.intermediate_values.values()) < first.intermediate_values[second.last_step]
 
 
 def test_trial_id_reloads_the_trial_through_the_converter(sqlite_study: tuple[Path, str, str]) -> None:
@@ -187,30 +198,10 @@ def test_trial_id_reloads_the_trial_through_the_converter(sqlite_study: tuple[Pa
     assert config["batch_size"] == 2 ** params["batch_size_pow"]
     assert config["policy_kwargs"] == {"net_arch": [params["net_width"]] * 2}
     assert config["learning_rate"] == pytest.approx(params["learning_rate"])
+    assert config["noise_std"] == pytest.approx(params["noise_std"])
     model = ALGOS[TUNE_ALGO].load(run_dir / f"{ENV}.zip", device="cpu")
     assert model.batch_size == 2 ** params["batch_size_pow"]
-    if TUNE_ALGO == "rddpg":
-        assert model.eta == pytest.approx(params["eta"])
-        assert config["adversary_noise"] == pytest.approx(params["adversary_noise_std"])
-
-
-def test_pruning_stops_trials_below_the_median(tmp_path: Path) -> None:
-    """Stock TD3, random sampler, fixed seed: the run is deterministic and prunes trial 2 (seed chosen so)."""
-    storage = f"sqlite:///{tmp_path / 'prune.db'}"
-    run(
-        "train", "--algo", "td3", "--env", ENV, "-n", "300", "-optimize", "--n-trials", "3",
-        "--n-evaluations", "2", "--eval-episodes", "2", "--storage", storage, "--study-name", "prune",
-        "--sampler", "random", "--pruner", "median", "--n-startup-trials", "1", "--no-optim-plots",
-        "-f", "logs", "--num-threads", "1", "--seed", "2", "-params", "learning_starts:100", cwd=tmp_path,
-    )  # fmt: skip
-    trials = optuna.load_study(study_name="prune", storage=storage).trials
-    pruned = [t for t in trials if t.state == TrialState.PRUNED]
-    assert pruned, [(t.state, t.intermediate_values) for t in trials]
-    completed = [t for t in trials if t.state == TrialState.COMPLETE]
-    for trial in pruned:  # below the median of the trials completed before it, at the step it stopped
-        step = trial.last_step
-        others = [t.intermediate_values[step] for t in completed if t.number < trial.number]
-        assert others and max(trial.intermediate_values.values()) < float(np.median(others))
+    assert model.action_noise._sigma[0] == pytest.approx(params["noise_std"])
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -256,10 +247,12 @@ def postgres_url() -> Iterator[str]:
     yield url
 
 
-def _worker(url: str, name: str, cwd: Path, n_trials: int, n_timesteps: int, *extra: str) -> subprocess.Popen:
+def _worker(
+    url: str, name: str, cwd: Path, n_trials: int, n_timesteps: int, *extra: str, algo: str = "td3_dr"
+) -> subprocess.Popen:
     return subprocess.Popen(
         _cmd(
-            "train", "--algo", "td3_dr", "--env", ENV, "-n", str(n_timesteps), "-optimize", "--n-trials",
+            "train", "--algo", algo, "--env", ENV, "-n", str(n_timesteps), "-optimize", "--n-trials",
             str(n_trials), "--n-evaluations", "1", "--eval-episodes", "1", "--storage", url, "--study-name",
             name, "--no-optim-plots", "-f", "logs", "--num-threads", "1", "-params", "learning_starts:100",
             *extra,
@@ -270,20 +263,25 @@ def _worker(url: str, name: str, cwd: Path, n_trials: int, n_timesteps: int, *ex
 
 def test_two_workers_share_one_postgres_study(postgres_url: str, tmp_path: Path) -> None:
     name = f"two-workers-{uuid.uuid4().hex[:8]}"
-    workers = [_worker(postgres_url, name, tmp_path, 2, 200, "--seed", str(seed)) for seed in (1, 2)]
+    algo = "rddpg" if "rddpg" in REGISTERED else "td3_dr"  # the sampler with eta, end to end
+    workers = [
+        _worker(postgres_url, name, tmp_path, 2, 150, "--seed", str(seed), algo=algo) for seed in (1, 2)
+    ]
     for proc in workers:
         out, _ = proc.communicate(timeout=400)
         assert proc.returncode == 0, out[-3000:]
     trials = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
     assert sorted(t.number for t in trials) == [0, 1, 2, 3]
     assert all(t.state in (TrialState.COMPLETE, TrialState.PRUNED) for t in trials)
+    if algo == "rddpg":
+        assert all(samplers.ETA_RANGE[0] <= t.params["eta"] <= samplers.ETA_RANGE[1] for t in trials)
     workers_seen = {t.user_attrs[study.WORKER_ATTR] for t in trials}
     assert workers_seen == {f"{os.uname().nodename}:{p.pid}" for p in workers}
 
 
 def test_killed_worker_keeps_finished_trials_and_restart_continues(postgres_url: str, tmp_path: Path) -> None:
     name = f"crash-{uuid.uuid4().hex[:8]}"
-    victim = _worker(postgres_url, name, tmp_path, 50, 300, "--seed", "1", "--heartbeat-interval", "1")
+    victim = _worker(postgres_url, name, tmp_path, 50, 200, "--seed", "1", "--heartbeat-interval", "1")
     deadline = time.monotonic() + 300
     try:
         while time.monotonic() < deadline:  # wait for >= 1 finished trial and one in flight, then SIGKILL
@@ -307,7 +305,7 @@ def test_killed_worker_keeps_finished_trials_and_restart_continues(postgres_url:
     zombie = next(t for t in before if t.state == TrialState.RUNNING)
 
     time.sleep(3.5)  # past the grace period (3 heartbeat intervals of 1 s)
-    restarted = _worker(postgres_url, name, tmp_path, 1, 200, "--seed", "2", "--heartbeat-interval", "1")
+    restarted = _worker(postgres_url, name, tmp_path, 1, 150, "--seed", "2", "--heartbeat-interval", "1")
     out, _ = restarted.communicate(timeout=300)
     assert restarted.returncode == 0, out[-3000:]
     assert f"failed the trials [{zombie.number}] of dead workers" in out

@@ -120,33 +120,42 @@ def _no_own_parameters(trial: optuna.Trial) -> None:
 sample_td3_params = _make_sampler(_no_own_parameters, convert_td3_params)
 
 
-# ---- RDDPG and RDPG: eta, the critic's and the adversary's learning rates, the adversary's noise ----
-# RDDPG's ``learning_rate`` is the user actor's alone (the paper's alpha_actor); the critic and the
-# adversary have their own rates. Its noise arguments take a float standard deviation directly.
+# ---- The two-player algorithms (RDDPG, RDPG, RARL, PR-MDP, NR-MDP) share one interface ----
+# ``learning_rate`` is the user actor's alone (the paper's alpha_actor); the critics and the adversary
+# have their own rates (alpha_critic, beta_actor). Both noise arguments take a float standard deviation.
 
 
-def _suggest_game(trial: optuna.Trial) -> None:
+def _suggest_two_player(trial: optuna.Trial) -> None:
     trial.suggest_float("critic_learning_rate", *LEARNING_RATE_RANGE, log=True)
     trial.suggest_float("adversary_learning_rate", *LEARNING_RATE_RANGE, log=True)
-    trial.suggest_float("eta", *ETA_RANGE, log=True)
     trial.suggest_float("adversary_noise_std", *NOISE_STD_RANGE)
 
 
-def convert_rddpg_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Raw trial parameters -> RDDPG (and RDPG) hyperparameters."""
-    _require(
-        params, ("critic_learning_rate", "adversary_learning_rate", "eta", "adversary_noise_std"), "RDDPG"
-    )
+_TWO_PLAYER_KEYS = ("critic_learning_rate", "adversary_learning_rate", "adversary_noise_std")
+
+
+def _convert_two_player(params: dict[str, Any], extra: tuple[str, ...], what: str) -> dict[str, Any]:
+    _require(params, _TWO_PLAYER_KEYS + extra, what)
     hyperparams = convert_td3_params(params)
     del hyperparams["noise_type"]
     hyperparams.update(
         action_noise=hyperparams.pop("noise_std"),
         critic_learning_rate=float(params["critic_learning_rate"]),
         adversary_learning_rate=float(params["adversary_learning_rate"]),
-        eta=float(params["eta"]),
         adversary_noise=float(params["adversary_noise_std"]),
     )
+    hyperparams.update({key: float(params[key]) for key in extra})
     return hyperparams
+
+
+def _suggest_game(trial: optuna.Trial) -> None:
+    _suggest_two_player(trial)
+    trial.suggest_float("eta", *ETA_RANGE, log=True)
+
+
+def convert_rddpg_params(params: dict[str, Any]) -> dict[str, Any]:
+    """Raw trial parameters -> RDDPG (and RDPG) hyperparameters."""
+    return _convert_two_player(params, ("eta",), "RDDPG")
 
 
 sample_rddpg_params = _make_sampler(_suggest_game, convert_rddpg_params)
@@ -155,44 +164,22 @@ convert_rdpg_params = convert_rddpg_params
 sample_rdpg_params = _make_sampler(_suggest_game, convert_rdpg_params)
 
 
-# ---- RARL: two TD3 learners in alternating phases ----
-
-
-def _suggest_rarl(trial: optuna.Trial) -> None:
-    trial.suggest_float("adversary_noise_std", *NOISE_STD_RANGE)
-    trial.suggest_float("adversary_learning_rate", *LEARNING_RATE_RANGE, log=True)
-
-
 def convert_rarl_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Raw trial parameters -> RARL hyperparameters."""
-    _require(params, ("adversary_noise_std", "adversary_learning_rate"), "RARL")
-    hyperparams = convert_td3_params(params)
-    hyperparams.update(
-        adversary_noise=float(params["adversary_noise_std"]),
-        adversary_learning_rate=float(params["adversary_learning_rate"]),
-    )
-    return hyperparams
+    """Raw trial parameters -> RARL hyperparameters (the phase lengths stay those of the yml)."""
+    return _convert_two_player(params, (), "RARL")
 
 
-sample_rarl_params = _make_sampler(_suggest_rarl, convert_rarl_params)
-
-
-# ---- PR-MDP and NR-MDP: the adversary acts on the action channel with probability / weight alpha ----
+sample_rarl_params = _make_sampler(_suggest_two_player, convert_rarl_params)
 
 
 def _suggest_armdp(trial: optuna.Trial) -> None:
+    _suggest_two_player(trial)
     trial.suggest_float("alpha", *ALPHA_RANGE, log=True)
-    trial.suggest_float("adversary_learning_rate", *LEARNING_RATE_RANGE, log=True)
 
 
 def convert_armdp_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Raw trial parameters -> PR-MDP / NR-MDP hyperparameters."""
-    _require(params, ("alpha", "adversary_learning_rate"), "PR-MDP/NR-MDP")
-    hyperparams = convert_td3_params(params)
-    hyperparams.update(
-        alpha=float(params["alpha"]), adversary_learning_rate=float(params["adversary_learning_rate"])
-    )
-    return hyperparams
+    """Raw trial parameters -> PR-MDP / NR-MDP hyperparameters (alpha: replacement probability / weight)."""
+    return _convert_two_player(params, ("alpha",), "PR-MDP/NR-MDP")
 
 
 sample_armdp_params = _make_sampler(_suggest_armdp, convert_armdp_params)

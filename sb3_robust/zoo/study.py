@@ -166,12 +166,14 @@ def recover_study(url: str, study_name: str, heartbeat_interval: float | None = 
     storage = make_storage(url)
     if isinstance(storage, RDBStorage):
         # The same database, seen through a storage with Optuna's heartbeat switched on.
-        storage = _rdb_storage(
-            storage_url(url),
-            heartbeat_interval=max(1, round(interval)),
-            grace_period=max(1, round(3 * interval)),
-            failed_trial_callback=_retry_once(),
-        )
+        with warnings.catch_warnings():  # heartbeat_interval is "experimental" since Optuna 2.9
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            storage = _rdb_storage(
+                storage_url(url),
+                heartbeat_interval=max(1, round(interval)),
+                grace_period=max(1, round(3 * interval)),
+                failed_trial_callback=_retry_once(),
+            )
     if study_name not in {summary.study_name for summary in storage.get_all_studies()}:
         return []
     study = optuna.load_study(study_name=study_name, storage=storage)

@@ -1,0 +1,82 @@
+"""An example Optuna study through the zoo bridge, and its two standard plots for the docs.
+
+Runs ``python -m sb3_robust.train --algo rddpg --env LinearGame-v0 -optimize ...`` with a tiny budget, the
+objective measured under the uniform disturbance (``--eval-env-kwargs``), in a journal-file study, then
+draws Optuna's optimisation history and parameter importances with the matplotlib backend
+(``optuna.visualization.matplotlib``) and prints the study's table.
+
+    MPLBACKEND=Agg OMP_NUM_THREADS=1 .venv/bin/python benchmarks/zoo_study_example.py
+
+Writes ``docs/_static/zoo_optimization_history.png`` and ``docs/_static/zoo_param_importances.png``;
+the study itself lives in ``runs/zoo_study_example/`` (git-ignored).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import optuna
+from matplotlib import pyplot as plt
+
+from sb3_robust.zoo.study import make_storage
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", default="rddpg")
+    parser.add_argument("--n-trials", type=int, default=12)
+    parser.add_argument("-n", "--n-timesteps", type=int, default=1500)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=REPO / "docs" / "_static")
+    parser.add_argument("--folder", type=Path, default=REPO / "runs" / "zoo_study_example")
+    args = parser.parse_args()
+
+    args.folder.mkdir(parents=True, exist_ok=True)
+    storage = str(args.folder / "study.log")
+    name = f"{args.algo}-example-seed{args.seed}"
+    command = [
+        sys.executable, "-m", "sb3_robust.train", "--algo", args.algo, "--env", "LinearGame-v0",
+        "-n", str(args.n_timesteps), "-optimize", "--n-trials", str(args.n_trials),
+        "--n-evaluations", "3", "--eval-episodes", "5", "--eval-env-kwargs", "disturbance:'uniform'",
+        "--sampler", "tpe", "--n-startup-trials", "5", "--pruner", "median",
+        "--storage", storage, "--study-name", name, "--seed", str(args.seed), "--num-threads", "1",
+        "--no-optim-plots", "-f", str(args.folder / "logs"), "-params", "learning_starts:200",
+    ]  # fmt: skip
+    print("$", " ".join(command[1:]))
+    start = time.perf_counter()
+    subprocess.run(command, check=True, cwd=REPO)
+    print(f"study finished in {time.perf_counter() - start:.0f} s")
+
+    study = optuna.load_study(study_name=name, storage=make_storage(storage))
+    frame = study.trials_dataframe(attrs=("number", "value", "state", "params"))
+    print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"best trial {study.best_trial.number}: value {study.best_value:.4g}, params {study.best_params}")
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    with warnings.catch_warnings():  # the matplotlib backend is marked experimental
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        for plot, filename in (
+            (optuna.visualization.matplotlib.plot_optimization_history, "zoo_optimization_history.png"),
+            (optuna.visualization.matplotlib.plot_param_importances, "zoo_param_importances.png"),
+        ):
+            ax = plot(study)
+            ax.figure.set_size_inches(7, 4)
+            ax.figure.tight_layout()
+            ax.figure.savefig(args.out / filename, dpi=100)
+            plt.close(ax.figure)
+            print(f"wrote {args.out / filename}")
+
+
+if __name__ == "__main__":
+    main()
