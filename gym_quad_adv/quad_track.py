@@ -222,7 +222,6 @@ class QuadTrackEnv(gym.Env):
         hover_probability: float = 0.25,
         params: CrazyflieParams = CF2X,
         backend: str = "pybullet",
-        render_mode: str | None = None,
     ) -> None:
         if not (isinstance(trajectory, Trajectory) or trajectory in TRAJECTORIES):
             raise ValueError(
@@ -238,15 +237,12 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"reset_noise_scale must be a finite number >= 0, got {reset_noise_scale!r}")
         if not 0.0 <= hover_probability <= 1.0:
             raise ValueError(f"hover_probability must be in [0, 1], got {hover_probability!r}")
-        if render_mode is not None:
-            raise ValueError(f"QuadTrackEnv has no render modes, got render_mode={render_mode!r}")
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
         self.episode_steps = int(episode_steps)
         self.reset_noise_scale = float(reset_noise_scale)
         self.hover_probability = float(hover_probability)
         self.params = params
-        self.render_mode = render_mode
         self.dt = 1.0 / CONTROL_HZ
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
