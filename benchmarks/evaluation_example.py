@@ -122,7 +122,7 @@ def main() -> None:
         "l2/gain_vs_frequency": "gain_vs_frequency",
     }
     for source, target in copies.items():
-        for ext in (".png", ".svg"):
+        for ext in (".png",):  # the docs show PNGs; the SVGs stay in --out
             if (out / (source + ext)).exists():
                 shutil.copyfile(out / (source + ext), DOCS / (target + ext))
     text = (out / "report.md").read_text(encoding="utf-8")
