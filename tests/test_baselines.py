@@ -207,6 +207,48 @@ def test_ar_mdp_update_schedule(cls: type) -> None:
     assert pattern == ["", "u", "", "u", "", "u", "", "a"] * 2
 
 
+@pytest.mark.parametrize("cls", [PRMDP, NRMDP])
+def test_ar_mdp_user_ascends_and_adversary_descends_the_critic(cls: type) -> None:
+    """With the critic frozen, the user's steps raise its Q and the adversary's steps lower its Q."""
+    model = cls(
+        "MlpPolicy",
+        pendulum(),
+        alpha=0.3,
+        learning_rate=1e-2,
+        adversary_learning_rate=1e-2,
+        critic_learning_rate=1e-12,  # the critic (and, with tau tiny, every target) stays put
+        tau=1e-9,
+        policy_delay=1,
+        n_actor_updates=1,
+        n_adversary_updates=1,
+        gradient_steps=0,
+        seed=0,
+        **{**TINY, "learning_starts": 30},
+    ).learn(60)
+    obs = th.as_tensor(model.replay_buffer.observations[:60, 0])
+    alpha = model.alpha
+
+    def q(action: th.Tensor) -> float:
+        return model.critic.q1_forward(obs, action).mean().item()
+
+    with th.no_grad():
+        pi0, mu0 = model.actor(obs), model.adversary(obs)  # = the targets, which do not move
+        if cls is PRMDP:  # the terms of -(1 - alpha) Q(x, pi(x)) and +alpha Q(x, mu(x))
+            user_q0, adversary_q0 = q(pi0), q(mu0)
+        else:  # Q(x, (1 - alpha) pi(x) + alpha mu'(x)) and Q(x, (1 - alpha) pi'(x) + alpha mu(x))
+            user_q0, adversary_q0 = q((1 - alpha) * pi0 + alpha * mu0), q((1 - alpha) * pi0 + alpha * mu0)
+    for _ in range(40):
+        model.train(gradient_steps=1, batch_size=32)
+    with th.no_grad():
+        pi, mu = model.actor(obs), model.adversary(obs)
+        if cls is PRMDP:
+            user_q, adversary_q = q(pi), q(mu)
+        else:
+            user_q, adversary_q = q((1 - alpha) * pi + alpha * mu0), q((1 - alpha) * pi0 + alpha * mu)
+    assert user_q > user_q0 + 1e-3
+    assert adversary_q < adversary_q0 - 1e-3
+
+
 # --- RARL: phases, rewards and who acts --------------------------------------------------------
 
 
