@@ -249,6 +249,29 @@ def test_ar_mdp_user_ascends_and_adversary_descends_the_critic(cls: type) -> Non
     assert adversary_q < adversary_q0 - 1e-3
 
 
+@pytest.mark.parametrize("cls", [PRMDP, NRMDP])
+def test_ar_mdp_critic_target(cls: type) -> None:
+    """PR-MDP: the expectation over the mixture of the target values; NR-MDP: the mixed target action."""
+    model = cls(
+        "MlpPolicy", pendulum(), alpha=0.3, target_policy_noise=0.0, adversary_target_noise=0.0, **TINY
+    )
+    next_obs = th.as_tensor(np.random.default_rng(0).uniform(-1, 1, (16, 3)), dtype=th.float32)
+    alpha = 0.3
+    with th.no_grad():
+        pi, mu = model.actor_target(next_obs), model.adversary_target(next_obs)
+
+        def min_q(action: th.Tensor) -> th.Tensor:
+            return th.minimum(*model.critic_target(next_obs, action))
+
+        expected = (
+            (1 - alpha) * min_q(pi) + alpha * min_q(mu)
+            if cls is PRMDP
+            else min_q((1 - alpha) * pi + alpha * mu)
+        )
+        assert not th.allclose(min_q(pi), min_q(mu))  # the two players' values differ
+        th.testing.assert_close(model._next_value(next_obs), expected)
+
+
 # --- RARL: phases, rewards and who acts --------------------------------------------------------
 
 
