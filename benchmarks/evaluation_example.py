@@ -24,7 +24,7 @@ import torch
 
 import gym_quad_adv  # noqa: F401
 from sb3_robust import benchmark
-from sb3_robust.evaluation import hinf_norm, report, sinusoid_sweep
+from sb3_robust.evaluation import draw_scenarios, hinf_norm, report, rollout, sinusoid_sweep, train_attacker
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "_static" / "evaluation"
 
@@ -79,6 +79,20 @@ def l2_validation(out: Path) -> str:
     )
 
 
+def attack_on_linear_game() -> str:
+    """The attacker against the LQR gain on LinearGame-v0 (the test's setting); returns a Markdown line."""
+    bound, policy = 0.5, Linear(np.array([[-0.657]]))
+    env = gym.make("LinearGame-v0", disturbance_bound=bound)
+    attacker = train_attacker(policy, gym.make("LinearGame-v0", disturbance_bound=bound), 800, seed=0)
+    scenarios = draw_scenarios(8, 100, dim=1, bound=bound, seed=0)
+    random = rollout(policy, env, scenarios).cost.mean()
+    attacked = rollout(policy, env, scenarios, adversary=attacker).cost.mean()
+    return (
+        f"LinearGame-v0, u = -0.657 x, bound 0.5: mean cost {random:.2f} under uniform forces, "
+        f"{attacked:.2f} under an attacker trained for 800 steps ({attacked / random:.1f}x)."
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="runs/evaluation_example")
@@ -112,6 +126,7 @@ def main() -> None:
     )
     elapsed = time.perf_counter() - started
     line = l2_validation(DOCS)
+    attack_line = attack_on_linear_game()
     copies = {
         "protocol/costs": "costs",
         "protocol/trajectory_traj1": "trajectory_traj1",
@@ -126,7 +141,8 @@ def main() -> None:
             if (out / (source + ext)).exists():
                 shutil.copyfile(out / (source + ext), DOCS / (target + ext))
     text = (out / "report.md").read_text(encoding="utf-8")
-    text += f"\n## L2-gain estimator on a linear loop\n\n{line}\n\nBenchmark wall time: {elapsed:.0f} s\n"
+    text += f"\n## L2-gain estimator on a linear loop\n\n{line}\n"
+    text += f"\n## Attacker on a linear loop\n\n{attack_line}\n\nBenchmark wall time: {elapsed:.0f} s\n"
     (DOCS / "report.md").write_text(text, encoding="utf-8")
     print(text)
 
