@@ -87,11 +87,24 @@ def _infer_algorithm(path: Path) -> str:
         raise ValueError(
             f"{path} is not a Stable-Baselines3 model zip ({err}); give the algorithm as algo:{path}"
         ) from None
-    parts = module.split(".")
     algos = algorithms()
-    for part in reversed(parts):
-        if part in algos:
-            return part
+    named = [part for part in reversed(module.split(".")) if part in algos]
+    if named:  # stable_baselines3.td3.policies, sb3_robust.rddpg.policies, ...
+        if named[0] == "rddpg" and data.get("policy_delay") == 1 and not data.get("target_policy_noise"):
+            return "rdpg"  # RDPG is RDDPG's code without the delay and the target smoothing
+        return named[0]
+    candidates = sorted(
+        name
+        for name, cls in algos.items()
+        if any(getattr(policy, "__module__", None) == module for policy in cls.policy_aliases.values())
+    )
+    if len(candidates) == 1:
+        return candidates[0]
+    if len(candidates) > 1:
+        raise ValueError(
+            f"{path} could be any of {candidates} (they share the policy module {module}); "
+            f"give the algorithm as {candidates[0]}:{path}"
+        )
     raise ValueError(f"cannot tell the algorithm of {path} (policy module {module}); give it as algo:{path}")
 
 
@@ -124,7 +137,11 @@ def load_policy(spec: str, env: gym.Env) -> list[PolicyLike]:
             f"model file or log folder {path} does not exist (from the policy spec {spec!r})"
         )
     if path.is_dir():
-        return [_load_model(algo or None, model_path, env) for model_path in _zoo_models(path, env)]
+        # rl-zoo3 names the algorithm by the folder: logs/<algo>/<env_id>_<run>/<env_id>.zip
+        return [
+            _load_model(algo or _zoo_algo_name(model_path), model_path, env)
+            for model_path in _zoo_models(path, env)
+        ]
     return [_load_model(algo or None, path, env)]
 
 
@@ -191,6 +208,11 @@ def _default_label(spec: str) -> str:
         return _infer_algorithm(Path(spec))
     except (ValueError, FileNotFoundError, OSError):
         return Path(spec).stem
+
+
+def _zoo_algo_name(path: Path) -> str | None:
+    name = _zoo_algo(path).lower()
+    return name if name in algorithms() else None
 
 
 def _zoo_algo(path: Path) -> str:

@@ -396,3 +396,17 @@ def test_quadtrack_totals_equal_the_sum_of_the_cost_terms_and_forces_are_common(
         np.testing.assert_array_equal(a.records[i].disturbances[:n], b.records[i].disturbances[:n])
         np.testing.assert_allclose(a.records[i].disturbances, scenarios.disturbances[i, : a.length[i]])
     assert not np.allclose(a.cost, b.cost)
+
+
+def test_the_algorithm_is_inferred_from_the_zip_or_asked_for(tmp_path):
+    import sb3_robust
+
+    env = gym.make("LinearGame-v0")
+    for name in ("RDDPG", "RDPG", "PRMDP"):
+        getattr(sb3_robust, name)("MlpPolicy", env, learning_starts=10).save(tmp_path / f"{name}.zip")
+    assert type(benchmark.load_policy(str(tmp_path / "RDDPG.zip"), env)[0]) is sb3_robust.RDDPG
+    assert type(benchmark.load_policy(str(tmp_path / "RDPG.zip"), env)[0]) is sb3_robust.RDPG
+    with pytest.raises(ValueError, match=r"could be any of \['nrmdp', 'prmdp'\]"):
+        benchmark.load_policy(str(tmp_path / "PRMDP.zip"), env)
+    assert type(benchmark.load_policy("prmdp:" + str(tmp_path / "PRMDP.zip"), env)[0]) is sb3_robust.PRMDP
+    assert benchmark.parse_policies(["prmdp:" + str(tmp_path / "PRMDP.zip")], env).keys() == {"prmdp"}
