@@ -5,6 +5,7 @@ Prints, in one run:
 * **env**: ``gymnasium.make("QuadTrack-v0")`` (every wrapper: disturbance channel, frame stack, order
   enforcing) stepped with uniformly random actions, resets included (random actions crash the drone
   within a second or so, so resets are frequent);
+* **QuadTrackEnv alone**: the same, on the unwrapped environment (13-vector observation, no channel);
 * **ceiling**: the same body in a bare pybullet DIRECT world, with a force and a torque applied and the
   state read back (``getBasePositionAndOrientation`` and ``getBaseVelocity``) at every physics step, in a
   plain Python loop: physics steps/s divided by the 5 substeps of one control step;
@@ -35,7 +36,16 @@ def _bare_world() -> tuple[int, int]:
     body = pybullet.loadURDF(
         CF2X_URDF, (0.0, 0.0, 1.0), flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client
     )
-    pybullet.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
+    # the backend's settings: no damping, no sleeping (a sleeping body would step faster), no velocity clamp
+    pybullet.changeDynamics(
+        body,
+        -1,
+        linearDamping=0.0,
+        angularDamping=0.0,
+        maxJointVelocity=1e6,
+        activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING,
+        physicsClientId=client,
+    )
     return client, body
 
 
@@ -79,6 +89,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     import gymnasium as gym
 
     import gym_quad_adv  # noqa: F401 - registers QuadTrack-v0
+    from gym_quad_adv.quad_track import QuadTrackEnv
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000, help="control steps per round")
@@ -88,31 +99,40 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
     env = gym.make("QuadTrack-v0")
     env.reset(seed=args.seed)
+    bare = QuadTrackEnv()
+    bare.reset(seed=args.seed)
     world = _bare_world()
     rng = np.random.default_rng(args.seed)
-    env_rates, ceiling_rates, resets = [], [], 0
+    env_rates, bare_rates, ceiling_rates, resets = [], [], [], 0
     for _ in range(args.rounds):
         batch = rng.uniform(-1.0, 1.0, size=(args.steps, 4)).astype(np.float32)
         rate, n_resets = env_steps_per_second(env, batch)
         env_rates.append(rate)
         resets += n_resets
+        bare_rates.append(env_steps_per_second(bare, batch)[0])
         ceiling_rates.append(ceiling_steps_per_second(args.steps, world=world))
     env.close()
+    bare.close()
     pybullet.disconnect(world[0])
 
     result = {
         "env_steps_per_s": max(env_rates),
+        "bare_env_steps_per_s": max(bare_rates),
         "ceiling_steps_per_s": max(ceiling_rates),
         "episodes_per_round": resets / args.rounds,
     }
     result["ratio"] = result["env_steps_per_s"] / result["ceiling_steps_per_s"]
+    result["bare_ratio"] = result["bare_env_steps_per_s"] / result["ceiling_steps_per_s"]
     print(
         f"QuadTrack-v0 benchmark ({args.rounds} alternating rounds of {args.steps} control steps, best round)"
     )
     env_rate, ceiling_rate = result["env_steps_per_s"], result["ceiling_steps_per_s"]
     print(f"  env     (gymnasium.make, random actions, resets included): {env_rate:9.0f} steps/s")
     print(f"  ceiling (bare pybullet, forces + state read, / 5 substeps): {ceiling_rate:9.0f} steps/s")
+    bare_rate = result["bare_env_steps_per_s"]
+    print(f"  QuadTrackEnv alone (unwrapped, same actions):              {bare_rate:9.0f} steps/s")
     print(f"  ratio env / ceiling: {result['ratio']:.2f}   (goal >= 0.50)")
+    print(f"  ratio QuadTrackEnv alone / ceiling: {result['bare_ratio']:.2f}")
     print(f"  resets per round: {result['episodes_per_round']:.0f}")
     return result
 

@@ -111,9 +111,9 @@ class QuadTrackEnv(gym.Env):
     body axes. The world is free space (no ground). The model (thrust, yaw torque, rotor drag, gravity,
     disturbance) is documented in :mod:`gym_quad_adv.physics.base` and :mod:`gym_quad_adv.crazyflie`.
 
-    ``gymnasium.make("QuadTrack-v0")`` returns this environment inside gymnasium's
-    ``FrameStackObservation`` (4 frames) and ``FlattenObservation``, inside the
-    :class:`~gym_quad_adv.wrappers.DisturbanceChannel` that offers ``disturbance_space`` and
+    ``gymnasium.make("QuadTrack-v0")`` returns this environment inside :class:`FlatFrameStack` (4 frames,
+    flattened: the observations of gymnasium's ``FrameStackObservation`` + ``FlattenObservation``),
+    inside the :class:`~gym_quad_adv.wrappers.DisturbanceChannel` that offers ``disturbance_space`` and
     ``step([u, w])``. This class itself observes one frame and takes ``w`` through its hook
     :meth:`set_disturbance`.
 
