@@ -6,6 +6,7 @@ process made a 300-step TD3 run 10x slower.
 
 from __future__ import annotations
 
+import argparse
 import os
 import signal
 import subprocess
@@ -173,6 +174,34 @@ def test_optimize_two_trials_on_sqlite(sqlite_study: tuple[Path, str, str]) -> N
         assert 2 ** trial.params["batch_size_pow"] in (64, 128, 256, 512)
         assert trial.params["net_width"] in samplers.NET_WIDTHS
     assert list((folder / "logs" / TUNE_ALGO).glob(f"report_{ENV}_2-trials-200-*.csv"))
+
+
+def test_trial_id_zero_which_rl_zoo3_skips_is_passed_as_params(sqlite_study: tuple[Path, str, str]) -> None:
+    from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER
+    from rl_zoo3.utils import StoreDict
+
+    _, storage, _ = sqlite_study
+    base = [
+        "--algo",
+        TUNE_ALGO,
+        "--env",
+        ENV,
+        "--storage",
+        storage,
+        "--study-name",
+        "tune",
+        "--trial-id",
+        "0",
+    ]
+    argv = prepare_argv([*base, "-params", "learning_starts:7"], "train", "p")
+    tokens = argv[len(argv) - argv[::-1].index("-params") :]  # the last -params is the one rl-zoo3 keeps
+    parser = argparse.ArgumentParser()
+    parser.add_argument("-params", nargs="+", action=StoreDict)
+    parsed = parser.parse_args(["-params", *tokens]).params
+    expected = HYPERPARAMS_CONVERTER[TUNE_ALGO](
+        optuna.load_study(study_name="tune", storage=storage).trials[0].params
+    )
+    assert parsed == {**expected, "learning_starts": 7}
 
 
 def test_pruning_stops_a_trial_below_the_median(sqlite_study: tuple[Path, str, str]) -> None:
@@ -387,7 +416,6 @@ def test_trial_id_without_its_study_is_an_error(capsys: pytest.CaptureFixture) -
     for argv, expected in (
         (["--trial-id", "3"], "--trial-id needs the --storage"),
         (["--trial-id", "3", "--storage", "sqlite:///x.db"], "--trial-id needs --study-name"),
-        (["--trial-id", "0", "--storage", "sqlite:///x.db", "--study-name", "s"], "silently ignore trial 0"),
     ):
         with pytest.raises(SystemExit):
             prepare_argv(["--algo", "td3", "--env", ENV, *argv], "train", "sb3-robust-train")

@@ -212,17 +212,33 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
     return out + _study_args(parser, known)
 
 
+def _trial_zero_params(parser: argparse.ArgumentParser, known: argparse.Namespace, storage: str) -> list[str]:
+    """rl-zoo3 2.9 tests ``--trial-id`` for truth and skips trial 0: pass its parameters as ``-params``.
+
+    They go through the same registered converter rl-zoo3 uses for the other trials. The user's own
+    ``-params`` come last, so they still win (the last ``-params`` on a command line replaces the others).
+    """
+    import optuna
+    from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER
+
+    try:
+        trials = optuna.load_study(study_name=known.study_name, storage=study.make_storage(storage)).trials
+    except KeyError:
+        _fail(parser, f"--study-name {known.study_name!r} does not exist in --storage {storage!r}")
+    if not trials:
+        _fail(parser, f"study {known.study_name!r} has no trial 0")
+    try:
+        converted = HYPERPARAMS_CONVERTER[known.algo](trials[0].params)
+    except ValueError as error:
+        _fail(parser, f"--trial-id 0: {error}")
+    print(f"Loading trial 0 of study {known.study_name!r} as -params (rl-zoo3 skips trial id 0)")
+    return ["-params", *(f"{key}:{value!r}" for key, value in converted.items()), *(known.hyperparams or [])]
+
+
 def _study_args(parser: argparse.ArgumentParser, known: argparse.Namespace) -> list[str]:
     """Check ``--trial-id``, fill ``--storage``/``--study-name``, and recover a study before joining it."""
-    if known.trial_id is not None:
-        if known.trial_id == 0:
-            _fail(
-                parser,
-                "--trial-id 0: rl-zoo3 2.9 tests the id for truth and would silently ignore trial 0; "
-                "reload another trial, or copy trial 0's parameters into -params",
-            )
-        if known.storage is None:
-            _fail(parser, "--trial-id needs the --storage (and --study-name) of the study to reload from")
+    if known.trial_id is not None and known.storage is None:
+        _fail(parser, "--trial-id needs the --storage (and --study-name) of the study to reload from")
     out: list[str] = []
     storage = known.storage
     if storage is not None and study.storage_url(storage) != storage:
@@ -235,6 +251,8 @@ def _study_args(parser: argparse.ArgumentParser, known: argparse.Namespace) -> l
         if known.trial_id is not None:
             _fail(parser, "--trial-id needs --study-name: the name of the study the trial belongs to")
         out += ["--study-name", f"{known.algo}_{known.env}"]
+    if known.trial_id == 0:
+        out += _trial_zero_params(parser, known, storage)
     if known.optimize_hyperparameters:
         assert storage is not None
         if storage.endswith(".log"):
