@@ -32,6 +32,7 @@ _NO_FORCE = (0.0, 0.0, 0.0)
 
 _CHUNK = 24  # target evaluation chunk: 0.5 s of control steps
 _CHUNK_STEPS = np.arange(_CHUNK)
+_POOL = 64  # random targets drawn at once
 _H = HOVER_RPM
 _UP = MAX_RPM - HOVER_RPM
 
@@ -254,6 +255,9 @@ class QuadTrackEnv(gym.Env):
         self._state = [0.0] * STATE_DIM
         self.current_trajectory: Trajectory | None = None
         self._episode_targets: tuple[Any, list, list] = (None, [], [])
+        self._random_pool: list[tuple[Trajectory, list, list]] = []
+        self._pool_position: list | None = None
+        self._pool_velocity: list | None = None
         self._set_trajectory(make_trajectory("hover"))
 
     # -- the disturbance channel's hook ---------------------------------------------------------------
@@ -291,8 +295,10 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {unknown}; QuadTrackEnv accepts {list(RESET_OPTIONS)}")
         rng = self.np_random
         spec = options.get("trajectory", self.trajectory)
+        if seed is not None:
+            self._random_pool.clear()  # the pool came from the previous generator
         if spec == "random":
-            trajectory = random_trajectories(rng, hover_probability=self.hover_probability)
+            trajectory = self._draw_random(rng)
         else:
             trajectory = make_trajectory(spec, rng)
             if trajectory.batch_shape != ():
@@ -378,8 +384,35 @@ class QuadTrackEnv(gym.Env):
         }
         return observation, info
 
+    def _draw_random(self, rng: np.random.Generator) -> Trajectory:
+        """The next random target, from a pool drawn ``_POOL`` at a time with its first chunk evaluated.
+
+        One batched draw and evaluation costs about as much numpy time as a single one, and random
+        actions end episodes within a second: the pool keeps resets cheap. The targets are the same i.i.d.
+        draws of :func:`~gym_quad_adv.trajectories.random_trajectories`, in a seeded, reproducible order.
+        """
+        if not self._random_pool:
+            batch = random_trajectories(rng, n=_POOL, hover_probability=self.hover_probability)
+            position, velocity = batch.sample((_CHUNK_STEPS * self.dt)[:, None])  # (_CHUNK, _POOL, 3)
+            positions, velocities = position.transpose(1, 0, 2).tolist(), velocity.transpose(1, 0, 2).tolist()
+            fields = (batch.center, batch.rate, batch.amplitude, batch.frequency, batch.phase)
+            self._random_pool = [
+                (Trajectory._trusted(*(f[i] for f in fields), "random"), positions[i], velocities[i])
+                for i in reversed(range(_POOL))
+            ]
+        trajectory, self._pool_position, self._pool_velocity = self._random_pool.pop()
+        return trajectory
+
     def _set_trajectory(self, trajectory: Trajectory) -> None:
         self.current_trajectory = trajectory
+        if self._pool_position is not None:  # a pooled random target: its first chunk is ready
+            self._chunk_start, self._chunk_position, self._chunk_velocity = (
+                0,
+                self._pool_position,
+                self._pool_velocity,
+            )
+            self._pool_position = self._pool_velocity = None
+            return
         cached = self._episode_targets if self._episode_targets[0] is trajectory else None
         if cached is None:
             self._chunk_start = 0
