@@ -63,7 +63,9 @@ class ZeroPolicy:
         self.shape = action_space.shape
 
     def predict(self, observation: Any, deterministic: bool = True) -> tuple[np.ndarray, None]:
-        return np.zeros(self.shape, dtype=np.float32), None
+        obs = np.asarray(observation)
+        batch = obs.shape[:1] if obs.ndim > 1 else ()  # a batch of observations gets a batch of actions
+        return np.zeros((*batch, *self.shape), dtype=np.float32), None
 
 
 class NormalizedPolicy:

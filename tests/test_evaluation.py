@@ -381,6 +381,7 @@ def test_quadtrack_totals_equal_the_sum_of_the_cost_terms_and_forces_are_common(
     env = gym.make("QuadTrack-v0", trajectory="traj1", disturbance_bound=0.2, episode_steps=120)
     scenarios = draw_scenarios(3, 120, dim=3, bound=0.2, seed=4)
     zero = benchmark.ZeroPolicy(env.action_space)
+    assert zero.predict(np.ones((5, 52)))[0].shape == (5, 4) and zero.predict(np.ones(52))[0].shape == (4,)
     tilt = lambda obs: np.array([0.1, -0.1, 0.1, -0.1])  # noqa: E731  (a yawing, otherwise hovering policy)
     a = rollout(zero, env, scenarios, record=range(3))
     b = rollout(tilt, env, scenarios, record=range(3))
