@@ -30,6 +30,7 @@ RESET_OPTIONS = ("trajectory", "position", "velocity", "attitude", "body_rates")
 _RESET_OPTION_SET = frozenset(RESET_OPTIONS)
 _NO_FORCE = (0.0, 0.0, 0.0)
 
+_isfinite = math.isfinite
 _CHUNK = 24  # target evaluation chunk: 0.5 s of control steps
 _CHUNK_STEPS = np.arange(_CHUNK)
 _POOL = 64  # random targets drawn at once
@@ -61,6 +62,13 @@ def _rpy(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
         math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s),
         math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
     )
+
+
+def _rpm(a: float) -> float:
+    """One action component to RPM, clipped to ``[-1, 1]`` first (:func:`action_to_rpm` on a float)."""
+    if a <= 0.0:
+        return 0.0 if a <= -1.0 else _H * (1.0 + a)
+    return MAX_RPM if a >= 1.0 else _H + a * _UP
 
 
 def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> list[float]:
@@ -341,12 +349,10 @@ class QuadTrackEnv(gym.Env):
                     f"action must have shape (4,) (one value per motor), got shape {array.shape}"
                 )
             values = array.tolist()
-        rpm = []
-        for a in values:
-            if not math.isfinite(a):
-                raise ValueError(f"action contains NaN or infinite values: {action!r}")
-            a = 1.0 if a > 1.0 else -1.0 if a < -1.0 else a  # clip to the action space
-            rpm.append(_H * (1.0 + a) if a <= 0.0 else _H + a * _UP)
+        a0, a1, a2, a3 = values
+        if not (_isfinite(a0) and _isfinite(a1) and _isfinite(a2) and _isfinite(a3)):
+            raise ValueError(f"action contains NaN or infinite values: {action!r}")
+        rpm = [_rpm(a0), _rpm(a1), _rpm(a2), _rpm(a3)]
 
         w, self._w = self._w, _NO_FORCE
         self.backend.step(rpm, w)

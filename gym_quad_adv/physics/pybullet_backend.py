@@ -129,8 +129,8 @@ class PyBulletBackend(PhysicsBackend):
         self._read()
 
     def step(self, rpm: np.ndarray, w_body: np.ndarray) -> None:
-        r0, r1, r2, r3 = rpm.tolist() if isinstance(rpm, np.ndarray) else map(float, rpm)
-        wx, wy, wz = w_body.tolist() if isinstance(w_body, np.ndarray) else map(float, w_body)
+        r0, r1, r2, r3 = rpm.tolist() if isinstance(rpm, np.ndarray) else rpm  # a sequence of numbers
+        wx, wy, wz = w_body.tolist() if isinstance(w_body, np.ndarray) else w_body
         s0, s1, s2, s3 = r0 * r0, r1 * r1, r2 * r2, r3 * r3
         # rotor wrench (exactly rotor_wrench(rpm), see _rotor_mixer) plus the disturbance
         (m0, m1, m2, m3, m4, m5) = self._mixer_rows
