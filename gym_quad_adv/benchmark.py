@@ -12,7 +12,8 @@ Prints, in one run:
 * their **ratio** (the goal is at least 0.5).
 
 The two are measured in alternating rounds and each is reported as its best round, so a busy machine
-affects both alike. The random actions are drawn before timing.
+affects both alike. The random actions are drawn before timing. ``--cpu-time`` times with the process's
+CPU time instead of the wall clock, which other jobs on a shared machine disturb less.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import numpy as np
 import pybullet
 
 __all__ = ["ceiling_steps_per_second", "env_steps_per_second", "main"]
+
+_clock = time.perf_counter  # main(--cpu-time) switches to time.process_time
 
 
 def _bare_world() -> tuple[int, int]:
@@ -60,14 +63,14 @@ def ceiling_steps_per_second(
     )
     pybullet.resetBaseVelocity(body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=client)
     n = control_steps * substeps
-    start = time.perf_counter()
+    start = _clock()
     for _ in range(n):
         pybullet.applyExternalForce(body, -1, force, origin, frame, client)
         pybullet.applyExternalTorque(body, -1, torque, frame, client)
         pybullet.stepSimulation(client)
         pybullet.getBasePositionAndOrientation(body, client)
         pybullet.getBaseVelocity(body, client)
-    elapsed = time.perf_counter() - start
+    elapsed = _clock() - start
     if world is None:
         pybullet.disconnect(client)
     return n / elapsed / substeps
@@ -76,13 +79,13 @@ def ceiling_steps_per_second(
 def env_steps_per_second(env, actions: np.ndarray) -> tuple[float, int]:
     """Steps/s of ``env`` over the pre-drawn ``actions`` (resets included); returns ``(rate, resets)``."""
     resets = 0
-    start = time.perf_counter()
+    start = _clock()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
             resets += 1
-    return len(actions) / (time.perf_counter() - start), resets
+    return len(actions) / (_clock() - start), resets
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
@@ -95,7 +98,10 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--steps", type=int, default=2000, help="control steps per round")
     parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (best one reported)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cpu-time", action="store_true", help="time with process CPU time, not wall clock")
     args = parser.parse_args(argv)
+    global _clock
+    _clock = time.process_time if args.cpu_time else time.perf_counter
 
     env = gym.make("QuadTrack-v0")
     env.reset(seed=args.seed)
@@ -123,9 +129,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     }
     result["ratio"] = result["env_steps_per_s"] / result["ceiling_steps_per_s"]
     result["bare_ratio"] = result["bare_env_steps_per_s"] / result["ceiling_steps_per_s"]
-    print(
-        f"QuadTrack-v0 benchmark ({args.rounds} alternating rounds of {args.steps} control steps, best round)"
-    )
+    clock = "CPU time" if args.cpu_time else "wall clock"
+    print(f"QuadTrack-v0 benchmark ({args.rounds} alternating rounds of {args.steps} steps, best, {clock})")
     env_rate, ceiling_rate = result["env_steps_per_s"], result["ceiling_steps_per_s"]
     print(f"  env     (gymnasium.make, random actions, resets included): {env_rate:9.0f} steps/s")
     print(f"  ceiling (bare pybullet, forces + state read, / 5 substeps): {ceiling_rate:9.0f} steps/s")
