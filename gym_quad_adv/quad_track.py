@@ -34,6 +34,7 @@ _isfinite = math.isfinite
 _CHUNK = 24  # target evaluation chunk: 0.5 s of control steps
 _CHUNK_STEPS = np.arange(_CHUNK)
 _POOL = 64  # random targets drawn at once
+_CACHE_STEPS = 4800  # fixed targets of episodes up to 100 s are evaluated once for the whole episode
 _H = HOVER_RPM
 _UP = MAX_RPM - HOVER_RPM
 
@@ -426,7 +427,7 @@ class QuadTrackEnv(gym.Env):
             self._chunk_velocity: list[list[float]] = []
         else:  # the same fixed trajectory as last episode: reuse its whole-episode targets
             self._chunk_start, self._chunk_position, self._chunk_velocity = 0, cached[1], cached[2]
-        if trajectory.name != "random" and cached is None:
+        if trajectory.name != "random" and cached is None and self.episode_steps <= _CACHE_STEPS:
             times = np.arange(self.episode_steps + 1) * self.dt
             self._episode_targets = (trajectory, *trajectory.series(times))
             self._chunk_position, self._chunk_velocity = self._episode_targets[1], self._episode_targets[2]
