@@ -40,9 +40,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=20)
     args = parser.parse_args()
-    print(
-        "| trajectory | forces | c_user per episode (mean ± std) | position | velocity | angle | fails |"
-    )
+    print("| trajectory | forces | c_user per episode (mean ± std) | position | velocity | angle | fails |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for trajectory in ("traj1", "traj2"):
         for disturbance, bound, label in (("none", 0.1, "none"), ("uniform", 0.2, "uniform ±0.2 N")):
