@@ -37,6 +37,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_robust.common.buffers import GameReplayBuffer, scale_to_unit, unscale_from_unit
 from sb3_robust.common.channel import get_disturbance_space
+from sb3_robust.common.fast import noisy_action, predict_players
 from sb3_robust.common.noise import make_noise
 from sb3_robust.common.two_player import TwoPlayerMixin, check_learning_rate
 
@@ -144,12 +145,19 @@ class AdversarialOffPolicyMixin(TwoPlayerMixin):
 
         :return: ``[u, w]`` in physical units for ``env.step`` and ``[u, w]`` normalized for the buffer.
         """
-        action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)  # type: ignore[misc]
-        if self.num_timesteps < learning_starts:
+        warm_up = self.num_timesteps < learning_starts
+        if self.fast and not warm_up:
+            # One observation conversion and one no-grad block for u and w (the same numbers as predict)
+            u, w = predict_players(self.policy, self._last_obs)
+            action, buffer_action = noisy_action(self.policy, u, action_noise)
+        else:
+            action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)  # type: ignore[misc]
+            w = None if warm_up else self.policy.predict_disturbance(self._last_obs)
+        if w is None:
             # Uniform over the box, so that the critic sees the curvature of Q in w from the start.
             scaled_w = np.random.uniform(-1.0, 1.0, size=(n_envs, self.disturbance_space.shape[0]))
         else:
-            scaled_w = scale_to_unit(self.policy.predict_disturbance(self._last_obs), self.disturbance_space)
+            scaled_w = scale_to_unit(w, self.disturbance_space)
             adversary_noise = self._adversary_exploration_noise()
             if adversary_noise is not None:
                 scaled_w = np.clip(scaled_w + adversary_noise(), -1.0, 1.0)

@@ -27,6 +27,7 @@ from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
 from sb3_robust.common.channel import check_disturbance_space, joint_action_space
+from sb3_robust.common.fast import default_optimizer_kwargs
 
 __all__ = ["AdversarialTD3Policy"]
 
@@ -44,7 +45,8 @@ class AdversarialTD3Policy(TD3Policy):
     :param features_extractor_kwargs: its keyword arguments.
     :param normalize_images: divide image observations by 255.
     :param optimizer_class: optimizer of the three networks.
-    :param optimizer_kwargs: its keyword arguments, the learning rate excluded.
+    :param optimizer_kwargs: its keyword arguments, the learning rate excluded; Adam and AdamW get
+        ``fused=True`` unless ``fused`` or ``foreach`` is given.
     :param n_critics: number of critic heads (2 for RDDPG, 1 for RDPG).
     :param share_features_extractor: share the features extractor between the user actor and the critic.
     :param disturbance_space: the channel's ``disturbance_space`` (required; the algorithm passes it).
@@ -88,7 +90,8 @@ class AdversarialTD3Policy(TD3Policy):
             features_extractor_kwargs=features_extractor_kwargs,
             normalize_images=normalize_images,
             optimizer_class=optimizer_class,
-            optimizer_kwargs=optimizer_kwargs,
+            # Fused Adam unless the caller chose (the same update, one kernel per step)
+            optimizer_kwargs=default_optimizer_kwargs(optimizer_class, optimizer_kwargs),
             n_critics=n_critics,
             share_features_extractor=share_features_extractor,
         )

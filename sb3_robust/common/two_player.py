@@ -54,6 +54,9 @@ class TwoPlayerMixin:
     """
 
     adversary_noise: ActionNoise | None
+    #: Use the shared fast paths of :mod:`sb3_robust.common.fast` (the same numbers, less work). Set
+    #: ``model.fast = False`` for the straightforward reference code (see ``docs/guide/performance.md``).
+    fast: bool = True
 
     def _init_players(
         self,

@@ -15,15 +15,17 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
+from sb3_robust.common.fast import frozen, polyak_update_all
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.policies import AdversarialTD3Policy
 from sb3_robust.rddpg.policies import MlpPolicy
 
-__all__ = ["RDDPG", "RDPG", "TARGET_AGGREGATIONS"]
+__all__ = ["ACTOR_UPDATES", "RDDPG", "RDPG", "TARGET_AGGREGATIONS"]
 
 SelfRDDPG = TypeVar("SelfRDDPG", bound="RDDPG")
 
 TARGET_AGGREGATIONS = ("min_cost", "max_cost")
+ACTOR_UPDATES = ("simultaneous", "sequential")
 
 
 class RDDPG(AdversarialOffPolicyMixin, TD3):
@@ -46,6 +48,18 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
       critics): it counters the user's minimization bias and is optimistic for the adversary.
 
     In a min-max game neither choice is pessimistic for both players. With one critic (RDPG) they agree.
+
+    The actor update, ``actor_update``:
+
+    * ``"simultaneous"`` (the paper's Algorithm 1): ``theta`` and ``phi`` both step from the same
+      ``L_actor(theta, phi; B) = mean Q_psi_1(x, pi_theta(x), mu_phi(x))``, the user down and the adversary
+      up (a gradient descent-ascent step). One forward and one backward pass give both gradients.
+    * ``"sequential"``: the user steps first, then the adversary steps against the *updated* user (an
+      alternating primal-dual iteration); it costs a second pass through the critic.
+
+    ``train()`` runs the shared fast path (:mod:`sb3_robust.common.fast`: no critic weight gradients during
+    the actor step, one pass for both actors, all soft updates at once). ``model.fast = False`` runs the
+    straightforward code, which gives the same losses (``tests/test_training_fast_path.py``).
 
     ``predict(obs)`` returns ``u`` only (deploy on a plain env); :meth:`predict_disturbance` returns ``w``.
 
@@ -78,6 +92,8 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
     :param adversary_target_noise: std of the adversary's target smoothing noise ``epsilon_2``.
     :param adversary_target_noise_clip: clip ``delta`` of the adversary's target smoothing noise.
     :param target_aggregation: ``"min_cost"`` (the paper) or ``"max_cost"`` over the target critics.
+    :param actor_update: ``"simultaneous"`` (the paper) or ``"sequential"`` (the adversary against the
+        updated user).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log directory (``None``: no TensorBoard).
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``adversary_net_arch``, ...).
@@ -116,6 +132,7 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
         adversary_target_noise: float = 0.2,
         adversary_target_noise_clip: float = 0.5,
         target_aggregation: Literal["min_cost", "max_cost"] = "min_cost",
+        actor_update: Literal["simultaneous", "sequential"] = "simultaneous",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -165,8 +182,11 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
             raise ValueError(
                 f"target_aggregation={target_aggregation!r}; choose one of {TARGET_AGGREGATIONS}"
             )
+        if actor_update not in ACTOR_UPDATES:
+            raise ValueError(f"actor_update={actor_update!r}; choose one of {ACTOR_UPDATES}")
         if not 0 < gamma <= 1 or not 0 < tau <= 1:
             raise ValueError(f"need 0 < gamma <= 1 and 0 < tau <= 1, got gamma={gamma}, tau={tau}")
+        self.actor_update = actor_update
         self.adversary_target_noise = adversary_target_noise
         self.adversary_target_noise_clip = adversary_target_noise_clip
         self.target_aggregation = target_aggregation
@@ -186,6 +206,8 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
         return (action + noise).clamp(-1, 1)
 
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
+        if self.fast:
+            return self._train_fast(gradient_steps, batch_size)
         self.policy.set_training_mode(True)
         self._update_learning_rates()
 
@@ -237,16 +259,20 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                 ).mean()
                 self.actor.optimizer.zero_grad()
                 user_loss.backward()
-                self.actor.optimizer.step()
+                if self.actor_update == "sequential":
+                    self.actor.optimizer.step()
                 user_losses.append(user_loss.item())
 
-                # phi <- phi + beta_actor grad_phi L_actor, against the updated user (primal-dual iteration)
+                # phi <- phi + beta_actor grad_phi L_actor: at the same theta (simultaneous, the paper), or
+                # against the updated user (sequential: primal-dual iteration)
                 q_adv = self.critic.q1_forward(
                     obs, th.cat([self.actor(obs).detach(), self.adversary(obs)], 1)
                 ).mean()
                 adversary_loss = -q_adv
                 self.adversary.optimizer.zero_grad()
                 adversary_loss.backward()
+                if self.actor_update == "simultaneous":
+                    self.actor.optimizer.step()
                 self.adversary.optimizer.step()
                 adversary_losses.append(adversary_loss.item())
                 q_values.append(q_adv.item())
@@ -267,6 +293,100 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
             self.logger.record("train/actor_loss", np.mean(user_losses))
             self.logger.record("train/adversary_loss", np.mean(adversary_losses))
             self.logger.record("train/q_value", np.mean(q_values))
+
+    def _train_fast(self, gradient_steps: int, batch_size: int) -> None:
+        """:meth:`train` on the shared fast path: the same updates, the same numbers, less work.
+
+        The critic step is the straightforward one. The actor step runs inside ``frozen(critic)`` (the
+        critic's weight gradients would be discarded); ``mu_phi(x)`` is computed once, and with
+        ``"simultaneous"`` one backward pass of ``L_actor`` gives both players' gradients (the adversary's
+        flipped, as it ascends). Losses stay tensors until one reduction at the end.
+        """
+        self.policy.set_training_mode(True)
+        self._update_learning_rates()
+        actor, adversary, critic = self.actor, self.adversary, self.critic
+        targets = [
+            (critic.parameters(), self.critic_target.parameters()),
+            (actor.parameters(), self.actor_target.parameters()),
+            (adversary.parameters(), self.adversary_target.parameters()),
+        ]
+        batch_norm_stats = [
+            (self.critic_batch_norm_stats, self.critic_batch_norm_stats_target),
+            (self.actor_batch_norm_stats, self.actor_batch_norm_stats_target),
+            (self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target),
+        ]
+
+        critic_losses, user_losses, costs, abs_w = [], [], [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            batch: GameReplayBufferSamples = self.replay_buffer.sample(
+                batch_size, env=self._vec_normalize_env
+            )  # type: ignore[union-attr,assignment]
+            obs, next_obs = batch.observations, batch.next_observations
+            costs.append(batch.costs.mean())
+            abs_w.append(batch.disturbances.abs().mean())
+
+            with th.no_grad():
+                # u~, w~: target smoothing on both players; y = c + gamma * min_i Q'_i(x', u~, w~)
+                next_u = self._smoothed(
+                    self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip
+                )
+                next_w = self._smoothed(
+                    self.adversary_target(next_obs),
+                    self.adversary_target_noise,
+                    self.adversary_target_noise_clip,
+                )
+                next_q = th.cat(self.critic_target(next_obs, th.cat([next_u, next_w], dim=1)), dim=1)
+                if self.target_aggregation == "min_cost":
+                    next_q = next_q.amin(dim=1, keepdim=True)
+                else:
+                    next_q = next_q.amax(dim=1, keepdim=True)
+                target_q = batch.costs + (1 - batch.dones) * self.gamma * next_q
+
+            # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2
+            critic_loss = sum(F.mse_loss(q, target_q) for q in critic(obs, batch.actions))
+            assert isinstance(critic_loss, th.Tensor)
+            critic_losses.append(critic_loss.detach())
+            critic.optimizer.zero_grad()
+            critic_loss.backward()
+            critic.optimizer.step()
+
+            if self._n_updates % self.policy_delay == 0:
+                actor.optimizer.zero_grad()
+                adversary.optimizer.zero_grad()
+                with frozen(critic):
+                    w = adversary(obs)  # phi does not change before the adversary's own step
+                    if self.actor_update == "simultaneous":
+                        # L_actor(theta, phi; B): theta descends, phi ascends the same loss
+                        user_loss = critic.q1_forward(obs, th.cat([actor(obs), w], dim=1)).mean()
+                        user_loss.backward()
+                        th._foreach_neg_([p.grad for p in adversary.parameters() if p.grad is not None])
+                        actor.optimizer.step()
+                    else:
+                        user_loss = critic.q1_forward(obs, th.cat([actor(obs), w.detach()], dim=1)).mean()
+                        user_loss.backward()
+                        actor.optimizer.step()
+                        with th.no_grad():
+                            u = actor(obs)  # the updated user
+                        q_adv = critic.q1_forward(obs, th.cat([u, w], dim=1)).mean()
+                        (-q_adv).backward()
+                        user_loss = th.stack([user_loss.detach(), q_adv.detach()])
+                    adversary.optimizer.step()
+                user_losses.append(user_loss.detach().reshape(-1))
+                # theta' <- tau theta + (1 - tau) theta', and the same for phi' and psi_i'
+                polyak_update_all(targets, self.tau)
+                polyak_update_all(batch_norm_stats, 1.0)
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/critic_loss", th.stack(critic_losses).mean().item())
+        self.logger.record("train/batch_game_cost", th.stack(costs).mean().item())
+        self.logger.record("train/batch_mean_abs_w", th.stack(abs_w).mean().item())
+        if user_losses:
+            losses = th.stack(user_losses)  # columns: L_actor, then Q of the adversary's step if sequential
+            q_value = losses[:, -1].mean().item()
+            self.logger.record("train/actor_loss", losses[:, 0].mean().item())
+            self.logger.record("train/adversary_loss", -q_value)
+            self.logger.record("train/q_value", q_value)
 
     def learn(
         self: SelfRDDPG,

@@ -1,0 +1,192 @@
+"""Training speed: stock SB3 TD3 against RDDPG (and the other robust algorithms) on QuadTrack-v0.
+
+Every model gets the same networks, batch size, ``train_freq``, ``gradient_steps``, ``policy_delay`` and
+buffer size. After a short warm-up past ``learning_starts``, the models take turns: each round runs
+``--steps`` training env steps of every model in turn (``learn(..., reset_num_timesteps=False)``), so that
+the load of a shared machine falls on all of them alike. The script prints each model's median env-steps/s
+and the median over rounds of the per-round ratio to TD3, all from this one run.
+
+``--widths`` adds a sweep of training steps/s against the network width (two hidden layers of that width,
+TD3 and RDDPG side by side in the same way) and writes it to ``docs/_static/training_scaling.png``.
+
+Usage::
+
+    python benchmarks/training_speed.py    # TD3, RDDPG, RDDPG reference, RDPG, RARL, PR/NR-MDP
+    python benchmarks/training_speed.py --algos TD3 RDDPG --rounds 7 --steps 300
+    python benchmarks/training_speed.py --widths 64 128 256 400 --sweep-steps 150 --sweep-rounds 3
+
+``RDDPG (reference)`` is RDDPG with ``model.fast = False`` and PyTorch's for-loop Adam: the straightforward
+code the fast path is checked against (``tests/test_training_fast_path.py``). ``TD3 (fused Adam)`` is stock
+TD3 given the same fused optimizer, to show what of the gain a TD3 user could have too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.noise import NormalActionNoise
+
+import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
+from sb3_robust import NRMDP, PRMDP, RARL, RDDPG, RDPG
+
+ENV_ID = "QuadTrack-v0"
+FIGURE = Path(__file__).resolve().parent.parent / "docs" / "_static" / "training_scaling.png"
+
+
+def make_model(name: str, width: int, seed: int, learning_starts: int, batch_size: int) -> BaseAlgorithm:
+    """One model with two hidden layers of ``width``, batch ``batch_size``, train_freq 1, 1 gradient step."""
+    env = gym.make(ENV_ID)
+    common: dict[str, Any] = dict(
+        batch_size=batch_size,
+        learning_starts=learning_starts,
+        train_freq=1,
+        gradient_steps=1,
+        buffer_size=100_000,
+        seed=seed,
+        policy_delay=2,
+        policy_kwargs=dict(net_arch=[width, width]),
+    )
+    n_actions = int(np.prod(env.action_space.shape))
+    if name.startswith("TD3"):
+        if name == "TD3 (fused Adam)":
+            common["policy_kwargs"]["optimizer_kwargs"] = dict(fused=True)
+        noise = NormalActionNoise(np.zeros(n_actions), 0.2 * np.ones(n_actions))
+        return TD3("MlpPolicy", env, action_noise=noise, **common)
+    if name == "RDDPG (reference)":
+        common["policy_kwargs"]["optimizer_kwargs"] = dict(fused=False)
+        model = RDDPG("MlpPolicy", env, **common)
+        model.fast = False
+        return model
+    if name == "RDPG":
+        del common["policy_delay"]
+        return RDPG("MlpPolicy", env, **common)
+    classes: dict[str, Callable[..., BaseAlgorithm]] = {
+        "RDDPG": RDDPG,
+        "RARL": RARL,
+        "PR-MDP": PRMDP,
+        "NR-MDP": NRMDP,
+    }
+    return classes[name]("MlpPolicy", env, **common)
+
+
+def race(
+    names: list[str], width: int, rounds: int, steps: int, args: argparse.Namespace
+) -> dict[str, list[float]]:
+    """Env-steps/s of each model in each round, the models taking turns within every round."""
+    models = {
+        name: make_model(name, width, args.seed, args.learning_starts, args.batch_size) for name in names
+    }
+    for model in models.values():  # past the warm-up, and every lazy allocation done
+        model.learn(args.learning_starts + args.warmup_steps)
+    rates: dict[str, list[float]] = {name: [] for name in names}
+    for _ in range(rounds):
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.learn(steps, reset_num_timesteps=False)
+            rates[name].append(steps / (time.perf_counter() - start))
+    for model in models.values():
+        model.env.close()
+    return rates
+
+
+def ratio_to(rates: dict[str, list[float]], name: str, reference: str) -> float:
+    """Median over rounds of the per-round ratio ``name / reference``."""
+    return float(np.median(np.array(rates[name]) / np.array(rates[reference])))
+
+
+def print_table(rates: dict[str, list[float]], reference: str = "TD3") -> None:
+    print(f"{'algorithm':<20} {'env-steps/s (median)':>22} {'ratio to ' + reference:>14}")
+    for name, values in rates.items():
+        print(f"{name:<20} {np.median(values):>22.1f} {ratio_to(rates, name, reference):>14.3f}")
+
+
+def sweep(args: argparse.Namespace) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = ["TD3", "RDDPG"]
+    medians: dict[str, list[float]] = {name: [] for name in names}
+    ratios = []
+    for width in args.widths:
+        rates = race(names, width, args.sweep_rounds, args.sweep_steps, args)
+        for name in names:
+            medians[name].append(float(np.median(rates[name])))
+        ratios.append(ratio_to(rates, "RDDPG", "TD3"))
+        print(
+            f"width {width:>4}: TD3 {medians['TD3'][-1]:7.1f}  RDDPG {medians['RDDPG'][-1]:7.1f}  "
+            f"steps/s, ratio {ratios[-1]:.3f}",
+            flush=True,
+        )
+    fig, (ax, ax_ratio) = plt.subplots(1, 2, figsize=(9, 3.5))
+    for name, marker in zip(names, "os", strict=True):
+        ax.plot(args.widths, medians[name], marker=marker, label=name)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xticks(args.widths, [str(w) for w in args.widths])
+    ax.set_xlabel("hidden width (two layers)")
+    ax.set_ylabel("training env-steps/s")
+    ax.set_title(f"{ENV_ID}, batch {args.batch_size}, 1 thread")
+    ax.legend()
+    ax_ratio.plot(args.widths, ratios, marker="o", color="C2")
+    ax_ratio.axhline(1.0, color="gray", lw=0.8, ls="--")
+    ax_ratio.set_xscale("log", base=2)
+    ax_ratio.set_xticks(args.widths, [str(w) for w in args.widths])
+    ax_ratio.set_xlabel("hidden width (two layers)")
+    ax_ratio.set_ylabel("RDDPG / TD3 (median of rounds)")
+    ax_ratio.set_title("side-by-side ratio")
+    fig.tight_layout()
+    args.figure.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.figure, dpi=120)
+    print(f"wrote {args.figure}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--algos",
+        nargs="*",
+        default=["TD3", "RDDPG", "RDDPG (reference)", "TD3 (fused Adam)", "RDPG", "RARL", "PR-MDP", "NR-MDP"],
+        help="models of the main table (TD3 first: the ratios are to it)",
+    )
+    parser.add_argument("--width", type=int, default=256, help="hidden width of the main table")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=200, help="env steps per model and round")
+    parser.add_argument("--widths", nargs="*", type=int, default=[], help="widths of the sweep (none: skip)")
+    parser.add_argument("--sweep-rounds", type=int, default=3)
+    parser.add_argument("--sweep-steps", type=int, default=150)
+    parser.add_argument("--batch-size", type=int, default=256)
+    parser.add_argument("--learning-starts", type=int, default=100)
+    parser.add_argument("--warmup-steps", type=int, default=20, help="training steps before timing")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--figure", type=Path, default=FIGURE)
+    args = parser.parse_args()
+    th.set_num_threads(args.threads)
+    print(
+        f"torch {th.__version__}, {th.get_num_threads()} thread(s), {platform.machine()}, "
+        f"{ENV_ID}, net_arch [{args.width}, {args.width}], batch {args.batch_size}, train_freq 1, "
+        f"gradient_steps 1, {args.rounds} rounds x {args.steps} steps",
+        flush=True,
+    )
+    if args.algos:
+        print_table(race(args.algos, args.width, args.rounds, args.steps, args))
+    if args.widths:
+        sweep(args)
+
+
+if __name__ == "__main__":
+    main()
