@@ -391,7 +391,9 @@ def _write_study(
             _mismatch_figure(summary[summary["trajectory"] == trajectory], folder / f"mismatch_{trajectory}")
     (folder / "table.md").write_text(markdown, encoding="utf-8")
     if curve is not None:
-        report.plot_curve(summary, curve, folder / "curve", xlabel=xlabel)
+        report.plot_curve(
+            summary, curve, folder / "curve", xlabel=xlabel, logy=bool((summary["mean"] > 0).all())
+        )
     elif group is not None:
         title = "Total c_user per episode"
         if by_attack:
@@ -508,6 +510,7 @@ def _l2_study(
     ax.set_xlabel("frequency (Hz)" if dt != 1.0 else "frequency (cycles per step)")
     ax.set_ylabel("empirical L2 gain")
     ax.set_yscale("log")
+    ax.set_xscale("symlog", linthresh=max(min((f for f in frequencies if f > 0), default=1.0), 1e-9))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
