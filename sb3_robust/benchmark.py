@@ -518,6 +518,11 @@ def _l2_study(
     peak = sweep.groupby(["policy", "model"])["gain"].max().reset_index(name="peak_sinusoid_gain")
     if not attack.empty:
         peak = peak.merge(attack[["policy", "model", "gain"]].rename(columns={"gain": "attack_gain"}))
+    if eta is not None:  # a loop that meets the H-infinity design has every gain <= eta
+        peak["eta"] = float(eta)
+        peak["within_eta"] = (
+            peak[[c for c in ("peak_sinusoid_gain", "attack_gain") if c in peak]].max(axis=1) <= eta
+        )
     report.write_table(peak, folder / "summary")
     markdown = report.frame_markdown(peak) + "\n"
     (folder / "table.md").write_text(markdown, encoding="utf-8")
