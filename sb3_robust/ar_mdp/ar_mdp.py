@@ -25,11 +25,12 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
+from stable_baselines3.common.utils import get_parameters_by_name
 from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.ar_mdp.policies import ActionRobustPolicy, MlpPolicy
+from sb3_robust.common.fast import frozen, noisy_action, polyak_update_all, predict_players
 from sb3_robust.common.noise import check_noise_scales, make_noise, smooth_target_action
 from sb3_robust.common.two_player import TwoPlayerMixin, check_int
 
@@ -172,11 +173,18 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
 
         :return: the executed action in the env's units, and normalized for the replay buffer.
         """
-        _, u = super()._sample_action(learning_starts, action_noise, n_envs)  # normalized, noisy u
-        if self.num_timesteps < learning_starts:
+        warm_up = self.num_timesteps < learning_starts
+        if self.fast and not warm_up:
+            # One observation conversion and one no-grad block for both players (the same numbers)
+            user, adversary = predict_players(self.policy, self._last_obs)
+            _, u = noisy_action(self.policy, user, action_noise)
+        else:
+            _, u = super()._sample_action(learning_starts, action_noise, n_envs)  # normalized, noisy u
+            adversary = None if warm_up else self.policy.predict_disturbance(self._last_obs)
+        if adversary is None:
             u_adv = np.random.uniform(-1.0, 1.0, size=u.shape)
         else:
-            u_adv = self.policy.scale_action(self.policy.predict_disturbance(self._last_obs))
+            u_adv = self.policy.scale_action(adversary)
             if self.adversary_noise is not None:
                 u_adv = np.clip(u_adv + self.adversary_noise(), -1.0, 1.0)
         executed = self._execute(u.reshape(n_envs, -1), u_adv.reshape(n_envs, -1)).astype(np.float32)
@@ -245,21 +253,32 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
             if self._n_updates % self.policy_delay == 0:
                 # One player per delayed step, in the ratio n_actor_updates : n_adversary_updates
                 update_actor = self._policy_update_is_actor()
-                loss = self._actor_loss(obs) if update_actor else self._adversary_loss(obs)
                 optimizer = (self.actor if update_actor else self.adversary).optimizer
-                optimizer.zero_grad()
-                loss.backward()
+                with frozen(self.critic):  # the critic's weight gradients would be discarded
+                    loss = self._actor_loss(obs) if update_actor else self._adversary_loss(obs)
+                    optimizer.zero_grad()
+                    loss.backward()
                 optimizer.step()
                 (actor_losses if update_actor else adversary_losses).append(loss.item())
                 self._n_policy_updates += 1
 
                 # theta' <- tau theta + (1 - tau) theta' for the critics and both actors
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-                polyak_update(self.adversary.parameters(), self.adversary_target.parameters(), self.tau)
-                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
-                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
-                polyak_update(self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target, 1.0)
+                polyak_update_all(
+                    [
+                        (self.critic.parameters(), self.critic_target.parameters()),
+                        (self.actor.parameters(), self.actor_target.parameters()),
+                        (self.adversary.parameters(), self.adversary_target.parameters()),
+                    ],
+                    self.tau,
+                )
+                polyak_update_all(
+                    [
+                        (self.critic_batch_norm_stats, self.critic_batch_norm_stats_target),
+                        (self.actor_batch_norm_stats, self.actor_batch_norm_stats_target),
+                        (self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target),
+                    ],
+                    1.0,
+                )
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/critic_loss", np.mean(critic_losses))

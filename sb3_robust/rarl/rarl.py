@@ -10,12 +10,13 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import get_parameters_by_name, polyak_update, update_learning_rate
+from stable_baselines3.common.utils import get_parameters_by_name, update_learning_rate
 from stable_baselines3.td3 import TD3
 from stable_baselines3.td3.policies import Actor
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
+from sb3_robust.common.fast import frozen, polyak_update_all
 from sb3_robust.common.noise import check_noise_scales, smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.two_player import check_int
@@ -291,15 +292,20 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             return critic_loss.item(), None
 
         # The player ascends its own Q:  L_actor = -1/|B| sum Q_psi_1(x, pi(x))
-        actor_loss = -learner.critic.q1_forward(obs, learner.actor(obs)).mean()
-        learner.actor.optimizer.zero_grad()
-        actor_loss.backward()
+        with frozen(learner.critic):  # the critic's weight gradients would be discarded
+            actor_loss = -learner.critic.q1_forward(obs, learner.actor(obs)).mean()
+            learner.actor.optimizer.zero_grad()
+            actor_loss.backward()
         learner.actor.optimizer.step()
         # psi' <- tau psi + (1 - tau) psi',  theta' <- tau theta + (1 - tau) theta'
-        polyak_update(learner.critic.parameters(), learner.critic_target.parameters(), self.tau)
-        polyak_update(learner.actor.parameters(), learner.actor_target.parameters(), self.tau)
-        for stats, stats_target in learner.batch_norm_stats:
-            polyak_update(stats, stats_target, 1.0)
+        polyak_update_all(
+            [
+                (learner.critic.parameters(), learner.critic_target.parameters()),
+                (learner.actor.parameters(), learner.actor_target.parameters()),
+            ],
+            self.tau,
+        )
+        polyak_update_all(learner.batch_norm_stats, 1.0)
         return critic_loss.item(), actor_loss.item()
 
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:

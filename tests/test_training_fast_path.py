@@ -1,0 +1,135 @@
+"""The shared fast training path (sb3_robust.common.fast) changes no number.
+
+Each robust algorithm is trained twice from the same seed on LinearGame-v0 with small networks: once on
+the straightforward path (``model.fast = False``, PyTorch's for-loop Adam) and once on the default fast
+path. The losses and the parameters must agree within float tolerance: exactly where only the work
+changes, and to float rounding with the fused Adam kernel.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+import gym_quad_adv  # noqa: F401  (registers LinearGame-v0)
+from sb3_robust import NRMDP, PRMDP, RARL, RDDPG, RDPG
+from sb3_robust.common.fast import default_optimizer_kwargs, frozen, polyak_update_all, predict_players
+
+STEPS = 150
+CASES: list[tuple[type[BaseAlgorithm], dict[str, Any]]] = [
+    (RDDPG, {"actor_update": "simultaneous"}),
+    (RDDPG, {"actor_update": "sequential"}),
+    (RDDPG, {"target_aggregation": "max_cost"}),
+    (RDPG, {}),
+    (RARL, {"n_user_steps": 100, "n_adversary_steps": 100}),
+    (PRMDP, {"n_actor_updates": 2}),
+    (NRMDP, {"n_actor_updates": 2}),
+]
+
+
+def train(cls: type[BaseAlgorithm], kwargs: dict[str, Any], fast: bool, fused: bool) -> BaseAlgorithm:
+    policy_kwargs: dict[str, Any] = {"net_arch": [16, 16]}
+    if not fused:
+        policy_kwargs["optimizer_kwargs"] = {"fused": False}
+    model = cls(
+        "MlpPolicy",
+        gym.make("LinearGame-v0"),
+        seed=3,
+        learning_starts=50,
+        batch_size=32,
+        gamma=0.9,
+        policy_kwargs=policy_kwargs,
+        **kwargs,
+    )
+    model.fast = fast  # type: ignore[attr-defined]
+    model.learn(STEPS)
+    return model
+
+
+def parameters(model: BaseAlgorithm) -> th.Tensor:
+    return th.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+
+def train_logs(model: BaseAlgorithm) -> dict[str, float]:
+    return {k: float(v) for k, v in model.logger.name_to_value.items() if k.startswith("train/")}
+
+
+def case_id(case: tuple[type[BaseAlgorithm], dict[str, Any]]) -> str:
+    cls, kwargs = case
+    return "-".join([cls.__name__, *map(str, kwargs.values())])
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[case_id(c) for c in CASES])
+def reference(request: pytest.FixtureRequest) -> tuple[type[BaseAlgorithm], dict[str, Any], BaseAlgorithm]:
+    cls, kwargs = request.param
+    return cls, kwargs, train(cls, kwargs, fast=False, fused=False)
+
+
+def test_fast_path_is_exact_with_the_same_optimizer(
+    reference: tuple[type[BaseAlgorithm], dict[str, Any], BaseAlgorithm],
+) -> None:
+    cls, kwargs, ref = reference
+    fast = train(cls, kwargs, fast=True, fused=False)
+    th.testing.assert_close(parameters(fast), parameters(ref), rtol=1e-6, atol=1e-6)
+    logs, ref_logs = train_logs(fast), train_logs(ref)
+    assert logs.keys() == ref_logs.keys()
+    for key, value in ref_logs.items():
+        assert logs[key] == pytest.approx(value, rel=1e-5, abs=1e-6), key
+    assert fast.replay_buffer.pos == ref.replay_buffer.pos  # type: ignore[union-attr]
+    np.testing.assert_array_equal(fast.replay_buffer.actions, ref.replay_buffer.actions)  # type: ignore[union-attr]
+
+
+def test_fast_path_with_fused_adam_agrees_to_float_rounding(
+    reference: tuple[type[BaseAlgorithm], dict[str, Any], BaseAlgorithm],
+) -> None:
+    cls, kwargs, ref = reference
+    fast = train(cls, kwargs, fast=True, fused=True)
+    assert fast.actor.optimizer.defaults["fused"]  # type: ignore[attr-defined]
+    th.testing.assert_close(parameters(fast), parameters(ref), rtol=1e-4, atol=1e-5)
+    logs, ref_logs = train_logs(fast), train_logs(ref)
+    for key, value in ref_logs.items():
+        assert logs[key] == pytest.approx(value, rel=1e-3, abs=1e-4), key
+
+
+def test_simultaneous_and_sequential_differ() -> None:
+    """The two actor updates are different rules (the option is not a no-op)."""
+    sim = train(RDDPG, {"actor_update": "simultaneous"}, fast=True, fused=False)
+    seq = train(RDDPG, {"actor_update": "sequential"}, fast=True, fused=False)
+    assert not th.equal(parameters(sim), parameters(seq))
+
+
+def test_bad_actor_update() -> None:
+    with pytest.raises(ValueError, match="actor_update"):
+        RDDPG("MlpPolicy", gym.make("LinearGame-v0"), actor_update="alternate")  # type: ignore[arg-type]
+
+
+def test_helpers() -> None:
+    assert default_optimizer_kwargs(th.optim.Adam, None) == {"fused": True}
+    assert default_optimizer_kwargs(th.optim.Adam, {"foreach": True}) == {"foreach": True}
+    assert default_optimizer_kwargs(th.optim.SGD, {}) == {}
+
+    net = th.nn.Linear(3, 1)
+    x = th.randn(5, 3, requires_grad=True)
+    with frozen(net):
+        net(x).sum().backward()
+    assert net.weight.grad is None and x.grad is not None
+    assert all(p.requires_grad for p in net.parameters())
+
+    params, targets = [th.randn(4), th.randn(2, 2)], [th.randn(4), th.randn(2, 2)]
+    expected = [t * (1 - 0.1) + 0.1 * p for p, t in zip(params, targets, strict=True)]
+    polyak_update_all([(params, targets)], 0.1)
+    for target, value in zip(targets, expected, strict=True):
+        th.testing.assert_close(target, value)
+    with pytest.raises(ValueError):
+        polyak_update_all([(params, targets[:1])], 0.1)
+
+    model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), policy_kwargs={"net_arch": [8]})
+    obs = np.random.default_rng(0).normal(size=(4, 1)).astype(np.float32)
+    u, w = predict_players(model.policy, obs)
+    np.testing.assert_array_equal(u, model.predict(obs, deterministic=True)[0])
+    np.testing.assert_array_equal(w, model.predict_disturbance(obs))
