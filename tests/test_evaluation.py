@@ -25,6 +25,7 @@ from sb3_robust.evaluation import (
     evaluate,
     hinf_norm,
     l2_gain,
+    measure_l2_gain,
     rollout,
     seed_summary,
     sinusoid_sweep,
@@ -225,6 +226,10 @@ def test_l2_gain_of_a_linear_loop_equals_its_hinf_norm():
     )
     assert max(r["gain"] for r in coarse) == pytest.approx(peak, rel=0.05)
     assert all(r["gain"] <= peak * 1.01 for r in coarse)  # never above the H-infinity norm
+    # a feedback adversary (bang-bang on the next state's first component) from the equilibrium
+    adversary = lambda obs: 0.05 * np.sign((A_cl @ np.asarray(obs, float))[:1] + 1e-12)  # noqa: E731
+    res = measure_l2_gain(policy, env, adversary=adversary, horizon=2000, reset_options=options)
+    assert 0.8 * peak < res["gain"] <= peak and res["steps"] == 2000 and not res["failed"]
 
 
 def test_l2_gain_formula_and_its_errors():
