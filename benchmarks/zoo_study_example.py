@@ -40,6 +40,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "_static")
     parser.add_argument("--folder", type=Path, default=REPO / "runs" / "zoo_study_example")
+    parser.add_argument("--plot-only", action="store_true", help="plot the study as it stands, run nothing")
     args = parser.parse_args()
 
     args.folder.mkdir(parents=True, exist_ok=True)
@@ -54,23 +55,32 @@ def main() -> None:
         "--no-optim-plots", "-f", str(args.folder / "logs"), "-params", "learning_starts:200",
     ]  # fmt: skip
     print("$", " ".join(command[1:]))
-    start = time.perf_counter()
-    subprocess.run(command, check=True, cwd=REPO)
-    print(f"study finished in {time.perf_counter() - start:.0f} s")
+    if not args.plot_only:
+        start = time.perf_counter()
+        subprocess.run(command, check=True, cwd=REPO)
+        print(f"study finished in {time.perf_counter() - start:.0f} s")
 
     study = optuna.load_study(study_name=name, storage=make_storage(storage))
-    frame = study.trials_dataframe(attrs=("number", "value", "state", "params"))
+    frame = study.trials_dataframe(attrs=("number", "value", "state", "duration", "params"))
+    frame = frame[frame["state"] != "RUNNING"]
     print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(f"best trial {study.best_trial.number}: value {study.best_value:.4g}, params {study.best_params}")
 
     args.out.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():  # the matplotlib backend is marked experimental
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        # PED-ANOVA: Optuna's own importance evaluator; the default, fANOVA, needs scikit-learn.
+        evaluator = optuna.importance.PedAnovaImportanceEvaluator()
         for plot, filename in (
             (optuna.visualization.matplotlib.plot_optimization_history, "zoo_optimization_history.png"),
-            (optuna.visualization.matplotlib.plot_param_importances, "zoo_param_importances.png"),
+            (
+                lambda s: optuna.visualization.matplotlib.plot_param_importances(s, evaluator=evaluator),
+                "zoo_param_importances.png",
+            ),
         ):
             ax = plot(study)
+            if filename == "zoo_optimization_history.png":
+                ax.set_yscale("symlog", linthresh=100)  # a diverged trial costs 1000x a learning one
             ax.figure.set_size_inches(7, 4)
             ax.figure.tight_layout()
             ax.figure.savefig(args.out / filename, dpi=100)
