@@ -400,6 +400,12 @@ def test_bad_hyperparameter_in_the_yml_is_a_clear_error(
         assert expected in capsys.readouterr().err
 
 
+def test_record_video_refuses_an_env_that_does_not_render(capsys: pytest.CaptureFixture) -> None:
+    with pytest.raises(SystemExit):
+        prepare_argv(["--algo", "td3", "--env", ENV], "record_video", "sb3-robust-record-video")
+    assert f"{ENV} renders no rgb_array frames" in capsys.readouterr().err
+
+
 def test_declared_but_missing_algorithm_says_so(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:

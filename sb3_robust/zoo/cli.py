@@ -134,6 +134,24 @@ def _check_algo(parser: argparse.ArgumentParser, algo: str) -> None:
     _fail(parser, f"unknown algorithm --algo {algo!r}.{hint} Choose one of: {', '.join(sorted(ALGOS))}")
 
 
+def _check_video(parser: argparse.ArgumentParser, env_id: str) -> None:
+    """record_video makes the env with ``render_mode="rgb_array"`` and encodes with moviepy: check both."""
+    import gymnasium as gym
+
+    if env_id in gym.registry:
+        env = gym.make(env_id)
+        modes = env.metadata.get("render_modes", [])
+        env.close()
+        if "rgb_array" not in modes:
+            _fail(
+                parser, f"{env_id} renders no rgb_array frames (render_modes={modes}): it cannot be recorded"
+            )
+    try:
+        import moviepy  # noqa: F401
+    except ImportError:
+        _fail(parser, "record_video encodes with moviepy: pip install moviepy (it needs pillow < 12)")
+
+
 def _entry(config: dict[str, Any], env_id: str) -> tuple[str, dict[str, Any]] | None:
     """The entry rl-zoo3 will use: the env id's, else ``default`` (rl-zoo3 reports a missing one)."""
     for key in (env_id, "default"):
@@ -197,6 +215,8 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
     _check_algo(parser, known.algo)
     out = list(rest)
     if command != "train":
+        if command == "record_video":
+            _check_video(parser, known.env)
         if known.folder is None:
             out += ["--folder", "logs"]
         return out
