@@ -1,0 +1,111 @@
+"""Train RDDPG briefly on QuadTrack-v0: the learning curve, then the paper's evaluation beside the controller.
+
+    .venv/bin/python benchmarks/train_quadtrack.py --steps 30000      # about 15 minutes on one core
+
+Writes under ``--out`` (default ``runs/train_quadtrack``): ``model.zip``, ``curve.csv`` (episode cost
+against env steps and wall-clock seconds), ``learning_curve.png``, and the evaluation folders
+``nominal/`` and ``uniform/`` of :func:`sb3_robust.benchmark.run_benchmark` (Traj (1) and Traj (2),
+no force and i.i.d. uniform +-0.2 N per axis), each with its ``table.md``.
+
+The defaults are the paper's table (learning rates 1e-4 / 1e-4 / 1e-3, batch 256, gamma 0.99, sigma 0.2
+for both players, eta 10) with a smaller network, ``[64, 64]``, so that a short budget fits one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+
+import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
+from sb3_robust import RDDPG
+from sb3_robust.benchmark import load_policy, run_benchmark
+
+
+class CurveRecorder(BaseCallback):
+    """Keeps ``(env steps, wall seconds, episode cost)`` for every finished episode (Monitor's info)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[tuple[int, float, float, int]] = []
+        self.start = time.time()
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            episode = info.get("episode")
+            if episode is not None:
+                self.rows.append(
+                    (self.num_timesteps, time.time() - self.start, -float(episode["r"]), int(episode["l"]))
+                )
+        return True
+
+
+def plot_curve(rows: list[tuple[int, float, float, int]], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    data = np.array(rows, dtype=float)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+    for ax, column, label in ((axes[0], 0, "environment steps"), (axes[1], 1, "wall-clock seconds")):
+        ax.plot(data[:, column], data[:, 2], ".", alpha=0.4, label="episode")
+        if len(data) >= 10:
+            window = max(5, len(data) // 20)
+            smooth = np.convolve(data[:, 2], np.ones(window) / window, mode="valid")
+            ax.plot(data[window - 1 :, column], smooth, label=f"mean of {window}")
+        ax.set_xlabel(label)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("episode user cost (training, with the adversary)")
+    axes[0].legend()
+    fig.suptitle("RDDPG on QuadTrack-v0")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=30_000)
+    parser.add_argument("--eta", type=float, default=10.0)
+    parser.add_argument("--net", type=int, nargs="+", default=[64, 64])
+    parser.add_argument("--learning-starts", type=int, default=2_000)
+    parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per trajectory")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/train_quadtrack"))
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    env = gym.make("QuadTrack-v0")
+    model = RDDPG(
+        "MlpPolicy",
+        env,
+        eta=args.eta,
+        learning_starts=args.learning_starts,
+        policy_kwargs=dict(net_arch=list(args.net)),
+        seed=args.seed,
+    )
+    recorder = CurveRecorder()
+    model.learn(args.steps, callback=recorder, progress_bar=True)
+    model.save(args.out / "model.zip")
+    with open(args.out / "curve.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["steps", "wall_s", "episode_cost", "episode_length"])
+        writer.writerows(recorder.rows)
+    plot_curve(recorder.rows, args.out / "learning_curve.png")
+
+    eval_env = gym.make("QuadTrack-v0")
+    policies = {"rddpg": model, "controller": load_policy("controller", eval_env)}
+    for name, disturbance in (("nominal", "none"), ("uniform", "uniform")):
+        result = run_benchmark(
+            policies, out=args.out / name, episodes=args.episodes, disturbance=disturbance, bound=0.2, seed=0
+        )
+        print(f"## {name}\n\n{result['protocol']['markdown']}")
+
+
+if __name__ == "__main__":
+    main()
