@@ -1,0 +1,193 @@
+"""Train RDDPG on QuadTrack-v0 and evaluate it beside the cascaded controller.
+
+Writes, under ``--out`` (default ``runs/quadtrack_learning``): ``model.zip`` and checkpoints,
+``curve.csv`` (episode cost against env steps and wall-clock seconds), ``evaluation.json`` and
+``evaluation.md`` (Traj (1) and Traj (2), nominal and under the paper's uniform +-0.2 N forces, batched
+protocol on common random numbers), and the figures ``learning_curve.png`` and ``evaluation.png``
+(copied to ``docs/_static/`` with ``--docs``).
+
+Choices, and why (2 CPU cores): networks [256, 256] (the hyperparameter files' size: [400, 300] costs
+about 1.6x the time per update for no gain we could measure at this budget); 8 environments on the
+vectorized numpy backend with one gradient step per vector step (8 transitions per update: the updates,
+not the physics, are the bottleneck); user exploration noise 0.1 on the normalized motor command instead
+of the paper's 0.2 (0.2 is +-40 % thrust per motor and flips the untrained drone within a second, so
+the buffer fills with crashes); adversary noise 0.1; eta = 10 and the other values as the paper.
+
+Run: ``python benchmarks/quadtrack_learning.py --steps 200000 --docs`` (about an hour on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.vec_env import VecMonitor
+
+import gym_quad_adv  # noqa: F401
+from gym_quad_adv.controllers import CascadedController
+from gym_quad_adv.vector_env import QuadTrackVecEnv
+from sb3_robust import RDDPG
+from sb3_robust.evaluation import env_factory, evaluate
+from sb3_robust.evaluation.report import markdown_table, plot_costs
+from sb3_robust.evaluation.stats import summarize
+
+DOCS = Path(__file__).resolve().parent.parent / "docs" / "_static"
+
+
+class CurveLogger(BaseCallback):
+    """Episode cost (total c_user) against env steps and wall-clock time, flushed to CSV as it goes."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+        self.start = time.perf_counter()
+        self.file = path.open("w", newline="")
+        self.writer = csv.writer(self.file)
+        self.writer.writerow(["steps", "seconds", "episode_cost", "episode_length"])
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            episode = info.get("episode")
+            if episode is not None:
+                self.writer.writerow(
+                    [
+                        self.num_timesteps,
+                        round(time.perf_counter() - self.start, 2),
+                        -episode["r"],
+                        episode["l"],
+                    ]
+                )
+        self.file.flush()
+        return True
+
+    def _on_training_end(self) -> None:
+        self.file.close()
+
+
+def train(args: argparse.Namespace, out: Path) -> RDDPG:
+    venv = VecMonitor(
+        QuadTrackVecEnv(args.n_envs, trajectory="random", disturbance_bound=0.1, seed=args.seed)
+    )
+    model = RDDPG(
+        "MlpPolicy",
+        venv,
+        learning_rate=1e-4,
+        adversary_learning_rate=1e-4,
+        critic_learning_rate=1e-3,
+        eta=10.0,
+        batch_size=256,
+        gamma=0.99,
+        learning_starts=2_000,
+        action_noise=args.noise,
+        adversary_noise=args.noise,
+        policy_kwargs={"net_arch": [256, 256]},
+        seed=args.seed,
+        device="cpu",
+    )
+    callbacks = CallbackList(
+        [
+            CurveLogger(out / "curve.csv"),
+            CheckpointCallback(max(args.steps // 10 // args.n_envs, 1), str(out / "checkpoints"), "rddpg"),
+        ]
+    )
+    model.learn(args.steps, callback=callbacks, progress_bar=args.progress)
+    model.save(out / "model.zip")
+    return model
+
+
+def plot_curve(out: Path) -> None:
+    rows = np.genfromtxt(out / "curve.csv", delimiter=",", names=True)
+    if rows.size < 2:
+        return
+    window = max(1, rows.size // 40)
+    kernel = np.ones(window) / window
+    smooth = np.convolve(rows["episode_cost"], kernel, mode="valid")
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.5), sharey=True)
+    for ax, key, label in ((axes[0], "steps", "env steps"), (axes[1], "seconds", "wall-clock s (2 cores)")):
+        ax.plot(rows[key], rows["episode_cost"], ".", ms=2, alpha=0.3, color="C0")
+        ax.plot(rows[key][window - 1 :], smooth, color="C0", label=f"mean of {window} episodes")
+        ax.set_xlabel(label)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("episode total c_user (random targets)")
+    axes[0].legend()
+    fig.suptitle("RDDPG on QuadTrack-v0: learning curve")
+    fig.tight_layout()
+    fig.savefig(out / "learning_curve.png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+
+
+def evaluate_against_controller(model: RDDPG, args: argparse.Namespace, out: Path) -> str:
+    policies = {"RDDPG": [model], "controller": [CascadedController()]}
+    tables = []
+    episodes_all = []
+    for condition, bound, disturbance in (("nominal", 0.0, "none"), ("uniform 0.2 N", 0.2, "uniform")):
+        episodes, _ = evaluate(
+            policies,
+            env_factory("QuadTrack-v0"),
+            trajectories=("traj1", "traj2"),
+            n_episodes=args.eval_episodes,
+            disturbance=disturbance,
+            bound=max(bound, 1e-9),
+            seed=args.seed,
+            columns={"condition": condition},
+            progress=False,
+            backend="batched",
+        )
+        episodes_all.append(episodes)
+        tables.append(f"### {condition}\n\n" + markdown_table(summarize(episodes)))
+    import pandas as pd
+
+    episodes = pd.concat(episodes_all)
+    plot_costs(
+        episodes[episodes["condition"] == "uniform 0.2 N"], out / "evaluation", title="Uniform +-0.2 N forces"
+    )
+    summary = summarize(episodes)
+    (out / "evaluation.json").write_text(
+        json.dumps(summary.to_dict(orient="records"), indent=1, sort_keys=True)
+    )
+    text = "\n".join(tables)
+    (out / "evaluation.md").write_text(text)
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=200_000, help="env steps (all envs together)")
+    parser.add_argument("--n-envs", type=int, default=8)
+    parser.add_argument("--noise", type=float, default=0.1, help="exploration noise of both players")
+    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/quadtrack_learning"))
+    parser.add_argument("--docs", action="store_true", help="copy the figures and tables to docs/_static")
+    parser.add_argument("--progress", action="store_true", help="show a progress bar")
+    parser.add_argument("--evaluate-only", type=Path, default=None, help="evaluate a saved model.zip")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    if args.evaluate_only is not None:
+        model = RDDPG.load(args.evaluate_only, device="cpu")
+    else:
+        model = train(args, args.out)
+    plot_curve(args.out)
+    print(evaluate_against_controller(model, args, args.out))
+    if args.docs:
+        for name in ("learning_curve.png", "evaluation.png"):
+            if (args.out / name).exists():
+                shutil.copy(args.out / name, DOCS / f"quadtrack_{name}")
+        shutil.copy(args.out / "evaluation.md", DOCS / "quadtrack_evaluation.md")
+
+
+if __name__ == "__main__":
+    main()
