@@ -172,4 +172,5 @@ class GameReplayBuffer(ReplayBuffer):
             -self._normalize_reward(reward.astype(np.float32), env),
             w,
         )
-        return GameReplayBufferSamples(*tuple(map(self.to_torch, data)))
+        # Every array above is new (fancy indexing or arithmetic): wrap it instead of copying it again
+        return GameReplayBufferSamples(*(self.to_torch(array, copy=False) for array in data))

@@ -133,5 +133,13 @@ class AdversarialTD3Policy(TD3Policy):
         return disturbance
 
     def set_training_mode(self, mode: bool) -> None:
+        # SB3 calls this up to three times per env step; walking ~70 modules through nn.Module.train costs
+        # as much as a small network's forward pass, and is a no-op when every module holds the mode.
+        modules = self.__dict__.get("_all_modules")
+        if modules is None:
+            modules = list(self.modules())  # the tree is fixed once built
+            self.__dict__["_all_modules"] = modules
+        if all(module.training == mode for module in modules):
+            return
         super().set_training_mode(mode)
         self.adversary.set_training_mode(mode)
