@@ -47,12 +47,13 @@ NET_WIDTHS = (64, 128, 256, 400)
 # Exploration standard deviation in normalized action units ([-1, 1], as SB3's action_noise); paper: 0.2.
 NOISE_STD_RANGE = (0.05, 0.5)
 # eta enters the game cost as eta^2 ||w||^2, so its effect is multiplicative: sample it log-uniformly.
-# One decade either side of the paper's 10. At eta = 1 the penalty of a force at QuadTrack's 0.2 N bound,
-# eta^2 w^2 = 0.04 per component, is negligible next to c_user: the adversary saturates its bound, the
-# game is the box-bounded worst case, and a smaller eta changes nothing more. At eta = 100 the penalty
-# (400 per component at the bound) dwarfs c_user: the adversary's best force shrinks like 1/eta^2 and
-# RDDPG becomes TD3 on the nominal env. LinearGame-v0's attenuation level (about 1.4, below which no
-# saddle point exists) lies inside the range, so the tuner also sees the degenerate side.
+# One decade either side of the paper's 10. At eta = 1 the penalty of a force at the 0.1 N bound of
+# QuadTrack's adversary, eta^2 w^2 = 0.01 per component, is negligible next to c_user: the adversary
+# saturates its bound, the game is the box-bounded worst case, and a smaller eta changes nothing more.
+# At eta = 100 the penalty (100 per component at the bound, as much as a large tracking error) dominates:
+# the adversary's best force shrinks like 1/eta^2 and RDDPG becomes TD3 on the nominal env.
+# LinearGame-v0's attenuation level (1.443, below which no saddle point exists) lies inside the range,
+# so the tuner also sees the degenerate side.
 ETA_RANGE = (1.0, 100.0)
 # Probability (PR-MDP) or weight (NR-MDP) of the adversary's action; the paper fixes 0.1.
 ALPHA_RANGE = (0.01, 0.3)
