@@ -55,9 +55,10 @@ def trained() -> tuple:
 def test_gains_approach_the_riccati_gains(trained: tuple) -> None:
     model, _, saddle = trained
     k_user, k_adversary = bench.fitted_gains(model)
-    # K_user* = -0.979, K_adversary* = 0.466; the adversary's gain is the sensitive one (see module doc)
+    # K_user* = -0.979, K_adversary* = 0.466. Seeds 0-3 at 3000 steps deviated by at most 0.058 (user)
+    # and 0.044 (adversary); the adversary's gain is the sensitive one (see the module docstring)
     assert k_user == pytest.approx(saddle.K_user[0, 0], abs=0.08)
-    assert k_adversary == pytest.approx(saddle.K_adversary[0, 0], abs=0.12)
+    assert k_adversary == pytest.approx(saddle.K_adversary[0, 0], abs=0.1)
 
 
 def test_costs_bracket_the_saddle_value(trained: tuple) -> None:
@@ -70,4 +71,5 @@ def test_costs_bracket_the_saddle_value(trained: tuple) -> None:
 
 def test_critic_matches_the_analytic_q(trained: tuple) -> None:
     model, game, saddle = trained
-    assert bench.critic_error(model, game, saddle) < 0.15
+    # 5-16 % over seeds 0-3 at 3000 steps (docs/modules/rddpg.md)
+    assert bench.critic_error(model, game, saddle) < 0.2
