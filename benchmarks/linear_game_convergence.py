@@ -63,7 +63,7 @@ def make_model(eta: float, seed: int = 0, **overrides: object) -> RDDPG:
 
 
 def fitted_gains(model: RDDPG, span: float = 0.5) -> tuple[float, float]:
-    """Least-squares slopes of ``u = pi(x)`` and ``w = mu(x)`` (physical units) over ``x in [-span, span]``."""
+    """Least-squares slopes of ``u = pi(x)`` and ``w = mu(x)`` (physical units) over ``[-span, span]``."""
     x = np.linspace(-span, span, 41)
     obs = x.reshape(-1, 1).astype(np.float32)
     u, _ = model.predict(obs, deterministic=True)
@@ -142,7 +142,7 @@ def plot(results: list[dict], path: pathlib.Path) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharex=True)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    for result, color in zip(results, colors):
+    for result, color in zip(results, colors, strict=False):
         for ax, key, exact in ((axes[0], "k_user", "K_user"), (axes[1], "k_adversary", "K_adversary")):
             ax.plot(result["steps"], result[key], color=color, label=f"eta = {result['eta']:g}")
             ax.axhline(result[exact], color=color, linestyle="--", linewidth=1)
