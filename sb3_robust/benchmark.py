@@ -162,7 +162,10 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> PolicyLike:
         raise ValueError(f"unknown algorithm {name!r} for {path}; choose one of {sorted(algos)}")
     model = algos[name].load(path, device="cpu")
     _check_spaces(model, env, f"the model {path}")
-    stats_file = next(iter(sorted(path.parent.rglob("vecnormalize.pkl"))), None)
+    # rl-zoo3 keeps the statistics at <run>/<env_id>/vecnormalize.pkl; only this run's count.
+    env_id = env.spec.id if env.spec else ""
+    near = [path.parent / "vecnormalize.pkl", path.parent / env_id / "vecnormalize.pkl"]
+    stats_file = next((f for f in near if f.is_file()), None)
     if stats_file is not None:
         with stats_file.open("rb") as handle:
             vec_normalize = pickle.load(handle)
