@@ -22,10 +22,27 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.monitor import Monitor
 
 import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
 from sb3_robust import RDDPG
 from sb3_robust.benchmark import load_policy, run_benchmark
+
+
+class AliveBonus(gym.RewardWrapper):
+    """Adds ``bonus`` to every training reward, so that ending the episode forfeits ``bonus / (1 - gamma)``.
+
+    With positive costs and termination, a crash (penalty 1000, then nothing) is cheaper in discounted
+    cost than surviving at more than ``1000 (1 - gamma) = 10`` per step: early policies learn to crash.
+    The channel stays reachable through this wrapper; evaluation uses the unmodified env.
+    """
+
+    def __init__(self, env: gym.Env, bonus: float) -> None:
+        super().__init__(env)
+        self.bonus = float(bonus)
+
+    def reward(self, reward: float) -> float:
+        return float(reward) + self.bonus
 
 
 class CurveRecorder(BaseCallback):
@@ -75,12 +92,15 @@ def main() -> None:
     parser.add_argument("--learning-starts", type=int, default=2_000)
     parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per trajectory")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--alive-bonus", type=float, default=0.0, help="added to each training reward")
     parser.add_argument("--out", type=Path, default=Path("runs/train_quadtrack"))
     args = parser.parse_args()
     th.set_num_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
 
-    env = gym.make("QuadTrack-v0")
+    env: gym.Env = Monitor(gym.make("QuadTrack-v0"))  # inside the bonus: the curve is the env's own cost
+    if args.alive_bonus:
+        env = AliveBonus(env, args.alive_bonus)
     model = RDDPG(
         "MlpPolicy",
         env,
