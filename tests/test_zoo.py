@@ -501,6 +501,25 @@ def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(al
             zoo.validate_hyperparams(algo, entry, f"{path}, entry {key!r}")
 
 
+def test_zoo_extra_declares_what_rl_zoo3_does_not_pull_in() -> None:
+    import configparser
+
+    config = configparser.ConfigParser()
+    config.read(REPO / "setup.cfg")
+    extra = {
+        line.split("=")[0].split("<")[0].split(">")[0].strip()
+        for line in config["options.extras_require"]["zoo"].split("\n")
+    }
+    # enjoy (requests), the study's csv export (pandas), plots (seaborn), PostgreSQL studies (psycopg2)
+    assert {"rl-zoo3", "optuna", "requests", "pandas", "seaborn", "psycopg2-binary"} <= extra
+    scripts = config["options.entry_points"]["console_scripts"]
+    for name, target in (
+        ("sb3-robust-train", "sb3_robust.train:main"),
+        ("sb3-robust-plots", "sb3_robust.plots:main"),
+    ):
+        assert f"{name} = {target}" in scripts
+
+
 def test_top_level_hyperparams_folder_is_the_package_data() -> None:
     assert (REPO / "hyperparams").resolve() == zoo.hyperparams_dir().resolve()
 
