@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-from stable_baselines3.common.vec_env import VecMonitor
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import gym_quad_adv  # noqa: F401
 from gym_quad_adv.controllers import CascadedController
@@ -76,9 +76,22 @@ class CurveLogger(BaseCallback):
 
 
 def train(args: argparse.Namespace, out: Path) -> RDDPG:
+    # The training episodes end (with the penalty) at --train-max-error instead of 5 m, with a penalty
+    # --train-zeta instead of 1000: with the paper's values an untrained policy that flies badly pays
+    # more by surviving (up to ~250 per step, ~25 000 discounted at gamma = 0.99) than by crashing
+    # (1000 once), so the actor learns to cut the motors and fall. The evaluation uses the paper's cost.
     venv = VecMonitor(
-        QuadTrackVecEnv(args.n_envs, trajectory="random", disturbance_bound=0.1, seed=args.seed)
+        QuadTrackVecEnv(
+            args.n_envs,
+            trajectory="random",
+            disturbance_bound=0.1,
+            seed=args.seed,
+            zeta=args.train_zeta,
+            max_position_error=args.train_max_error,
+        )
     )
+    if args.normalize_reward:  # the game buffer scales eta^2 ||w||^2 with the reward (see GameReplayBuffer)
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=0.99)
     model = RDDPG(
         "MlpPolicy",
         venv,
@@ -120,9 +133,11 @@ def plot_curve(out: Path) -> None:
         ax.set_xlabel(label)
         ax.set_yscale("log")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("episode total c_user (random targets)")
+    axes[0].set_ylabel("training episode cost (random targets)")
     axes[0].legend()
-    fig.suptitle("RDDPG on QuadTrack-v0: learning curve")
+    fig.suptitle(
+        "RDDPG on QuadTrack-v0: training cost (penalty and radius of --train-zeta, --train-max-error)"
+    )
     fig.tight_layout()
     fig.savefig(out / "learning_curve.png", dpi=110, metadata={"Software": None})
     plt.close(fig)
@@ -168,6 +183,9 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=8)
     parser.add_argument("--noise", type=float, default=0.1, help="exploration noise of both players")
     parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--train-zeta", type=float, default=5000.0, help="failure penalty in training")
+    parser.add_argument("--train-max-error", type=float, default=2.0, help="failure radius in training (m)")
+    parser.add_argument("--normalize-reward", action=argparse.BooleanOptionalAction, default=True)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/quadtrack_learning"))
     parser.add_argument("--docs", action="store_true", help="copy the figures and tables to docs/_static")
