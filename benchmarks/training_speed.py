@@ -11,9 +11,9 @@ TD3 and RDDPG side by side in the same way) and writes it to ``docs/_static/trai
 
 Usage::
 
-    python benchmarks/training_speed.py    # TD3, RDDPG, RDDPG reference, RDPG, RARL, PR/NR-MDP
-    python benchmarks/training_speed.py --algos TD3 RDDPG --rounds 7 --steps 300
-    python benchmarks/training_speed.py --widths 64 128 256 400 --sweep-steps 150 --sweep-rounds 3
+    python benchmarks/training_speed.py    # the table (all algorithms) and the width sweep with its figure
+    python benchmarks/training_speed.py --algos TD3 RDDPG --rounds 7 --steps 300 --widths   # table only
+    python benchmarks/training_speed.py --algos --widths 64 128 256 400 --sweep-rounds 5   # sweep only
 
 ``RDDPG (reference)`` is RDDPG with ``model.fast = False`` and PyTorch's for-loop Adam: the straightforward
 code the fast path is checked against (``tests/test_training_fast_path.py``). ``TD3 (fused Adam)`` is stock
@@ -79,6 +79,41 @@ def make_model(name: str, width: int, seed: int, learning_starts: int, batch_siz
     return classes[name]("MlpPolicy", env, **common)
 
 
+def multiply_adds(width: int, obs_dim: int = 52, u_dim: int = 4, w_dim: int = 3) -> dict[str, int]:
+    """Multiply-adds per sample of two consecutive gradient steps (one delayed actor step), by algorithm.
+
+    Each linear layer ``i -> o`` costs ``i * o`` for its forward pass, its weight gradient and its input
+    gradient; an input gradient is skipped where autograd skips it (the observation needs none). TD3 is
+    stock SB3's (its actor step computes the critic's weight gradients, then discards them); RDDPG is the
+    fast path (simultaneous actor step, critic frozen). The ratio TD3 / RDDPG is the speed ratio a
+    machine bound by its matrix products would show.
+    """
+
+    def cost(i: int, o: int) -> list[int]:
+        return [i * width, width * width, width * o]
+
+    actor, adversary = cost(obs_dim, u_dim), cost(obs_dim, w_dim)
+    td3_critic, game_critic = cost(obs_dim + u_dim, 1), cost(obs_dim + u_dim + w_dim, 1)
+
+    def critic_step(actors: list[list[int]], critic: list[int]) -> int:
+        # target actors and twin target critics forward; twin critics forward, weight and input gradients
+        return sum(map(sum, actors)) + 2 * (4 * sum(critic) - critic[0])
+
+    def backward(net: list[int]) -> int:  # weight gradients, and input gradients below the first layer
+        return 2 * sum(net) - net[0]
+
+    td3 = 2 * critic_step([actor], td3_critic) + sum(actor) + 3 * sum(td3_critic) + backward(actor)
+    rddpg = (
+        2 * critic_step([actor, adversary], game_critic)
+        + sum(actor)
+        + sum(adversary)
+        + 2 * sum(game_critic)
+        + backward(actor)
+        + backward(adversary)
+    )
+    return {"TD3": td3, "RDDPG": rddpg}
+
+
 def race(
     names: list[str], width: int, rounds: int, steps: int, args: argparse.Namespace
 ) -> dict[str, list[float]]:
@@ -112,6 +147,7 @@ def print_table(rates: dict[str, list[float]], reference: str = "TD3") -> None:
 
 def sweep(args: argparse.Namespace) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -124,9 +160,10 @@ def sweep(args: argparse.Namespace) -> None:
         for name in names:
             medians[name].append(float(np.median(rates[name])))
         ratios.append(ratio_to(rates, "RDDPG", "TD3"))
+        work = multiply_adds(width)
         print(
             f"width {width:>4}: TD3 {medians['TD3'][-1]:7.1f}  RDDPG {medians['RDDPG'][-1]:7.1f}  "
-            f"steps/s, ratio {ratios[-1]:.3f}",
+            f"steps/s, ratio {ratios[-1]:.3f} (multiply-adds TD3 / RDDPG {work['TD3'] / work['RDDPG']:.3f})",
             flush=True,
         )
     fig, (ax, ax_ratio) = plt.subplots(1, 2, figsize=(9, 3.5))
@@ -135,12 +172,18 @@ def sweep(args: argparse.Namespace) -> None:
     ax.set_xscale("log", base=2)
     ax.set_yscale("log")
     ax.set_xticks(args.widths, [str(w) for w in args.widths])
+    ax.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("hidden width (two layers)")
     ax.set_ylabel("training env-steps/s")
     ax.set_title(f"{ENV_ID}, batch {args.batch_size}, 1 thread")
     ax.legend()
-    ax_ratio.plot(args.widths, ratios, marker="o", color="C2")
+    ax_ratio.plot(args.widths, ratios, marker="o", color="C2", label="measured")
+    work = [multiply_adds(w)["TD3"] / multiply_adds(w)["RDDPG"] for w in args.widths]
+    ax_ratio.plot(args.widths, work, ls=":", color="C3", label="multiply-adds TD3 / RDDPG")
     ax_ratio.axhline(1.0, color="gray", lw=0.8, ls="--")
+    ax_ratio.set_ylim(0.75, 1.1)
+    ax_ratio.legend(loc="lower left")
     ax_ratio.set_xscale("log", base=2)
     ax_ratio.set_xticks(args.widths, [str(w) for w in args.widths])
     ax_ratio.set_xlabel("hidden width (two layers)")
@@ -164,8 +207,10 @@ def main() -> None:
     )
     parser.add_argument("--width", type=int, default=256, help="hidden width of the main table")
     parser.add_argument("--rounds", type=int, default=5)
-    parser.add_argument("--steps", type=int, default=200, help="env steps per model and round")
-    parser.add_argument("--widths", nargs="*", type=int, default=[], help="widths of the sweep (none: skip)")
+    parser.add_argument("--steps", type=int, default=150, help="env steps per model and round")
+    parser.add_argument(
+        "--widths", nargs="*", type=int, default=[64, 128, 256, 400], help="widths of the sweep (none: skip)"
+    )
     parser.add_argument("--sweep-rounds", type=int, default=3)
     parser.add_argument("--sweep-steps", type=int, default=150)
     parser.add_argument("--batch-size", type=int, default=256)
@@ -184,6 +229,9 @@ def main() -> None:
     )
     if args.algos:
         print_table(race(args.algos, args.width, args.rounds, args.steps, args))
+        work = multiply_adds(args.width)
+        ratio = work["TD3"] / work["RDDPG"]
+        print(f"multiply-adds per sample and two steps: {work}; TD3 / RDDPG {ratio:.3f}")
     if args.widths:
         sweep(args)
 
