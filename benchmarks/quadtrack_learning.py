@@ -12,6 +12,10 @@ vectorized numpy backend with one gradient step per vector step (8 transitions p
 not the physics, are the bottleneck); user exploration noise 0.1 on the normalized motor command instead
 of the paper's 0.2 (0.2 is +-40 % thrust per motor and flips the untrained drone within a second, so
 the buffer fills with crashes); adversary noise 0.1; eta = 10 and the other values as the paper.
+Training aids (the evaluation uses the paper's env and cost; see the docs' RDDPG page): the user acts
+with authority ``--action-scale`` around hover (its normalized action times 0.3: a saturated, untrained
+actor cannot flip the drone in one step), and training episodes fail at ``--train-max-error`` with
+penalty ``--train-zeta`` (see :func:`train`).
 
 Run: ``python benchmarks/quadtrack_learning.py --steps 200000 --docs`` (about an hour on 2 cores).
 """
@@ -88,6 +92,7 @@ def train(args: argparse.Namespace, out: Path) -> RDDPG:
             seed=args.seed,
             zeta=args.train_zeta,
             max_position_error=args.train_max_error,
+            action_scale=args.action_scale,
         )
     )
     if args.normalize_reward:  # the game buffer scales eta^2 ||w||^2 with the reward (see GameReplayBuffer)
@@ -143,8 +148,19 @@ def plot_curve(out: Path) -> None:
     plt.close(fig)
 
 
+class ScaledPolicy:
+    """The trained model with the authority it was trained with (``action_scale`` times its output)."""
+
+    def __init__(self, model: RDDPG, scale: float) -> None:
+        self.model, self.scale = model, scale
+
+    def predict(self, observation: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        action, _ = self.model.predict(observation, deterministic=deterministic)
+        return self.scale * action, None
+
+
 def evaluate_against_controller(model: RDDPG, args: argparse.Namespace, out: Path) -> str:
-    policies = {"RDDPG": [model], "controller": [CascadedController()]}
+    policies = {"RDDPG": [ScaledPolicy(model, args.action_scale)], "controller": [CascadedController()]}
     tables = []
     episodes_all = []
     for condition, bound, disturbance in (("nominal", 0.0, "none"), ("uniform 0.2 N", 0.2, "uniform")):
@@ -185,6 +201,7 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--train-zeta", type=float, default=5000.0, help="failure penalty in training")
     parser.add_argument("--train-max-error", type=float, default=2.0, help="failure radius in training (m)")
+    parser.add_argument("--action-scale", type=float, default=0.3, help="user authority around hover")
     parser.add_argument("--normalize-reward", action=argparse.BooleanOptionalAction, default=True)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/quadtrack_learning"))

@@ -54,6 +54,9 @@ class QuadTrackVecEnv(VecEnv):
     :param disturbance_kwargs: extra arguments of the disturbance model.
     :param frame_stack: frames stacked in the observation (4 as in the paper).
     :param seed: seed of slot ``i`` is ``seed + i`` at the first reset; the channel's draws use ``seed``.
+    :param action_scale: the normalized user action is multiplied by this factor before the env's
+        mapping to motor speeds (``1``: the paper's full range ``[0, MAX_RPM]``; ``0.3``: ``HOVER_RPM``
+        +-30 %, a limited authority that keeps an untrained, saturated policy from flipping the drone).
     :param auto_reset: reset finished slots (SB3's convention, for training); ``False`` leaves them at
         their terminal state until :meth:`reset` (the batched evaluation steps each episode once).
     :param detailed_info: put every cost term, ``failure`` and ``disturbance_source`` in each slot's
@@ -71,6 +74,7 @@ class QuadTrackVecEnv(VecEnv):
         disturbance_kwargs: dict[str, Any] | None = None,
         frame_stack: int = 4,
         seed: int | None = None,
+        action_scale: float = 1.0,
         auto_reset: bool = True,
         detailed_info: bool = False,
         **env_kwargs: Any,
@@ -92,6 +96,9 @@ class QuadTrackVecEnv(VecEnv):
         self.frame_stack = int(frame_stack)
         self.detailed_info = bool(detailed_info)
         self.auto_reset = bool(auto_reset)
+        if not 0 < action_scale <= 1:
+            raise ValueError(f"action_scale must be in (0, 1], got {action_scale!r}")
+        self.action_scale = float(action_scale)
         self.backend = NumpyBackend(params=first.params, drag=first.backend.drag, num_drones=n)
         self._model = make_disturbance(
             disturbance, dim=3, bound=disturbance_bound, **(disturbance_kwargs or {})
@@ -219,7 +226,7 @@ class QuadTrackVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         w, source = self._disturbance()
-        self.backend.step(action_to_rpm(self._actions[:, :4]), w)
+        self.backend.step(action_to_rpm(self.action_scale * np.clip(self._actions[:, :4], -1.0, 1.0)), w)
         self._k += 1
         frame, costs = self._observe()
         self._frames[:, :-1] = self._frames[:, 1:]
