@@ -1,13 +1,13 @@
 """Train RDDPG on QuadTrack-v0 and evaluate it beside the cascaded controller.
 
 Writes, under ``--out`` (default ``runs/quadtrack_learning``): ``model.zip`` and checkpoints,
-``curve.csv`` (episode cost against env steps and wall-clock seconds), ``evaluation.json`` and
-``evaluation.md`` (Traj (1) and Traj (2), nominal and under the paper's uniform +-0.2 N forces, batched
-protocol on common random numbers), and the figures ``learning_curve.png`` and ``evaluation.png``
-(copied to ``docs/_static/`` with ``--docs``).
+``curve.csv`` (training episode cost against env steps and wall-clock seconds), ``evaluation.md``
+(Traj (1) and Traj (2), nominal and under the paper's uniform +-0.2 N forces, batched protocol on common
+random numbers), and the figures ``learning_curve.png`` and ``evaluation.png`` (copied to
+``docs/_static/`` with ``--docs``).
 
-Choices, and why (2 CPU cores): networks [256, 256] (the hyperparameter files' size: [400, 300] costs
-about 1.6x the time per update for no gain we could measure at this budget); 8 environments on the
+Choices, and why (2 CPU cores): networks [256, 256] (the hyperparameter files' size; the width sweep of
+``benchmarks/training_speed.py`` measured 400-wide layers at about 0.53x the steps/s of 256-wide ones); 8 environments on the
 vectorized numpy backend with one gradient step per vector step (8 transitions per update: the updates,
 not the physics, are the bottleneck); user exploration noise 0.1 on the normalized motor command instead
 of the paper's 0.2 (0.2 is +-40 % thrust per motor and flips the untrained drone within a second, so
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import shutil
 import time
 from pathlib import Path
@@ -36,15 +35,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
-from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import gym_quad_adv  # noqa: F401
-from gym_quad_adv.controllers import CascadedController
-from gym_quad_adv.vector_env import QuadTrackVecEnv
 from sb3_robust import RDDPG
-from sb3_robust.evaluation import env_factory, evaluate
-from sb3_robust.evaluation.report import markdown_table, plot_costs
-from sb3_robust.evaluation.stats import summarize
+from sb3_robust.quickstart import evaluate_against_controller, make_model, make_training_env
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "_static"
 
@@ -80,39 +74,14 @@ class CurveLogger(BaseCallback):
 
 
 def train(args: argparse.Namespace, out: Path) -> RDDPG:
-    # The training episodes end (with the penalty) at --train-max-error instead of 5 m, with a penalty
-    # --train-zeta instead of 1000: with the paper's values an untrained policy that flies badly pays
-    # more by surviving (up to ~250 per step, ~25 000 discounted at gamma = 0.99) than by crashing
-    # (1000 once), so the actor learns to cut the motors and fall. The evaluation uses the paper's cost.
-    venv = VecMonitor(
-        QuadTrackVecEnv(
-            args.n_envs,
-            trajectory="random",
-            disturbance_bound=0.1,
-            seed=args.seed,
-            zeta=args.train_zeta,
-            max_position_error=args.train_max_error,
-            action_scale=args.action_scale,
-        )
-    )
-    if args.normalize_reward:  # the game buffer scales eta^2 ||w||^2 with the reward (see GameReplayBuffer)
-        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=0.99)
-    model = RDDPG(
-        "MlpPolicy",
-        venv,
-        learning_rate=1e-4,
-        adversary_learning_rate=1e-4,
-        critic_learning_rate=1e-3,
-        eta=10.0,
-        batch_size=256,
-        gamma=0.99,
-        learning_starts=2_000,
-        action_noise=args.noise,
-        adversary_noise=args.noise,
-        policy_kwargs={"net_arch": [256, 256]},
-        seed=args.seed,
-        device="cpu",
-    )
+    """The quickstart's recipe (:mod:`sb3_robust.quickstart`), longer, with a curve and checkpoints."""
+    overrides = {
+        "zeta": args.train_zeta,
+        "max_position_error": args.train_max_error,
+        "action_scale": args.action_scale,
+    }
+    venv = make_training_env(args.n_envs, args.seed, args.normalize_reward, **overrides)
+    model = make_model(venv, seed=args.seed, noise=args.noise)
     callbacks = CallbackList(
         [
             CurveLogger(out / "curve.csv"),
@@ -148,47 +117,11 @@ def plot_curve(out: Path) -> None:
     plt.close(fig)
 
 
-class ScaledPolicy:
-    """The trained model with the authority it was trained with (``action_scale`` times its output)."""
-
-    def __init__(self, model: RDDPG, scale: float) -> None:
-        self.model, self.scale = model, scale
-
-    def predict(self, observation: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
-        action, _ = self.model.predict(observation, deterministic=deterministic)
-        return self.scale * action, None
-
-
-def evaluate_against_controller(model: RDDPG, args: argparse.Namespace, out: Path) -> str:
-    policies = {"RDDPG": [ScaledPolicy(model, args.action_scale)], "controller": [CascadedController()]}
-    tables = []
-    episodes_all = []
-    for condition, bound, disturbance in (("nominal", 0.0, "none"), ("uniform 0.2 N", 0.2, "uniform")):
-        episodes, _ = evaluate(
-            policies,
-            env_factory("QuadTrack-v0"),
-            trajectories=("traj1", "traj2"),
-            n_episodes=args.eval_episodes,
-            disturbance=disturbance,
-            bound=max(bound, 1e-9),
-            seed=args.seed,
-            columns={"condition": condition},
-            progress=False,
-            backend="batched",
-        )
-        episodes_all.append(episodes)
-        tables.append(f"### {condition}\n\n" + markdown_table(summarize(episodes)))
-    import pandas as pd
-
-    episodes = pd.concat(episodes_all)
-    plot_costs(
-        episodes[episodes["condition"] == "uniform 0.2 N"], out / "evaluation", title="Uniform +-0.2 N forces"
-    )
-    summary = summarize(episodes)
-    (out / "evaluation.json").write_text(
-        json.dumps(summary.to_dict(orient="records"), indent=1, sort_keys=True)
-    )
-    text = "\n".join(tables)
+def evaluate_both(model: RDDPG, args: argparse.Namespace, out: Path) -> str:
+    """Nominal and uniform +-0.2 N, Traj (1) and (2), beside the controller (the cost figure: 0.2 N)."""
+    nominal, _ = evaluate_against_controller(model, args.eval_episodes, out / "nominal", args.seed, bound=0.0)
+    text, _ = evaluate_against_controller(model, args.eval_episodes, out, args.seed, bound=0.2)
+    text = f"### nominal (w = 0)\n\n{nominal}\n### uniform +-0.2 N\n\n{text}"
     (out / "evaluation.md").write_text(text)
     return text
 
@@ -216,7 +149,8 @@ def main() -> None:
     else:
         model = train(args, args.out)
     plot_curve(args.out)
-    print(evaluate_against_controller(model, args, args.out))
+    (args.out / "nominal").mkdir(exist_ok=True)
+    print(evaluate_both(model, args, args.out))
     if args.docs:
         for name in ("learning_curve.png", "evaluation.png"):
             if (args.out / name).exists():
