@@ -7,11 +7,12 @@ random numbers), and the figures ``learning_curve.png`` and ``evaluation.png`` (
 ``docs/_static/`` with ``--docs``).
 
 Choices, and why (2 CPU cores): networks [256, 256] (the hyperparameter files' size; the width sweep of
-``benchmarks/training_speed.py`` measured 400-wide layers at about 0.53x the steps/s of 256-wide ones); 8 environments on the
-vectorized numpy backend with one gradient step per vector step (8 transitions per update: the updates,
-not the physics, are the bottleneck); user exploration noise 0.1 on the normalized motor command instead
-of the paper's 0.2 (0.2 is +-40 % thrust per motor and flips the untrained drone within a second, so
-the buffer fills with crashes); adversary noise 0.1; eta = 10 and the other values as the paper.
+``benchmarks/training_speed.py`` measured 400-wide layers at about 0.53x the steps/s of 256-wide ones);
+8 environments on the vectorized numpy backend with one gradient step per vector step (8 transitions per
+update: the updates, not the physics, are the bottleneck); user exploration noise 0.1 on the normalized
+motor command instead of the paper's 0.2 (0.2 is +-40 % thrust per motor and flips the untrained drone
+within a second, so the buffer fills with crashes); adversary noise 0.1; eta = 10 and the other values
+as the paper.
 Training aids (the evaluation uses the paper's env and cost; see the docs' RDDPG page): the user acts
 with authority ``--action-scale`` around hover (its normalized action times 0.3: a saturated, untrained
 actor cannot flip the drone in one step), and training episodes fail at ``--train-max-error`` with
