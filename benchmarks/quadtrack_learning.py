@@ -10,15 +10,17 @@ Choices, and why (2 CPU cores): networks [256, 256] (the hyperparameter files' s
 ``benchmarks/training_speed.py`` measured 400-wide layers at about 0.53x the steps/s of 256-wide ones);
 8 environments on the vectorized numpy backend with one gradient step per vector step (8 transitions per
 update: the updates, not the physics, are the bottleneck); user exploration noise 0.1 on the normalized
-motor command instead of the paper's 0.2 (0.2 is +-40 % thrust per motor and flips the untrained drone
-within a second, so the buffer fills with crashes); adversary noise 0.1; eta = 10 and the other values
+motor command instead of the paper's 0.2 (0.2 is about +-40 % thrust per motor); adversary noise 0.1;
+eta = 10 and the other values
 as the paper.
+
 Training aids (the evaluation uses the paper's env and cost; see the docs' RDDPG page): the user acts
 with authority ``--action-scale`` around hover (its normalized action times 0.3: a saturated, untrained
 actor cannot flip the drone in one step), and training episodes fail at ``--train-max-error`` with
 penalty ``--train-zeta`` (see :func:`train`).
 
-Run: ``python benchmarks/quadtrack_learning.py --steps 200000 --docs`` (about an hour on 2 cores).
+Run: ``python benchmarks/quadtrack_learning.py --steps 400000 --docs`` (about 230 env steps/s measured on
+the shared 2-core machine, so about half an hour).
 """
 
 from __future__ import annotations
