@@ -259,10 +259,16 @@ def run_benchmark(
     eta: float | None = None,
     l2_sweep_kwargs: dict[str, Any] | None = None,
     horizon: int | None = None,
-    backend: str = "sequential",
+    backend: str = "auto",
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run the protocol (and the chosen studies), write every file under ``out``, return the tables."""
+    """Run the protocol (and the chosen studies), write every file under ``out``, return the tables.
+
+    ``backend="auto"`` is the batched rollout for ``QuadTrack-v0`` (all episodes together, the same
+    per-episode costs as one at a time) and the sequential one for other envs.
+    """
+    if backend == "auto":
+        backend = "batched" if env_id == "QuadTrack-v0" else "sequential"
     unknown = sorted(set(studies_to_run) - set(STUDIES))
     if unknown:
         raise ValueError(f"unknown studies {unknown}; choose from {list(STUDIES)} or 'all'")
@@ -586,7 +592,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--l2-reset-options", type=json.loads, default=None, help="reset options: the equilibrium"
     )
     parser.add_argument("--eta", type=float, default=None, help="draw eta on the gain figure")
-    parser.add_argument("--backend", default="sequential", help="rollout backend (default: sequential)")
+    parser.add_argument(
+        "--backend",
+        default="auto",
+        help="rollout backend: batched, sequential, or auto (batched for QuadTrack-v0; the default)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
     return parser
 
