@@ -26,6 +26,7 @@ CASES: list[tuple[type[BaseAlgorithm], dict[str, Any]]] = [
     (RDDPG, {"actor_update": "sequential"}),
     (RDDPG, {"target_aggregation": "max_cost"}),
     (RDPG, {}),
+    (RDPG, {"actor_update": "sequential"}),
     (RARL, {"n_user_steps": 100, "n_adversary_steps": 100}),
     (PRMDP, {"n_actor_updates": 2}),
     (NRMDP, {"n_actor_updates": 2}),

@@ -432,6 +432,8 @@ class RDPG(RDDPG):
     :param replay_buffer_class: a ``GameReplayBuffer`` subclass, or ``None``.
     :param replay_buffer_kwargs: keyword arguments of the replay buffer.
     :param optimize_memory_usage: SB3's memory-efficient replay buffer layout.
+    :param actor_update: ``"simultaneous"`` (both actors step from the same loss) or ``"sequential"`` (the
+        adversary against the updated user), as in :class:`RDDPG`.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log directory.
     :param policy_kwargs: keyword arguments of the policy.
@@ -461,6 +463,7 @@ class RDPG(RDDPG):
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         optimize_memory_usage: bool = False,
+        actor_update: Literal["simultaneous", "sequential"] = "simultaneous",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -496,6 +499,7 @@ class RDPG(RDDPG):
             target_noise_clip=0.0,
             adversary_target_noise=0.0,
             adversary_target_noise_clip=0.0,
+            actor_update=actor_update,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
