@@ -14,7 +14,7 @@ on the same backend with the same scenarios.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -69,7 +69,7 @@ def _record(traces: dict[str, list], slot: int, length: int) -> EpisodeRecord:
 
 def batched_rollout(
     policy: PolicyLike,
-    env: gym.Env | Callable[[], gym.Env],
+    env: gym.Env,
     scenarios: Scenarios,
     adversary: PolicyLike | None,
     record: Sequence[int],
@@ -78,12 +78,9 @@ def batched_rollout(
     batch_size: int = BATCH_SIZE,
 ) -> Rollouts:
     """The batched counterpart of the sequential backend (see the module docstring)."""
-    env = env() if callable(env) and not isinstance(env, gym.Env) else env
     n, horizon = len(scenarios), scenarios.horizon
-    cost = np.zeros(n)
-    failed = np.zeros(n, dtype=bool)
-    length = np.zeros(n, dtype=np.int64)
-    records: dict[int, EpisodeRecord] = {}
+    result = Rollouts.empty(n)
+    cost, failed, length, records = result.cost, result.failed, result.length, result.records
     keep = sorted(set(int(i) for i in record))
     starts = range(0, n, batch_size)
     bar = tqdm(
@@ -130,7 +127,7 @@ def batched_rollout(
                 records[i] = _record(traces, i - start, int(steps[i - start]))
         bar.update(len(index))
     bar.close()
-    return Rollouts(cost, failed, length, records)
+    return result
 
 
 register_backend("batched", batched_rollout)

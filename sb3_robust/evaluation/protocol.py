@@ -175,22 +175,24 @@ class Rollouts:
     length: np.ndarray  # (n,) control steps
     records: dict[int, EpisodeRecord] = field(default_factory=dict)
 
+    @classmethod
+    def empty(cls, n: int) -> Rollouts:
+        """Zero costs, no failures, zero lengths for ``n`` episodes: what a backend fills in."""
+        return cls(np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64))
+
 
 def _sequential(
     policy: PolicyLike,
-    env: gym.Env | Callable[[], gym.Env],
+    env: gym.Env,
     scenarios: Scenarios,
     adversary: PolicyLike | None,
     record: Sequence[int],
     reset_options: dict[str, Any] | None,
     progress: bool | str,
 ) -> Rollouts:
-    env = env() if callable(env) and not isinstance(env, gym.Env) else env
     n, horizon = len(scenarios), scenarios.horizon
-    cost = np.zeros(n)
-    failed = np.zeros(n, dtype=bool)
-    length = np.zeros(n, dtype=np.int64)
-    records: dict[int, EpisodeRecord] = {}
+    result = Rollouts.empty(n)
+    cost, failed, length, records = result.cost, result.failed, result.length, result.records
     keep = set(int(i) for i in record)
     desc = progress if isinstance(progress, str) else "episodes"
     for i in tqdm(range(n), desc=desc, disable=not progress, leave=False):
@@ -225,7 +227,7 @@ def _sequential(
                 np.asarray(trace["c"]),
                 trace["info"],
             )
-    return Rollouts(cost, failed, length, records)
+    return result
 
 
 RolloutBackend = Callable[..., Rollouts]
@@ -281,6 +283,8 @@ def rollout(
                 f"{scenarios.bound}: the channel would clip the forces; make the env with "
                 f"disturbance_bound={scenarios.bound}"
             )
+    if not isinstance(env, gym.Env):  # a factory: every backend receives the env itself
+        env = env()
     return ROLLOUT_BACKENDS[backend](policy, env, scenarios, adversary, record, reset_options, progress)
 
 
