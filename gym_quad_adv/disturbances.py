@@ -54,7 +54,8 @@ class DisturbanceModel:
         self.dim = int(dim)
         self.bound = float(bound)
         self.batch_shape: tuple[int, ...] = ()
-        self.step_index = 0
+        # per-episode step counters k, so that one episode of a batch can restart (vectorized auto-reset)
+        self._k = np.zeros((), dtype=np.int64)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -63,8 +64,6 @@ class DisturbanceModel:
     def reset(self, rng: np.random.Generator, batch_shape: tuple[int, ...] = ()) -> None:
         """Start a new episode (or ``batch_shape`` episodes at once)."""
         self.batch_shape = tuple(batch_shape)
-        self.step_index = 0
-        # per-episode step counters, so that one episode of a batch can restart (vectorized auto-reset)
         self._k = np.zeros(self.batch_shape, dtype=np.int64)
         self._redraw(rng, np.ones(self.batch_shape, dtype=bool))
 
@@ -77,7 +76,6 @@ class DisturbanceModel:
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """Return ``w_k`` with shape ``batch_shape + (dim,)`` and advance ``k``."""
         w = self._draw(rng)
-        self.step_index += 1
         self._k += 1
         return w
 
