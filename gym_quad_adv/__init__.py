@@ -42,14 +42,10 @@ def make_quad_track(
     ``disturbance="uniform", disturbance_bound=0.2``. ``frame_stack=1`` gives the plain 13-vector.
     The other keywords go to :class:`gym_quad_adv.quad_track.QuadTrackEnv`.
     """
-    from gym_quad_adv.quad_track import FlatFrameStack, QuadTrackEnv
+    from gym_quad_adv.quad_track import QuadTrackEnv
 
-    if int(frame_stack) != frame_stack or frame_stack < 1:
-        raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
-    env: gym.Env = QuadTrackEnv(**kwargs)
+    env: gym.Env = QuadTrackEnv(frame_stack=frame_stack, **kwargs)
     try:
-        if frame_stack > 1:
-            env = FlatFrameStack(env, int(frame_stack))
         return DisturbanceChannel(env, disturbance, disturbance_bound, disturbance_kwargs=disturbance_kwargs)
     except Exception:
         env.close()
@@ -57,7 +53,14 @@ def make_quad_track(
 
 
 if "QuadTrack-v0" not in gym.registry:
-    gym.register("QuadTrack-v0", entry_point="gym_quad_adv:make_quad_track")
+    # No OrderEnforcing and no PassiveEnvChecker layer: each costs a Python call per step, QuadTrackEnv
+    # enforces reset-before-step itself, and the tests run gymnasium's and SB3's env checkers on it.
+    gym.register(
+        "QuadTrack-v0",
+        entry_point="gym_quad_adv:make_quad_track",
+        order_enforce=False,
+        disable_env_checker=True,
+    )
 
 if "LinearGame-v0" not in gym.registry:
     gym.register("LinearGame-v0", entry_point="gym_quad_adv:make_linear_game", max_episode_steps=100)

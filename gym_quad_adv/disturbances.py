@@ -37,6 +37,10 @@ __all__ = [
 ]
 
 
+_ONE_EPISODE = np.ones((), dtype=bool)  # the redraw mask of an unbatched reset (np.ones costs a call)
+_ONE_EPISODE.flags.writeable = False
+
+
 class DisturbanceModel:
     """Base class: ``reset`` once per episode, then ``sample`` once per control step.
 
@@ -54,8 +58,9 @@ class DisturbanceModel:
         self.dim = int(dim)
         self.bound = float(bound)
         self.batch_shape: tuple[int, ...] = ()
-        # per-episode step counters k, so that one episode of a batch can restart (vectorized auto-reset)
-        self._k = np.zeros((), dtype=np.int64)
+        # per-episode step counters k, so that one episode of a batch can restart (vectorized auto-reset);
+        # a plain int for a single episode (incrementing a 0-d array costs more than a whole draw)
+        self._k: int | np.ndarray = 0
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -64,11 +69,13 @@ class DisturbanceModel:
     def reset(self, rng: np.random.Generator, batch_shape: tuple[int, ...] = ()) -> None:
         """Start a new episode (or ``batch_shape`` episodes at once)."""
         self.batch_shape = tuple(batch_shape)
-        self._k = np.zeros(self.batch_shape, dtype=np.int64)
-        self._redraw(rng, np.ones(self.batch_shape, dtype=bool))
+        self._k = np.zeros(self.batch_shape, dtype=np.int64) if self.batch_shape else 0
+        self._redraw(rng, np.ones(self.batch_shape, dtype=bool) if self.batch_shape else _ONE_EPISODE)
 
     def reset_where(self, rng: np.random.Generator, mask: np.ndarray) -> None:
         """Restart only the batched episodes where ``mask`` (shape ``batch_shape``) is True."""
+        if not self.batch_shape:
+            raise ValueError("reset_where restarts episodes of a batch; call reset(rng) for a single episode")
         mask = np.asarray(mask, dtype=bool)
         self._k[mask] = 0
         self._redraw(rng, mask)
@@ -78,6 +85,14 @@ class DisturbanceModel:
         w = self._draw(rng)
         self._k += 1
         return w
+
+    def sample_list(self, rng: np.random.Generator) -> list[float]:
+        """:meth:`sample` for a single episode, as a list of floats (the single environment's step path).
+
+        The same values as ``sample(rng).tolist()`` from the same generator state; models override it
+        where numpy's per-call cost on a 3-vector exceeds the arithmetic.
+        """
+        return self.sample(rng).tolist()
 
     def _redraw(self, rng: np.random.Generator, mask: np.ndarray) -> None:
         """Draw the per-episode state (held value, phase...) of the episodes in ``mask``."""
@@ -95,12 +110,22 @@ class NoDisturbance(DisturbanceModel):
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         return np.zeros(self.shape)
 
+    def sample_list(self, rng: np.random.Generator) -> list[float]:
+        self._k += 1
+        return [0.0] * self.dim
+
 
 class Uniform(DisturbanceModel):
     name = "uniform"
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(-self.bound, self.bound, size=self.shape)
+
+    def sample_list(self, rng: np.random.Generator) -> list[float]:
+        # numpy's uniform is low + (high - low) * U on the same doubles, so this is bit-identical
+        self._k += 1
+        low, span = -self.bound, 2.0 * self.bound
+        return [low + span * u for u in rng.random(self.dim).tolist()]
 
 
 class Constant(DisturbanceModel):
@@ -166,7 +191,7 @@ class Sinusoid(DisturbanceModel):
         self._phase = fresh if mask.all() else np.where(mask[..., None], fresh, self._phase)
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
-        t = self._k[..., None] * self.dt
+        t = np.asarray(self._k)[..., None] * self.dt
         return self.bound * np.sin(2 * np.pi * self.frequency * t + self._phase)
 
 

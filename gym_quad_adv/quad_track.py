@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost_scalar
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
@@ -121,11 +122,12 @@ class QuadTrackEnv(gym.Env):
     body axes. The world is free space (no ground). The model (thrust, yaw torque, rotor drag, gravity,
     disturbance) is documented in :mod:`gym_quad_adv.physics.base` and :mod:`gym_quad_adv.crazyflie`.
 
-    ``gymnasium.make("QuadTrack-v0")`` returns this environment inside :class:`FlatFrameStack` (4 frames,
-    flattened: the observations of gymnasium's ``FrameStackObservation`` + ``FlattenObservation``),
+    ``gymnasium.make("QuadTrack-v0")`` returns this environment with ``frame_stack=4`` (the last 4
+    observations, flattened: those of gymnasium's ``FrameStackObservation`` + ``FlattenObservation``),
     inside the :class:`~gym_quad_adv.wrappers.DisturbanceChannel` that offers ``disturbance_space`` and
-    ``step([u, w])``. This class itself observes one frame and takes ``w`` through its hook
-    :meth:`set_disturbance`.
+    ``step([u, w])``. This class takes ``w`` through its hook :meth:`set_disturbance`, or through the
+    channel's fused entry point :meth:`step_with_disturbance`. ``step()`` before the first ``reset()``
+    raises ``gymnasium.error.ResetNeeded``.
 
     ## Action Space
 
@@ -202,6 +204,7 @@ class QuadTrackEnv(gym.Env):
     | ``hover_probability`` | 0.25 | share of hover points among random targets |
     | ``params`` | ``CF2X`` | the simulated drone's parameters (a changed copy models a mismatch) |
     | ``backend`` | ``"pybullet"`` | physics backend |
+    | ``frame_stack`` | 1 | observations stacked, oldest first (``gymnasium.make`` passes 4) |
 
     ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance`` (``"none"``, ``"uniform"``,
     ``"constant"``, ``"gusts"``, ``"sinusoid"``; default ``"none"``), ``disturbance_bound`` (N, default
@@ -232,6 +235,7 @@ class QuadTrackEnv(gym.Env):
         hover_probability: float = 0.25,
         params: CrazyflieParams = CF2X,
         backend: str = "pybullet",
+        frame_stack: int = 1,
     ) -> None:
         if not (isinstance(trajectory, Trajectory) or trajectory in TRAJECTORIES):
             raise ValueError(
@@ -247,6 +251,8 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"reset_noise_scale must be a finite number >= 0, got {reset_noise_scale!r}")
         if not 0.0 <= hover_probability <= 1.0:
             raise ValueError(f"hover_probability must be in [0, 1], got {hover_probability!r}")
+        if int(frame_stack) != frame_stack or frame_stack < 1:
+            raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
         self.episode_steps = int(episode_steps)
@@ -254,14 +260,21 @@ class QuadTrackEnv(gym.Env):
         self.hover_probability = float(hover_probability)
         self.params = params
         self.dt = 1.0 / CONTROL_HZ
+        self.frame_stack = int(frame_stack)
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(STATE_DIM,), dtype=np.float32)
+        self.observation_space = spaces.Box(
+            -np.inf, np.inf, shape=(STATE_DIM * self.frame_stack,), dtype=np.float32
+        )
 
         self.backend: PhysicsBackend = make_backend(backend, params=params, drag=drag)
         self._w: tuple[float, ...] | list[float] = _NO_FORCE
         self._step_index = 0
         self._state = [0.0] * STATE_DIM
+        self._history: list[float] = []  # the stacked frames, oldest first, as plain floats
+        # gymnasium.make's OrderEnforcing layer is switched off for QuadTrack-v0 (it costs a layer per
+        # step); the environment enforces reset-before-step itself
+        self._needs_reset = True
         self.current_trajectory: Trajectory | None = None
         self._episode_targets: tuple[Any, list, list] = (None, [], [])
         self._random_pool: list[tuple[Trajectory, list, list]] = []
@@ -335,6 +348,8 @@ class QuadTrackEnv(gym.Env):
         self._state = self.backend.state_list()
         self._step_index = 0
         self._w = _NO_FORCE
+        self._needs_reset = False
+        self._history = []  # _observe pads every slot with the first frame
         observation, info = self._observe()
         info["time"] = 0.0
         info["trajectory"] = trajectory.name
@@ -350,35 +365,57 @@ class QuadTrackEnv(gym.Env):
                     f"action must have shape (4,) (one value per motor), got shape {array.shape}"
                 )
             values = array.tolist()
-        a0, a1, a2, a3 = values
-        if not (_isfinite(a0) and _isfinite(a1) and _isfinite(a2) and _isfinite(a3)):
+        if not all(map(_isfinite, values)):
             raise ValueError(f"action contains NaN or infinite values: {action!r}")
-        rpm = [_rpm(a0), _rpm(a1), _rpm(a2), _rpm(a3)]
-
         w, self._w = self._w, _NO_FORCE
-        self.backend.step(rpm, w)
+        return self.step_with_disturbance(values, w)
+
+    def step_with_disturbance(
+        self, action: list[float], w: list[float] | tuple[float, ...]
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """:meth:`step` with the force ``w`` (N) for this step, both already checked: finite floats, ``w``
+        in its bound.
+
+        The disturbance channel's fused entry point (see :mod:`gym_quad_adv.wrappers`): it has validated
+        and clipped both, so this path skips :meth:`set_disturbance` and the action checks.
+        """
+        if self._needs_reset:
+            raise ResetNeeded("QuadTrackEnv: call reset() before step()")
+        a0, a1, a2, a3 = action
+        self.backend.step([_rpm(a0), _rpm(a1), _rpm(a2), _rpm(a3)], w)
         self._state = self.backend.state_list()
-        self._step_index += 1
-        observation, cost = self._observe()
-        terminated = cost["failure"]
-        truncated = self._step_index >= self.episode_steps
-        cost["time"] = self._step_index * self.dt
-        return observation, -cost["cost_user"], terminated, truncated, cost
+        self._step_index = k = self._step_index + 1
+        observation, info = self._observe()
+        info["time"] = k * self.dt
+        return observation, -info["cost_user"], info["failure"], k >= self.episode_steps, info
 
     def close(self) -> None:
         self.backend.close()
 
     # -- internals ------------------------------------------------------------------------------------
     def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
-        """The observation ``[e_p, e_v, q, omega]`` and the cost terms of the current state."""
+        """The observation (the last ``frame_stack`` frames ``[e_p, e_v, q, omega]``) and the cost terms.
+
+        The frames are kept as one list of floats and converted once: numpy's per-call cost, not the
+        arithmetic, is what a 13-vector costs, and the environment must keep half the bare-physics speed.
+        """
         s = self._state
-        tp, tv = self._target(self._step_index)
+        i = self._step_index - self._chunk_start
+        if 0 <= i < len(self._chunk_position):  # the common case, inlined: _target costs a call
+            tp, tv = self._chunk_position[i], self._chunk_velocity[i]
+        else:
+            tp, tv = self._target(self._step_index)
         e_p = (tp[0] - s[0], tp[1] - s[1], tp[2] - s[2])
         e_v = (tv[0] - s[3], tv[1] - s[4], tv[2] - s[5])
         c_p, c_v, c_rho, c_tr, total, failure = user_cost_scalar(
             e_p, e_v, _rpy(s[6], s[7], s[8], s[9]), self.cost_weights
         )
-        observation = np.array([*e_p, *e_v, *s[6:]], dtype=np.float32)
+        if self.frame_stack == 1:
+            history = [*e_p, *e_v, *s[6:]]
+        elif self._history:
+            history = self._history = [*self._history[STATE_DIM:], *e_p, *e_v, *s[6:]]
+        else:  # at reset every slot holds the first frame
+            history = self._history = [*e_p, *e_v, *s[6:]] * self.frame_stack
         info = {
             "cost_position": c_p,
             "cost_velocity": c_v,
@@ -389,7 +426,7 @@ class QuadTrackEnv(gym.Env):
             "position": np.array(s[:3]),
             "target_position": np.array(tp),
         }
-        return observation, info
+        return np.array(history, dtype=np.float32), info
 
     def _draw_random(self, rng: np.random.Generator) -> Trajectory:
         """The next random target, from a pool drawn ``_POOL`` at a time with its first chunk evaluated.
@@ -462,9 +499,10 @@ class FlatFrameStack(gym.Wrapper):
 
     The same observations as gymnasium's ``FlattenObservation(FrameStackObservation(env, stack_size,
     padding_type="reset"))`` (``tests/test_quad_track.py`` checks it), in one wrapper with a preallocated
-    buffer: gymnasium's pair costs more per step than the whole environment minus its physics, and the
-    environment must keep at least half of the bare-physics speed. At reset every slot holds the first
-    observation. Works for flat ``Box`` observation spaces.
+    buffer: gymnasium's pair costs more per step than the whole environment minus its physics.
+    ``QuadTrackEnv`` stacks its own frames (its ``frame_stack`` argument); this wrapper is for other
+    environments. At reset every slot holds the first observation. Works for flat ``Box`` observation
+    spaces.
 
     :param env: an environment with a 1-D ``Box`` observation space.
     :param stack_size: number of frames (the paper uses 4).

@@ -20,6 +20,12 @@ The contract holds through ``Monitor``, ``TimeLimit``, ``DummyVecEnv``, ``Subpro
 The wrapper is generic. It needs from the wrapped environment only an *external-input hook*: a
 callable ``hook(w)`` that makes the next ``step`` apply ``w``. By default it uses
 ``env.unwrapped.set_disturbance`` and ``env.unwrapped.disturbance_dim``.
+
+An environment may also offer a fused entry point, ``step_with_disturbance(u, w)``: one step with ``w``
+applied, taking ``u`` and ``w`` as lists of floats that the channel has already checked (finite, the
+right lengths, ``w`` clipped). When the channel wraps such an environment directly and uses its default
+hook, it calls that method instead of ``hook(w)`` followed by ``step(u)``, with the same result: it
+saves the second round of checks and two numpy conversions per step (``QuadTrackEnv`` offers it).
 """
 
 from __future__ import annotations
@@ -37,18 +43,26 @@ from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturban
 __all__ = ["DisturbanceChannel", "split_joint_action"]
 
 
+def _joint_shape_error(shape: tuple[int, ...], user_dim: int, disturbance_dim: int) -> ValueError:
+    return ValueError(
+        f"action has shape {shape}; the disturbance channel expects u of shape ({user_dim},) "
+        f"or the concatenation [u, w] of shape ({user_dim + disturbance_dim},)"
+    )
+
+
+def _non_finite_error(action: Any) -> ValueError:
+    return ValueError(f"action contains NaN or infinite values: {action}; check the policy's output")
+
+
 def split_joint_action(
     action: np.ndarray, user_dim: int, disturbance_dim: int
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Split ``[u]`` or ``[u, w]`` into ``(u, w or None)``; raise ``ValueError`` on anything else."""
     array = np.asarray(action, dtype=np.float64)
     if array.shape not in ((user_dim,), (user_dim + disturbance_dim,)):
-        raise ValueError(
-            f"action has shape {array.shape}; the disturbance channel expects u of shape ({user_dim},) "
-            f"or the concatenation [u, w] of shape ({user_dim + disturbance_dim},)"
-        )
+        raise _joint_shape_error(array.shape, user_dim, disturbance_dim)
     if not all(map(math.isfinite, array.tolist())):  # faster than np.isfinite(...).all() on short vectors
-        raise ValueError(f"action contains NaN or infinite values: {array}; check the policy's output")
+        raise _non_finite_error(array)
     if array.shape == (user_dim,):
         return array, None
     return array[:user_dim], array[user_dim:]
@@ -93,6 +107,10 @@ class DisturbanceChannel(gym.Wrapper):
         if disturbance_dim is None:
             raise ValueError("pass disturbance_dim: the env does not define disturbance_dim")
         self._hook = hook
+        # the fused entry point (see the module docstring), only when the default hook is in use and
+        # nothing sits between this wrapper and the environment that would miss the step
+        fused = getattr(env, "step_with_disturbance", None)
+        self._fused_step = fused if env is env.unwrapped and hook == env.unwrapped.set_disturbance else None
         self._model = make_disturbance(
             disturbance, dim=int(disturbance_dim), bound=disturbance_bound, **(disturbance_kwargs or {})
         )
@@ -101,8 +119,8 @@ class DisturbanceChannel(gym.Wrapper):
         # the per-step path uses these plain copies (attribute chains and np.clip cost more than the step)
         self._user_dim = int(env.action_space.shape[0])
         self._disturbance_dim = int(disturbance_dim)
-        self._low = self.disturbance_space.low.astype(np.float64)
-        self._high = self.disturbance_space.high.astype(np.float64)
+        self._low = self.disturbance_space.low.astype(np.float64).tolist()
+        self._high = self.disturbance_space.high.astype(np.float64).tolist()
         self._episode_model: DisturbanceModel = self._model
         self._rng = np.random.default_rng()
 
@@ -114,26 +132,46 @@ class DisturbanceChannel(gym.Wrapper):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
-        options = dict(options or {})
-        sequence = options.pop("disturbance_sequence", None)
+        sequence = None
+        if options and "disturbance_sequence" in options:
+            options = dict(options)
+            sequence = options.pop("disturbance_sequence")
         if seed is not None:
             # Its own stream, derived from the seed: the env's draws at reset do not shift w's draws.
             self._rng = np.random.default_rng([int(seed), 0xD15])
         self._episode_model = self._model if sequence is None else Sequence(sequence, bound=self._model.bound)
-        if self._episode_model.dim != self.disturbance_space.shape[0]:
+        if self._episode_model.dim != self._disturbance_dim:
             raise ValueError(
                 f"disturbance_sequence has {self._episode_model.dim} components per step; "
-                f"the channel has {self.disturbance_space.shape[0]}"
+                f"the channel has {self._disturbance_dim}"
             )
         self._episode_model.reset(self._rng)
         return self.env.reset(seed=seed, options=options or None)
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        user_action, adversary_w = split_joint_action(action, self._user_dim, self._disturbance_dim)
-        w = self._episode_model.sample(self._rng) if adversary_w is None else adversary_w
-        w = np.minimum(np.maximum(w, self._low), self._high)  # clip to disturbance_space, as float64
-        self._hook(w)
-        obs, reward, terminated, truncated, info = self.env.step(user_action)
-        info["disturbance"] = w
-        info["disturbance_source"] = "model" if adversary_w is None else "adversary"
+        # Plain floats on the per-step path: numpy's per-call cost on 3- and 7-vectors (asarray, clip,
+        # isfinite) is larger than the arithmetic, and this wrapper must not cost as much as the physics.
+        if type(action) is not np.ndarray or action.ndim != 1:  # lists, tuples, 0-d or 2-d arrays
+            user, adversary = split_joint_action(action, self._user_dim, self._disturbance_dim)
+            action = user if adversary is None else np.concatenate([user, adversary])
+        values = action.tolist()
+        n_user = self._user_dim
+        if len(values) not in (n_user, n_user + self._disturbance_dim):
+            raise _joint_shape_error(action.shape, n_user, self._disturbance_dim)
+        if not all(map(math.isfinite, values)):
+            raise _non_finite_error(action)
+        if len(values) == n_user:
+            w, source = self._episode_model.sample_list(self._rng), "model"
+        else:
+            w, source = values[n_user:], "adversary"
+        # clip to disturbance_space (a model's draws are inside it already; an adversary's may not be)
+        bounds = zip(w, self._low, self._high, strict=True)
+        w = [lo if x < lo else hi if x > hi else x for x, lo, hi in bounds]
+        if self._fused_step is not None:
+            obs, reward, terminated, truncated, info = self._fused_step(values[:n_user], w)
+        else:
+            self._hook(np.array(w))
+            obs, reward, terminated, truncated, info = self.env.step(action[:n_user])
+        info["disturbance"] = np.array(w)
+        info["disturbance_source"] = source
         return obs, reward, terminated, truncated, info

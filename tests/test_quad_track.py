@@ -15,6 +15,7 @@ from gym_quad_adv.crazyflie import HOVER_RPM, MAX_RPM
 from gym_quad_adv.physics.base import euler_to_quat, quat_to_euler
 from gym_quad_adv.quad_track import FlatFrameStack, QuadTrackEnv, action_to_rpm, rpm_to_action
 from gym_quad_adv.trajectories import OMEGA, Trajectory, random_trajectories, traj1, traj2
+from gym_quad_adv.wrappers import DisturbanceChannel
 
 HOVER_START = {
     "position": [0.0, 0.0, 1.0],
@@ -45,7 +46,8 @@ def test_sb3_and_gymnasium_env_checkers_pass():
 def test_spaces_and_the_default_frame_stack(env):
     assert env.action_space == gym.spaces.Box(-1, 1, (4,), np.float32)
     assert env.observation_space.shape == (52,)
-    assert env.unwrapped.observation_space.shape == (13,)
+    assert env.unwrapped.frame_stack == 4  # the environment stacks its frames itself
+    assert QuadTrackEnv().observation_space.shape == (13,)
     assert env.get_wrapper_attr("disturbance_space") == gym.spaces.Box(-0.1, 0.1, (3,), np.float32)
     single = gym.make("QuadTrack-v0", frame_stack=1)
     assert single.observation_space.shape == (13,)
@@ -76,18 +78,54 @@ def test_the_observation_is_the_stacked_state_errors(env):
     assert info["time"] == pytest.approx(1 / 48)
 
 
-def test_flat_frame_stack_equals_gymnasiums_wrappers():
-    ours = FlatFrameStack(QuadTrackEnv(), 4)
+@pytest.mark.parametrize("stacking", ["wrapper", "built-in"])
+def test_frame_stacking_equals_gymnasiums_wrappers(stacking):
+    ours = FlatFrameStack(QuadTrackEnv(), 4) if stacking == "wrapper" else QuadTrackEnv(frame_stack=4)
     theirs = FlattenObservation(FrameStackObservation(QuadTrackEnv(), 4, padding_type="reset"))
     rng = np.random.default_rng(0)
-    a, b = ours.reset(seed=5)[0], theirs.reset(seed=5)[0]
-    np.testing.assert_array_equal(a, b)
-    for _ in range(10):
-        action = rng.uniform(-0.1, 0.1, 4)
-        np.testing.assert_array_equal(ours.step(action)[0], theirs.step(action)[0])
+    for episode in range(2):  # the second reset must clear the first episode's frames
+        a, b = ours.reset(seed=5 + episode)[0], theirs.reset(seed=5 + episode)[0]
+        np.testing.assert_array_equal(a, b)
+        for _ in range(10):
+            action = rng.uniform(-0.1, 0.1, 4)
+            np.testing.assert_array_equal(ours.step(action)[0], theirs.step(action)[0])
     assert ours.observation_space == theirs.observation_space
     ours.close()
     theirs.close()
+
+
+def test_step_before_reset_is_refused_with_the_fix():
+    env = gym.make("QuadTrack-v0")
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):
+        env.step(np.zeros(4))
+    env.reset(seed=0)
+    env.step(np.zeros(4))
+    env.close()
+
+
+def test_the_fused_channel_step_equals_hook_then_step():
+    """The channel's fused entry point gives the same transition as set_disturbance + step."""
+    fused = gym.make("QuadTrack-v0", trajectory="traj1", disturbance="uniform", disturbance_bound=0.2)
+    plain = DisturbanceChannel(
+        QuadTrackEnv(trajectory="traj1", frame_stack=4),
+        "uniform",
+        0.2,
+        hook=lambda w: base.set_disturbance(w),
+    )
+    base = plain.unwrapped
+    assert fused._fused_step is not None and plain._fused_step is None
+    rng = np.random.default_rng(1)
+    fused.reset(seed=3), plain.reset(seed=3)
+    for k in range(30):  # model draws, then adversary forces beyond the bound (clipped)
+        action = (
+            rng.uniform(-0.3, 0.3, 4) if k < 15 else np.r_[rng.uniform(-0.3, 0.3, 4), rng.uniform(-1, 1, 3)]
+        )
+        a, b = fused.step(action), plain.step(action)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+        np.testing.assert_array_equal(a[4]["disturbance"], b[4]["disturbance"])
+        assert np.all(np.abs(a[4]["disturbance"]) <= np.float32(0.2))  # the float32 space's bound
+    fused.close(), plain.close()
 
 
 # -- actions -----------------------------------------------------------------------------------------

@@ -114,7 +114,7 @@ class PyBulletBackend(PhysicsBackend):
             )
         except (TypeError, ValueError):
             values = []
-        if len(values) != STATE_DIM or not all(isinstance(v, float) and math.isfinite(v) for v in values):
+        if len(values) != STATE_DIM or not all(map(math.isfinite, values)):  # values are floats already
             raise ValueError(f"a state must be a finite vector of shape ({STATE_DIM},), got {state!r}")
         px, py, pz, vx, vy, vz, w, x, y, z, ox, oy, oz = values
         norm = math.sqrt(w * w + x * x + y * y + z * z)
@@ -149,17 +149,19 @@ class PyBulletBackend(PhysicsBackend):
             rpm_sum = r0 + r1 + r2 + r3
             cx, cy, cz = self._drag_gain
             gx, gy, gz = cx * rpm_sum, cy * rpm_sum, cz * rpm_sum
-            get_matrix = pybullet.getMatrixFromQuaternion
             get_pose, get_velocity = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
             pos, orn, lin, ang = self._pos, self._orn, self._lin, self._ang
             for _ in range(self.substeps):
-                # rotor drag from the body-frame velocity v_b = R^T v at the start of the substep
-                a, b, d, e, f, g, h, i, j = get_matrix(orn)
+                # rotor drag from the body-frame velocity v_b = R^T v at the start of the substep, by the
+                # conjugate rotation v_b = v + w t + t x r with t = 2 v x r, q = (r, w) (cheaper in plain
+                # floats than a getMatrixFromQuaternion call)
+                x, y, z, w = orn
                 vx, vy, vz = lin
+                tx, ty, tz = 2.0 * (vy * z - vz * y), 2.0 * (vz * x - vx * z), 2.0 * (vx * y - vy * x)
                 force = (
-                    fx + gx * (a * vx + e * vy + h * vz),
-                    fy + gy * (b * vx + f * vy + i * vz),
-                    fz + gz * (d * vx + g * vy + j * vz),
+                    fx + gx * (vx + w * tx + ty * z - tz * y),
+                    fy + gy * (vy + w * ty + tz * x - tx * z),
+                    fz + gz * (vz + w * tz + tx * y - ty * x),
                 )
                 apply_force(body, -1, force, _ORIGIN, _LINK_FRAME, c)
                 apply_torque(body, -1, torque, _LINK_FRAME, c)
