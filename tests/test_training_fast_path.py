@@ -18,7 +18,13 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 import gym_quad_adv  # noqa: F401  (registers LinearGame-v0)
 from sb3_robust import NRMDP, PRMDP, RARL, RDDPG, RDPG
-from sb3_robust.common.fast import default_optimizer_kwargs, frozen, polyak_update_all, predict_players
+from sb3_robust.common.fast import (
+    adam_step,
+    default_optimizer_kwargs,
+    frozen,
+    polyak_update_all,
+    predict_players,
+)
 
 STEPS = 150
 CASES: list[tuple[type[BaseAlgorithm], dict[str, Any]]] = [
@@ -134,3 +140,70 @@ def test_helpers() -> None:
     u, w = predict_players(model.policy, obs)
     np.testing.assert_array_equal(u, model.predict(obs, deterministic=True)[0])
     np.testing.assert_array_equal(w, model.predict_disturbance(obs))
+
+
+@pytest.mark.parametrize(
+    ("optimizer_class", "options"),
+    [
+        (th.optim.Adam, {}),
+        (th.optim.Adam, {"amsgrad": True, "weight_decay": 0.01, "maximize": True}),
+        (th.optim.AdamW, {"weight_decay": 0.05}),
+    ],
+)
+def test_adam_step_is_bitwise_the_fused_optimizers_step(optimizer_class: type, options: dict) -> None:
+    """adam_step calls the kernel that step() would call, on the optimizer's own state tensors."""
+
+    def make() -> tuple[th.nn.Module, th.optim.Optimizer]:
+        th.manual_seed(0)
+        net = th.nn.Sequential(th.nn.Linear(5, 8), th.nn.ReLU(), th.nn.Linear(8, 2), th.nn.Linear(2, 1))
+        net[2].weight.requires_grad_(False)  # a parameter without a gradient is skipped by both
+        return net, optimizer_class(net.parameters(), lr=1e-2, fused=True, **options)
+
+    (net_a, opt_a), (net_b, opt_b) = make(), make()
+    data = th.randn(10, 16, 5)
+    for k, x in enumerate(data):
+        for net, opt in ((net_a, opt_a), (net_b, opt_b)):
+            opt.zero_grad()
+            net(x).pow(2).mean().backward()
+            for group in opt.param_groups:
+                group["lr"] = 1e-2 / (1 + k)  # SB3 rewrites the rate before every update
+        opt_a.step()
+        adam_step(opt_b)
+    for a, b in zip(net_a.parameters(), net_b.parameters(), strict=True):
+        assert th.equal(a, b)
+    state_a, state_b = opt_a.state_dict()["state"], opt_b.state_dict()["state"]
+    assert state_a.keys() == state_b.keys()
+    for key, entry in state_a.items():
+        for name, tensor in entry.items():
+            assert th.equal(tensor, state_b[key][name]), name
+
+
+def test_adam_step_leaves_other_optimizers_and_hooks_to_step() -> None:
+    net = th.nn.Linear(3, 1)
+    calls: list[str] = []
+    sgd = th.optim.SGD(net.parameters(), lr=0.1)
+    net(th.ones(1, 3)).sum().backward()
+    before = net.weight.detach().clone()
+    adam_step(sgd)  # not Adam: plain step()
+    th.testing.assert_close(net.weight.detach(), before - 0.1 * net.weight.grad)
+    adam = th.optim.Adam(net.parameters(), lr=0.1, fused=True)
+    adam.register_step_post_hook(lambda *_: calls.append("hook"))
+    adam_step(adam)  # the first step creates the state, through step()
+    adam_step(adam)  # a hook is registered: through step() again
+    assert calls == ["hook", "hook"]
+
+
+def test_training_mode_flags_follow_set_training_mode() -> None:
+    """The direct flag writes reach the same modules as nn.Module.train, and leave the targets alone."""
+    for cls in (RDDPG, RARL, PRMDP):
+        model = cls("MlpPolicy", gym.make("LinearGame-v0"), policy_kwargs={"net_arch": [8]})
+        policy = model.policy
+        learners = [getattr(policy, name) for name in policy._learner_networks]
+        targets = [m for name, m in policy.named_children() if name.endswith("_target")]
+        for mode in (True, False, True):
+            policy.set_training_mode(mode)
+            assert policy.training is mode
+            assert all(m.training is mode for net in learners for m in net.modules())
+            assert not any(m.training for net in targets for m in net.modules())
+        with pytest.raises(ValueError, match="boolean"):
+            policy.set_training_mode(1)  # type: ignore[arg-type]

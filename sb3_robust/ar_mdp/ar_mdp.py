@@ -30,7 +30,7 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.ar_mdp.policies import ActionRobustPolicy, MlpPolicy
-from sb3_robust.common.fast import frozen, noisy_action, polyak_update_all, predict_players
+from sb3_robust.common.fast import adam_step, frozen, noisy_action, polyak_update_all, predict_players
 from sb3_robust.common.noise import check_noise_scales, make_noise, smooth_target_action
 from sb3_robust.common.two_player import TwoPlayerMixin, check_int
 
@@ -248,7 +248,7 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
             critic_losses.append(critic_loss.item())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
-            self.critic.optimizer.step()
+            adam_step(self.critic.optimizer)
 
             if self._n_updates % self.policy_delay == 0:
                 # One player per delayed step, in the ratio n_actor_updates : n_adversary_updates
@@ -258,16 +258,16 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
                     loss = self._actor_loss(obs) if update_actor else self._adversary_loss(obs)
                     optimizer.zero_grad()
                     loss.backward()
-                optimizer.step()
+                adam_step(optimizer)
                 (actor_losses if update_actor else adversary_losses).append(loss.item())
                 self._n_policy_updates += 1
 
                 # theta' <- tau theta + (1 - tau) theta' for the critics and both actors
                 polyak_update_all(
                     [
-                        (self.critic.parameters(), self.critic_target.parameters()),
-                        (self.actor.parameters(), self.actor_target.parameters()),
-                        (self.adversary.parameters(), self.adversary_target.parameters()),
+                        (self.critic, self.critic_target),
+                        (self.actor, self.actor_target),
+                        (self.adversary, self.adversary_target),
                     ],
                     self.tau,
                 )

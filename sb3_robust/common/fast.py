@@ -8,7 +8,10 @@ Each helper removes work that stock SB3 does and then throws away, without chang
   ``critic.optimizer.zero_grad()`` discards them before they are used); the actors' gradients are bitwise
   unchanged;
 * :func:`polyak_update_all`: every soft target update in two ``torch._foreach`` calls, bitwise equal to
-  SB3's per-tensor ``polyak_update``;
+  SB3's per-tensor ``polyak_update``, on parameter lists gathered once per network
+  (:func:`parameters_of`: walking a module tree for its parameters costs as much as the update);
+* :func:`adam_step`: a fused Adam's ``step()`` as its one kernel call, without ``torch.optim``'s
+  per-call Python (the same kernel on the same tensors, so bitwise the same update);
 * :func:`predict_players`: ``u = pi(x)`` and ``w = mu(x)`` from one observation conversion and one
   no-grad block, equal to ``policy.predict`` and ``policy.predict_disturbance``.
 
@@ -25,8 +28,17 @@ from typing import Any
 import numpy as np
 import torch as th
 from torch import nn
+from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
 
-__all__ = ["default_optimizer_kwargs", "frozen", "noisy_action", "polyak_update_all", "predict_players"]
+__all__ = [
+    "adam_step",
+    "default_optimizer_kwargs",
+    "frozen",
+    "noisy_action",
+    "parameters_of",
+    "polyak_update_all",
+    "predict_players",
+]
 
 
 def default_optimizer_kwargs(
@@ -43,6 +55,92 @@ def default_optimizer_kwargs(
     return kwargs
 
 
+def parameters_of(module: nn.Module) -> list[th.Tensor]:
+    """``list(module.parameters())``, gathered once per module: a built network's parameters are fixed.
+
+    Loading weights (``load_state_dict``, SB3's ``set_parameters``) copies into the same tensors, so the
+    list stays valid; a module that gains parameters after its first call is not supported.
+    """
+    cached = module.__dict__.get("_sb3_robust_parameters")
+    if cached is None:
+        cached = module.__dict__["_sb3_robust_parameters"] = list(module.parameters())
+    return cached
+
+
+def _fused_adam_kernel(optimizer: th.optim.Optimizer) -> Any:
+    """``torch._fused_adam_`` / ``_fused_adamw_`` if :func:`adam_step` may call it for ``optimizer``."""
+    if type(optimizer) not in (th.optim.Adam, th.optim.AdamW):
+        return None
+    for group in optimizer.param_groups:
+        if not group.get("fused") or group.get("capturable") or group.get("differentiable"):
+            return None
+        if isinstance(group["lr"], th.Tensor) or isinstance(group["betas"][0], th.Tensor):
+            return None
+        if any(p.device.type != "cpu" or p.dtype != th.float32 or p.is_complex() for p in group["params"]):
+            return None
+    decoupled = type(optimizer) is th.optim.AdamW or any(
+        g.get("decoupled_weight_decay") for g in optimizer.param_groups
+    )
+    return th._fused_adamw_ if decoupled else th._fused_adam_
+
+
+def adam_step(optimizer: th.optim.Optimizer) -> None:
+    """``optimizer.step()``; for a fused Adam or AdamW on CPU float32 tensors, its kernel called directly.
+
+    ``torch.optim.Adam.step`` groups the tensors, checks the state and dispatches on the options at every
+    call, about 0.15 ms of Python for a small network on CPU, then makes the same two calls as here
+    (``_foreach_add_`` on the step counters, then ``torch._fused_adam_``). The state tensors are the
+    optimizer's own, so ``state_dict()`` and loading are unchanged. Anything else (another optimizer,
+    hooks, CUDA, a tensor learning rate, the first step, which creates the state) takes ``step()``.
+    """
+    kernel = optimizer.__dict__.get("_sb3_robust_kernel", False)
+    if kernel is False:  # the type and the options of a built optimizer do not change
+        kernel = optimizer.__dict__["_sb3_robust_kernel"] = _fused_adam_kernel(optimizer)
+    if (
+        kernel is None
+        or optimizer._optimizer_step_pre_hooks  # hooks, AMP's scaling and the global hooks run in step()
+        or optimizer._optimizer_step_post_hooks
+        or getattr(optimizer, "grad_scale", None) is not None
+        or getattr(optimizer, "found_inf", None) is not None
+        or _global_optimizer_pre_hooks
+        or _global_optimizer_post_hooks
+    ):
+        optimizer.step()
+        return
+    state = optimizer.state
+    calls = []
+    for group in optimizer.param_groups:
+        params = [p for p in group["params"] if p.grad is not None]
+        if not params:
+            continue
+        states = [state.get(p) for p in params]
+        if not all(states):  # the first step creates the state: let torch do it
+            optimizer.step()
+            return
+        calls.append((group, params, states))
+    for group, params, states in calls:
+        beta1, beta2 = group["betas"]
+        steps = [s["step"] for s in states]
+        th._foreach_add_(steps, 1)
+        kernel(
+            params,
+            [p.grad for p in params],
+            [s["exp_avg"] for s in states],
+            [s["exp_avg_sq"] for s in states],
+            [s["max_exp_avg_sq"] for s in states] if group["amsgrad"] else [],
+            steps,
+            amsgrad=group["amsgrad"],
+            lr=group["lr"],
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=group["weight_decay"],
+            eps=group["eps"],
+            maximize=group["maximize"],
+            grad_scale=None,
+            found_inf=None,
+        )
+
+
 @contextmanager
 def frozen(module: nn.Module) -> Iterator[None]:
     """Turn off ``requires_grad`` of the module's parameters inside the block (restored on exit).
@@ -50,7 +148,7 @@ def frozen(module: nn.Module) -> Iterator[None]:
     Gradients still flow *through* the module to its inputs (the actions), so an actor loss built on the
     critic inside the block gives the actor the same gradients, without the critic's weight gradients.
     """
-    params = [p for p in module.parameters() if p.requires_grad]
+    params = [p for p in parameters_of(module) if p.requires_grad]
     for param in params:
         param.requires_grad_(False)
     try:
@@ -60,16 +158,23 @@ def frozen(module: nn.Module) -> Iterator[None]:
             param.requires_grad_(True)
 
 
-def polyak_update_all(pairs: Iterable[tuple[Iterable[th.Tensor], Iterable[th.Tensor]]], tau: float) -> None:
+_Tensors = nn.Module | Iterable[th.Tensor]
+
+
+def polyak_update_all(pairs: Iterable[tuple[_Tensors, _Tensors]], tau: float) -> None:
     """``target <- (1 - tau) target + tau param`` for every ``(params, target_params)`` pair, at once.
 
     The same two operations per tensor as SB3's ``polyak_update`` (``mul_`` then ``add`` with
-    ``alpha=tau``), so the targets are bitwise the same, in two calls instead of two per tensor.
+    ``alpha=tau``), so the targets are bitwise the same, in two calls instead of two per tensor. A pair
+    holds two networks (their parameters, via :func:`parameters_of`) or two lists of tensors.
     """
     sources: list[th.Tensor] = []
     targets: list[th.Tensor] = []
     for params, target_params in pairs:
-        params, target_params = list(params), list(target_params)
+        params = parameters_of(params) if isinstance(params, nn.Module) else list(params)
+        target_params = (
+            parameters_of(target_params) if isinstance(target_params, nn.Module) else list(target_params)
+        )
         if len(params) != len(target_params):
             raise ValueError(f"{len(params)} parameters but {len(target_params)} target parameters")
         sources += params

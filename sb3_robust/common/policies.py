@@ -55,6 +55,8 @@ class AdversarialTD3Policy(TD3Policy):
 
     adversary: Actor
     adversary_target: Actor
+    #: the networks that train and so switch mode (the targets stay in evaluation mode)
+    _learner_networks: tuple[str, ...] = ("actor", "critic", "adversary")
 
     def __init__(
         self,
@@ -133,13 +135,24 @@ class AdversarialTD3Policy(TD3Policy):
         return disturbance
 
     def set_training_mode(self, mode: bool) -> None:
-        # SB3 calls this up to three times per env step; walking ~70 modules through nn.Module.train costs
-        # as much as a small network's forward pass, and is a no-op when every module holds the mode.
-        modules = self.__dict__.get("_all_modules")
+        # SB3 calls this twice per env step in training (train() sets True, predict() False). Walking ~70
+        # modules through nn.Module.train and its __setattr__ costs about 0.2 ms each time, a few percent
+        # of a training step. When no module overrides train() (SB3's and torch's layers do not), that
+        # walk only writes each module's ``training`` flag: write the flags of the same modules directly.
+        modules = self.__dict__.get("_mode_modules")
         if modules is None:
-            modules = list(self.modules())  # the tree is fixed once built
-            self.__dict__["_all_modules"] = modules
-        if all(module.training == mode for module in modules):
+            modules = [self]
+            for name in self._learner_networks:
+                modules += getattr(self, name).modules()
+            if any(type(module).train is not nn.Module.train for module in modules):
+                modules = []  # a custom train(): take the standard path
+            self.__dict__["_mode_modules"] = modules
+        if not modules:  # TD3Policy.set_training_mode, over every learner network
+            for name in self._learner_networks:
+                getattr(self, name).set_training_mode(mode)
+            self.training = mode
             return
-        super().set_training_mode(mode)
-        self.adversary.set_training_mode(mode)
+        if not isinstance(mode, bool):
+            raise ValueError(f"training mode is expected to be boolean, got {mode!r}")
+        for module in modules:
+            module.__dict__["training"] = mode

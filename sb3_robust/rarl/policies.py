@@ -32,6 +32,7 @@ class RARLPolicy(AdversarialTD3Policy):
 
     adversary_critic: ContinuousCritic
     adversary_critic_target: ContinuousCritic
+    _learner_networks = ("actor", "critic", "adversary", "adversary_critic")
 
     def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)  # both actors and the user's critic (make_critic below)

@@ -16,7 +16,7 @@ from stable_baselines3.td3.policies import Actor
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import frozen, polyak_update_all
+from sb3_robust.common.fast import adam_step, frozen, polyak_update_all
 from sb3_robust.common.noise import check_noise_scales, smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.two_player import check_int
@@ -287,7 +287,7 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         assert isinstance(critic_loss, th.Tensor)
         learner.critic.optimizer.zero_grad()
         critic_loss.backward()
-        learner.critic.optimizer.step()
+        adam_step(learner.critic.optimizer)
         if not delayed:
             return critic_loss.item(), None
 
@@ -296,12 +296,12 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             actor_loss = -learner.critic.q1_forward(obs, learner.actor(obs)).mean()
             learner.actor.optimizer.zero_grad()
             actor_loss.backward()
-        learner.actor.optimizer.step()
+        adam_step(learner.actor.optimizer)
         # psi' <- tau psi + (1 - tau) psi',  theta' <- tau theta + (1 - tau) theta'
         polyak_update_all(
             [
-                (learner.critic.parameters(), learner.critic_target.parameters()),
-                (learner.actor.parameters(), learner.actor_target.parameters()),
+                (learner.critic, learner.critic_target),
+                (learner.actor, learner.actor_target),
             ],
             self.tau,
         )

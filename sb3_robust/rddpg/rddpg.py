@@ -15,7 +15,7 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import frozen, polyak_update_all
+from sb3_robust.common.fast import adam_step, frozen, polyak_update_all
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.policies import AdversarialTD3Policy
 from sb3_robust.rddpg.policies import MlpPolicy
@@ -306,9 +306,9 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
         self._update_learning_rates()
         actor, adversary, critic = self.actor, self.adversary, self.critic
         targets = [
-            (critic.parameters(), self.critic_target.parameters()),
-            (actor.parameters(), self.actor_target.parameters()),
-            (adversary.parameters(), self.adversary_target.parameters()),
+            (critic, self.critic_target),
+            (actor, self.actor_target),
+            (adversary, self.adversary_target),
         ]
         batch_norm_stats = [
             (self.critic_batch_norm_stats, self.critic_batch_norm_stats_target),
@@ -349,7 +349,7 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
             critic_losses.append(critic_loss.detach())
             critic.optimizer.zero_grad()
             critic_loss.backward()
-            critic.optimizer.step()
+            adam_step(critic.optimizer)
 
             if self._n_updates % self.policy_delay == 0:
                 actor.optimizer.zero_grad()
@@ -361,17 +361,17 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                         user_loss = critic.q1_forward(obs, th.cat([actor(obs), w], dim=1)).mean()
                         user_loss.backward()
                         th._foreach_neg_([p.grad for p in adversary.parameters() if p.grad is not None])
-                        actor.optimizer.step()
+                        adam_step(actor.optimizer)
                     else:
                         user_loss = critic.q1_forward(obs, th.cat([actor(obs), w.detach()], dim=1)).mean()
                         user_loss.backward()
-                        actor.optimizer.step()
+                        adam_step(actor.optimizer)
                         with th.no_grad():
                             u = actor(obs)  # the updated user
                         q_adv = critic.q1_forward(obs, th.cat([u, w], dim=1)).mean()
                         (-q_adv).backward()
                         user_loss = th.stack([user_loss.detach(), q_adv.detach()])
-                    adversary.optimizer.step()
+                    adam_step(adversary.optimizer)
                 user_losses.append(user_loss.detach().reshape(-1))
                 # theta' <- tau theta + (1 - tau) theta', and the same for phi' and psi_i'
                 polyak_update_all(targets, self.tau)
