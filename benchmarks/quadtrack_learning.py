@@ -84,7 +84,13 @@ def train(args: argparse.Namespace, out: Path) -> RDDPG:
         "action_scale": args.action_scale,
     }
     venv = make_training_env(args.n_envs, args.seed, args.normalize_reward, **overrides)
-    model = make_model(venv, seed=args.seed, noise=args.noise)
+    model = make_model(
+        venv,
+        seed=args.seed,
+        noise=args.noise,
+        policy_kwargs={"net_arch": [args.width, args.width]},
+        gradient_steps=args.gradient_steps,
+    )
     callbacks = CallbackList(
         [
             CurveLogger(out / "curve.csv"),
@@ -133,6 +139,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200_000, help="env steps (all envs together)")
     parser.add_argument("--n-envs", type=int, default=8)
+    parser.add_argument(
+        "--width", type=int, default=256, help="hidden units of the two layers of every network"
+    )
+    parser.add_argument(
+        "--gradient-steps",
+        type=int,
+        default=1,
+        help="gradient steps per vector step (n_envs for one per transition)",
+    )
     parser.add_argument("--noise", type=float, default=0.1, help="exploration noise of both players")
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--train-zeta", type=float, default=5000.0, help="failure penalty in training")
