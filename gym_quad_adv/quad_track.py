@@ -367,8 +367,7 @@ class QuadTrackEnv(gym.Env):
             values = array.tolist()
         if not all(map(_isfinite, values)):
             raise ValueError(f"action contains NaN or infinite values: {action!r}")
-        w, self._w = self._w, _NO_FORCE
-        return self.step_with_disturbance(values, w)
+        return self.step_with_disturbance(values, self._w)
 
     def step_with_disturbance(
         self, action: list[float], w: list[float] | tuple[float, ...]
@@ -381,6 +380,7 @@ class QuadTrackEnv(gym.Env):
         """
         if self._needs_reset:
             raise ResetNeeded("QuadTrackEnv: call reset() before step()")
+        self._w = _NO_FORCE  # a set_disturbance() pending from before is superseded by this w
         a0, a1, a2, a3 = action
         self.backend.step([_rpm(a0), _rpm(a1), _rpm(a2), _rpm(a3)], w)
         self._state = self.backend.state_list()
