@@ -78,10 +78,13 @@ def _fused_adam_kernel(optimizer: th.optim.Optimizer) -> Any:
             return None
         if any(p.device.type != "cpu" or p.dtype != th.float32 or p.is_complex() for p in group["params"]):
             return None
-    decoupled = type(optimizer) is th.optim.AdamW or any(
-        g.get("decoupled_weight_decay") for g in optimizer.param_groups
-    )
-    return th._fused_adamw_ if decoupled else th._fused_adam_
+    decoupled = {
+        type(optimizer) is th.optim.AdamW or bool(g.get("decoupled_weight_decay"))
+        for g in optimizer.param_groups
+    }
+    if len(decoupled) != 1:  # groups that disagree: step() sorts them out
+        return None
+    return th._fused_adamw_ if decoupled.pop() else th._fused_adam_
 
 
 def adam_step(optimizer: th.optim.Optimizer) -> None:
