@@ -2,10 +2,10 @@
 
     .venv/bin/python benchmarks/train_quadtrack.py --steps 30000      # about 15 minutes on one core
 
-Writes under ``--out`` (default ``runs/train_quadtrack``): ``model.zip``, ``curve.csv`` (episode cost
-against env steps and wall-clock seconds), ``learning_curve.png``, and the evaluation folders
-``nominal/`` and ``uniform/`` of :func:`sb3_robust.benchmark.run_benchmark` (Traj (1) and Traj (2),
-no force and i.i.d. uniform +-0.2 N per axis), each with its ``table.md``.
+Writes under ``--out`` (default ``runs/train_quadtrack``): ``model.zip`` and ten checkpoints, ``curve.csv``
+(episode cost against env steps and wall-clock seconds, written as episodes end), ``learning_curve.png``,
+and the evaluation folders ``nominal/`` and ``uniform/`` of :func:`sb3_robust.benchmark.run_benchmark`
+(Traj (1) and Traj (2), no force and i.i.d. uniform +-0.2 N per axis), each with its ``table.md``.
 
 The defaults are the paper's table (learning rates 1e-4 / 1e-4 / 1e-3, batch 256, gamma 0.99, sigma 0.2
 for both players, eta 10) with a smaller network, ``[64, 64]``, so that a short budget fits one core.
@@ -21,7 +21,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.monitor import Monitor
 
 import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
@@ -46,21 +46,29 @@ class AliveBonus(gym.RewardWrapper):
 
 
 class CurveRecorder(BaseCallback):
-    """Keeps ``(env steps, wall seconds, episode cost)`` for every finished episode (Monitor's info)."""
+    """Keeps ``(env steps, wall seconds, episode cost, length)`` of every finished episode (Monitor's info),
+    and appends each row to ``path`` as it comes, so that an interrupted run keeps its curve."""
 
-    def __init__(self) -> None:
+    def __init__(self, path: Path) -> None:
         super().__init__()
         self.rows: list[tuple[int, float, float, int]] = []
         self.start = time.time()
+        self.file = path.open("w", newline="")
+        self.writer = csv.writer(self.file)
+        self.writer.writerow(["steps", "wall_s", "episode_cost", "episode_length"])
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
             episode = info.get("episode")
             if episode is not None:
-                self.rows.append(
-                    (self.num_timesteps, time.time() - self.start, -float(episode["r"]), int(episode["l"]))
-                )
+                row = (self.num_timesteps, time.time() - self.start, -float(episode["r"]), int(episode["l"]))
+                self.rows.append(row)
+                self.writer.writerow(row)
+                self.file.flush()
         return True
+
+    def _on_training_end(self) -> None:
+        self.file.close()
 
 
 def plot_curve(rows: list[tuple[int, float, float, int]], path: Path) -> None:
@@ -109,13 +117,10 @@ def main() -> None:
         policy_kwargs=dict(net_arch=list(args.net)),
         seed=args.seed,
     )
-    recorder = CurveRecorder()
-    model.learn(args.steps, callback=recorder, progress_bar=True)
+    recorder = CurveRecorder(args.out / "curve.csv")
+    checkpoints = CheckpointCallback(max(args.steps // 10, 1), str(args.out / "checkpoints"), "rddpg")
+    model.learn(args.steps, callback=CallbackList([recorder, checkpoints]), progress_bar=True)
     model.save(args.out / "model.zip")
-    with open(args.out / "curve.csv", "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["steps", "wall_s", "episode_cost", "episode_length"])
-        writer.writerows(recorder.rows)
     plot_curve(recorder.rows, args.out / "learning_curve.png")
 
     eval_env = gym.make("QuadTrack-v0")
