@@ -21,8 +21,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch as th
+from stable_baselines3 import TD3
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.noise import NormalActionNoise
 
 import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
 from sb3_robust import RDDPG
@@ -71,7 +73,7 @@ class CurveRecorder(BaseCallback):
         self.file.close()
 
 
-def plot_curve(rows: list[tuple[int, float, float, int]], path: Path) -> None:
+def plot_curve(rows: list[tuple[int, float, float, int]], path: Path, title: str = "RDDPG") -> None:
     import matplotlib.pyplot as plt
 
     data = np.array(rows, dtype=float)
@@ -87,7 +89,7 @@ def plot_curve(rows: list[tuple[int, float, float, int]], path: Path) -> None:
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("episode user cost (training, with the adversary)")
     axes[0].legend()
-    fig.suptitle("RDDPG on QuadTrack-v0")
+    fig.suptitle(f"{title} on QuadTrack-v0")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
@@ -101,6 +103,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per trajectory")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--alive-bonus", type=float, default=0.0, help="added to each training reward")
+    parser.add_argument(
+        "--algo", choices=["rddpg", "td3"], default="rddpg", help="td3: stock TD3 without the adversary"
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/train_quadtrack"))
     args = parser.parse_args()
     th.set_num_threads(1)
@@ -109,22 +114,23 @@ def main() -> None:
     env: gym.Env = Monitor(gym.make("QuadTrack-v0"))  # inside the bonus: the curve is the env's own cost
     if args.alive_bonus:
         env = AliveBonus(env, args.alive_bonus)
-    model = RDDPG(
-        "MlpPolicy",
-        env,
-        eta=args.eta,
-        learning_starts=args.learning_starts,
-        policy_kwargs=dict(net_arch=list(args.net)),
-        seed=args.seed,
+    common = dict(
+        learning_starts=args.learning_starts, policy_kwargs=dict(net_arch=list(args.net)), seed=args.seed
     )
+    if args.algo == "td3":  # the no-adversary diagnostic: stock TD3 as in hyperparams/td3.yml (lr 1e-3)
+        n_actions = int(np.prod(env.action_space.shape))
+        noise = NormalActionNoise(np.zeros(n_actions), 0.2 * np.ones(n_actions))
+        model = TD3("MlpPolicy", env, learning_rate=1e-3, action_noise=noise, **common)
+    else:
+        model = RDDPG("MlpPolicy", env, eta=args.eta, **common)
     recorder = CurveRecorder(args.out / "curve.csv")
-    checkpoints = CheckpointCallback(max(args.steps // 10, 1), str(args.out / "checkpoints"), "rddpg")
+    checkpoints = CheckpointCallback(max(args.steps // 10, 1), str(args.out / "checkpoints"), args.algo)
     model.learn(args.steps, callback=CallbackList([recorder, checkpoints]), progress_bar=True)
     model.save(args.out / "model.zip")
-    plot_curve(recorder.rows, args.out / "learning_curve.png")
+    plot_curve(recorder.rows, args.out / "learning_curve.png", args.algo.upper())
 
     eval_env = gym.make("QuadTrack-v0")
-    policies = {"rddpg": model, "controller": load_policy("controller", eval_env)}
+    policies = {args.algo: model, "controller": load_policy("controller", eval_env)}
     for name, disturbance in (("nominal", "none"), ("uniform", "uniform")):
         result = run_benchmark(
             policies, out=args.out / name, episodes=args.episodes, disturbance=disturbance, bound=0.2, seed=0
