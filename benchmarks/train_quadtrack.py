@@ -103,6 +103,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per trajectory")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--alive-bonus", type=float, default=0.0, help="added to each training reward")
+    parser.add_argument("--actor-lr", type=float, default=None, help="RDDPG: both actors' rate (paper: 1e-4)")
     parser.add_argument(
         "--algo", choices=["rddpg", "td3"], default="rddpg", help="td3: stock TD3 without the adversary"
     )
@@ -122,7 +123,10 @@ def main() -> None:
         noise = NormalActionNoise(np.zeros(n_actions), 0.2 * np.ones(n_actions))
         model = TD3("MlpPolicy", env, learning_rate=1e-3, action_noise=noise, **common)
     else:
-        model = RDDPG("MlpPolicy", env, eta=args.eta, **common)
+        rates = {}
+        if args.actor_lr is not None:  # both actors; the critic keeps the paper's 1e-3
+            rates = {"learning_rate": args.actor_lr, "adversary_learning_rate": args.actor_lr}
+        model = RDDPG("MlpPolicy", env, eta=args.eta, **rates, **common)
     recorder = CurveRecorder(args.out / "curve.csv")
     checkpoints = CheckpointCallback(max(args.steps // 10, 1), str(args.out / "checkpoints"), args.algo)
     model.learn(args.steps, callback=CallbackList([recorder, checkpoints]), progress_bar=True)
