@@ -1,5 +1,7 @@
 """The batched rollout backend gives the sequential backend's per-episode costs (issue: performance)."""
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -52,3 +54,27 @@ def test_batched_backend_needs_quadtrack():
     env = gym.make("LinearGame-v0", disturbance_bound=1.0)
     with pytest.raises(ValueError, match="sequential"):
         rollout(lambda obs: -obs, env, scenarios, backend="batched")
+
+
+def test_ended_episodes_do_not_stop_the_batch():
+    """Episodes that fail early keep stepping with the batch: their drones get a zero command, so a
+    policy that is undefined there (NaN) or a failed drone it would spin up cannot stop the others."""
+
+    def flip_some(obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        action = hover_pd(obs)
+        action[::2] = [1.0, -1.0, -1.0, 1.0]  # even slots: full roll torque, they fail within steps
+        # undefined once the drone has rolled past 120 degrees (q_w < 0.5): only after its failure at 90
+        action[obs[:, -13 + 6] < 0.5] = np.nan
+        return action
+
+    scenarios = draw_scenarios(4, horizon=120, bound=0.2, seed=1)
+    env = gym.make(
+        "QuadTrack-v0", trajectory="traj1", episode_steps=120, backend="numpy", disturbance_bound=0.2
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no overflow from the ended drones either
+        result = rollout(flip_some, env, scenarios, backend="batched")
+    assert result.failed[::2].all() and (result.length[::2] < 120).all()
+    assert not result.failed[1::2].any() and (result.length[1::2] == 120).all()
+    assert np.isfinite(result.cost).all()

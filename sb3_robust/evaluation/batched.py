@@ -100,12 +100,19 @@ def batched_rollout(
         ended_failed = np.zeros(len(index), dtype=bool)
         traces: dict[str, list] = {"obs": [obs.copy()], "act": [], "w": [], "c": []}
         for _ in range(horizon):
+            # Ended episodes keep stepping with the batch. Their drones get a zero command (hover thrust)
+            # and the policy sees zeros for them: a failed drone left to the policy can spin up until its
+            # state overflows, and a NaN there would stop the whole batch. No active slot depends on them.
+            if not active.all():
+                obs = np.where(active[:, None], obs, 0).astype(obs.dtype)
             u = policy_action(policy, obs).reshape(len(index), -1)
             action = (
                 u
                 if adversary is None
                 else np.concatenate([u, policy_action(adversary, obs).reshape(len(index), -1)], axis=1)
             )
+            if not active.all():
+                action = np.where(active[:, None], action, 0.0)
             obs, _, dones, infos = venv.step(action)
             step_cost = venv.last_costs["cost_user"]  # float64, as the single env's reward
             total += np.where(active, step_cost, 0.0)
