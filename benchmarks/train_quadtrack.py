@@ -14,15 +14,14 @@ for both players, eta 10) with a smaller network, ``[64, 64]``, so that a short 
 from __future__ import annotations
 
 import argparse
-import csv
-import time
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch as th
+from quadtrack_learning import CurveLogger  # this folder: the script's own directory is on sys.path
 from stable_baselines3 import TD3
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise
 
@@ -47,36 +46,11 @@ class AliveBonus(gym.RewardWrapper):
         return float(reward) + self.bonus
 
 
-class CurveRecorder(BaseCallback):
-    """Keeps ``(env steps, wall seconds, episode cost, length)`` of every finished episode (Monitor's info),
-    and appends each row to ``path`` as it comes, so that an interrupted run keeps its curve."""
-
-    def __init__(self, path: Path) -> None:
-        super().__init__()
-        self.rows: list[tuple[int, float, float, int]] = []
-        self.start = time.time()
-        self.file = path.open("w", newline="")
-        self.writer = csv.writer(self.file)
-        self.writer.writerow(["steps", "wall_s", "episode_cost", "episode_length"])
-
-    def _on_step(self) -> bool:
-        for info in self.locals["infos"]:
-            episode = info.get("episode")
-            if episode is not None:
-                row = (self.num_timesteps, time.time() - self.start, -float(episode["r"]), int(episode["l"]))
-                self.rows.append(row)
-                self.writer.writerow(row)
-                self.file.flush()
-        return True
-
-    def _on_training_end(self) -> None:
-        self.file.close()
-
-
-def plot_curve(rows: list[tuple[int, float, float, int]], path: Path, title: str = "RDDPG") -> None:
+def plot_curve(curve: Path, path: Path, title: str = "RDDPG") -> None:
+    """The episode costs of ``curve`` (CurveLogger's CSV) against env steps and wall-clock seconds."""
     import matplotlib.pyplot as plt
 
-    data = np.array(rows, dtype=float)
+    data = np.atleast_2d(np.loadtxt(curve, delimiter=",", skiprows=1))
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
     for ax, column, label in ((axes[0], 0, "environment steps"), (axes[1], 1, "wall-clock seconds")):
         ax.plot(data[:, column], data[:, 2], ".", alpha=0.4, label="episode")
@@ -127,11 +101,11 @@ def main() -> None:
         if args.actor_lr is not None:  # both actors; the critic keeps the paper's 1e-3
             rates = {"learning_rate": args.actor_lr, "adversary_learning_rate": args.actor_lr}
         model = RDDPG("MlpPolicy", env, eta=args.eta, **rates, **common)
-    recorder = CurveRecorder(args.out / "curve.csv")
+    recorder = CurveLogger(args.out / "curve.csv")
     checkpoints = CheckpointCallback(max(args.steps // 10, 1), str(args.out / "checkpoints"), args.algo)
     model.learn(args.steps, callback=CallbackList([recorder, checkpoints]), progress_bar=True)
     model.save(args.out / "model.zip")
-    plot_curve(recorder.rows, args.out / "learning_curve.png", args.algo.upper())
+    plot_curve(args.out / "curve.csv", args.out / "learning_curve.png", args.algo.upper())
 
     eval_env = gym.make("QuadTrack-v0")
     policies = {args.algo: model, "controller": load_policy("controller", eval_env)}

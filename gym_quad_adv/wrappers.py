@@ -167,11 +167,12 @@ class DisturbanceChannel(gym.Wrapper):
         # clip to disturbance_space (a model's draws are inside it already; an adversary's may not be)
         bounds = zip(w, self._low, self._high, strict=True)
         w = [lo if x < lo else hi if x > hi else x for x, lo, hi in bounds]
+        applied = np.array(w)
         if self._fused_step is not None:
             obs, reward, terminated, truncated, info = self._fused_step(values[:n_user], w)
         else:
-            self._hook(np.array(w))
+            self._hook(applied)
             obs, reward, terminated, truncated, info = self.env.step(action[:n_user])
-        info["disturbance"] = np.array(w)
+        info["disturbance"] = applied
         info["disturbance_source"] = source
         return obs, reward, terminated, truncated, info
