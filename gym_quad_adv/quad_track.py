@@ -271,7 +271,14 @@ class QuadTrackEnv(gym.Env):
         self._w: tuple[float, ...] | list[float] = _NO_FORCE
         self._step_index = 0
         self._state = [0.0] * STATE_DIM
-        self._history: list[float] = []  # the stacked frames, oldest first, as plain floats
+        # the stacked frames, oldest first, in a private buffer (a returned observation is a copy, so a
+        # caller that edits it cannot change the next one), with its views made once: numpy's cost per call
+        self._frames = np.zeros(STATE_DIM * self.frame_stack, dtype=np.float32)
+        self._frames_older = self._frames[:-STATE_DIM]  # empty for frame_stack=1
+        self._frames_newer = self._frames[STATE_DIM:]
+        self._frames_last = self._frames[-STATE_DIM:]
+        self._frames_slots = self._frames.reshape(self.frame_stack, STATE_DIM)
+        self._frames_full = False  # False until reset has filled every slot with the first frame
         # gymnasium.make's OrderEnforcing layer is switched off for QuadTrack-v0 (it costs a layer per
         # step); the environment enforces reset-before-step itself
         self._needs_reset = True
@@ -349,7 +356,7 @@ class QuadTrackEnv(gym.Env):
         self._step_index = 0
         self._w = _NO_FORCE
         self._needs_reset = False
-        self._history = []  # _observe pads every slot with the first frame
+        self._frames_full = False  # _observe pads every slot with the first frame
         observation, info = self._observe()
         info["time"] = 0.0
         info["trajectory"] = trajectory.name
@@ -396,8 +403,9 @@ class QuadTrackEnv(gym.Env):
     def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation (the last ``frame_stack`` frames ``[e_p, e_v, q, omega]``) and the cost terms.
 
-        The frames are kept as one list of floats and converted once: numpy's per-call cost, not the
-        arithmetic, is what a 13-vector costs, and the environment must keep half the bare-physics speed.
+        The cost terms are computed on plain floats and the new frame is written into the stacked buffer
+        through views made once: numpy's per-call cost, not the arithmetic, is what a 13-vector costs, and
+        the environment must keep half the bare-physics speed.
         """
         s = self._state
         i = self._step_index - self._chunk_start
@@ -410,12 +418,14 @@ class QuadTrackEnv(gym.Env):
         c_p, c_v, c_rho, c_tr, total, failure = user_cost_scalar(
             e_p, e_v, _rpy(s[6], s[7], s[8], s[9]), self.cost_weights
         )
-        if self.frame_stack == 1:
-            history = [*e_p, *e_v, *s[6:]]
-        elif self._history:
-            history = self._history = [*self._history[STATE_DIM:], *e_p, *e_v, *s[6:]]
+        frame = [*e_p, *e_v, *s[6:]]
+        if self._frames_full:  # shift the older frames up one slot (numpy handles the overlap)
+            self._frames_older[...] = self._frames_newer
+            self._frames_last[...] = frame
         else:  # at reset every slot holds the first frame
-            history = self._history = [*e_p, *e_v, *s[6:]] * self.frame_stack
+            self._frames_slots[...] = frame
+            self._frames_full = True
+        positions = np.array((s[0], s[1], s[2], tp[0], tp[1], tp[2]))  # one conversion for both entries
         info = {
             "cost_position": c_p,
             "cost_velocity": c_v,
@@ -423,10 +433,10 @@ class QuadTrackEnv(gym.Env):
             "cost_penalty": c_tr,
             "cost_user": total,
             "failure": failure,
-            "position": np.array(s[:3]),
-            "target_position": np.array(tp),
+            "position": positions[:3],
+            "target_position": positions[3:],
         }
-        return np.array(history, dtype=np.float32), info
+        return self._frames.copy(), info
 
     def _draw_random(self, rng: np.random.Generator) -> Trajectory:
         """The next random target, from a pool drawn ``_POOL`` at a time with its first chunk evaluated.

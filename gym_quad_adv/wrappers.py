@@ -119,8 +119,7 @@ class DisturbanceChannel(gym.Wrapper):
         # the per-step path uses these plain copies (attribute chains and np.clip cost more than the step)
         self._user_dim = int(env.action_space.shape[0])
         self._disturbance_dim = int(disturbance_dim)
-        self._low = self.disturbance_space.low.astype(np.float64).tolist()
-        self._high = self.disturbance_space.high.astype(np.float64).tolist()
+        self._bound = float(self.disturbance_space.high[0])  # the box is [-bound, bound] in every component
         self._episode_model: DisturbanceModel = self._model
         self._rng = np.random.default_rng()
 
@@ -165,8 +164,11 @@ class DisturbanceChannel(gym.Wrapper):
         else:
             w, source = values[n_user:], "adversary"
         # clip to disturbance_space (a model's draws are inside it already; an adversary's may not be)
-        bounds = zip(w, self._low, self._high, strict=True)
-        w = [lo if x < lo else hi if x > hi else x for x, lo, hi in bounds]
+        bound = self._bound
+        for x in w:
+            if not -bound <= x <= bound:  # rare: check first, build a clipped list only when needed
+                w = [-bound if x < -bound else bound if x > bound else x for x in w]
+                break
         applied = np.array(w)
         if self._fused_step is not None:
             obs, reward, terminated, truncated, info = self._fused_step(values[:n_user], w)

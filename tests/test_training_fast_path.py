@@ -8,6 +8,7 @@ changes, and to float rounding with the fused Adam kernel.
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium as gym
@@ -24,6 +25,7 @@ from sb3_robust.common.fast import (
     frozen,
     polyak_update_all,
     predict_players,
+    relu_in_place,
 )
 
 STEPS = 150
@@ -140,6 +142,36 @@ def test_helpers() -> None:
     u, w = predict_players(model.policy, obs)
     np.testing.assert_array_equal(u, model.predict(obs, deterministic=True)[0])
     np.testing.assert_array_equal(w, model.predict_disturbance(obs))
+
+
+def test_relu_in_place_changes_no_number() -> None:
+    model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), seed=0, policy_kwargs={"net_arch": [8, 8]})
+    relus = [m for m in model.policy.modules() if isinstance(m, th.nn.ReLU)]
+    assert relus and all(relu.inplace for relu in relus)  # the policy builds its networks in-place
+    obs = th.randn(16, 1)
+    actions = th.rand(16, 2) * 2 - 1
+    for name in ("actor", "adversary", "critic"):
+        fast = getattr(model.policy, name)
+        plain = copy.deepcopy(fast)
+        for relu in plain.modules():
+            if isinstance(relu, th.nn.ReLU):
+                relu.inplace = False
+        outputs = []
+        for net in (fast, plain):
+            net.zero_grad()
+            out = net(obs) if name != "critic" else th.cat(net(obs, actions), dim=1)
+            (out**2).sum().backward()
+            outputs.append((out.detach(), [p.grad.clone() for p in net.parameters()]))
+        th.testing.assert_close(outputs[0][0], outputs[1][0], rtol=0, atol=0)
+        for grad, expected in zip(outputs[0][1], outputs[1][1], strict=True):
+            th.testing.assert_close(grad, expected, rtol=0, atol=0)
+
+    # only a ReLU right after a Linear: not one that follows another layer, nor another activation
+    net = th.nn.Sequential(th.nn.ReLU(), th.nn.Linear(2, 2), th.nn.ReLU(), th.nn.Tanh(), th.nn.ReLU())
+    net.append(th.nn.Sequential(th.nn.Linear(2, 2), th.nn.Tanh()))
+    assert relu_in_place(net) == 1
+    assert [m.inplace for m in net if isinstance(m, th.nn.ReLU)] == [False, True, False]
+    assert relu_in_place(net) == 0  # idempotent
 
 
 @pytest.mark.parametrize(

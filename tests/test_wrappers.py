@@ -29,6 +29,21 @@ def test_adversary_w_is_clipped_to_the_space():
     assert info["disturbance_source"] == "adversary"
 
 
+def test_clipping_is_per_component_and_covers_replayed_sequences():
+    env = gym.make("QuadTrack-v0", disturbance_bound=0.2)
+    env.reset(seed=0)
+    bound = float(np.float32(0.2))  # the space's float32 bound
+    info = env.step(np.array([0.0, 0.0, 0.0, 0.0, 0.5, -0.05, -0.9]))[4]
+    np.testing.assert_array_equal(info["disturbance"], [bound, -0.05, -bound])
+    info = env.step(np.array([0.0, 0.0, 0.0, 0.0, 0.1, -0.05, 0.2]))[4]  # inside: passed through as is
+    np.testing.assert_array_equal(info["disturbance"], [0.1, -0.05, 0.2])
+
+    line = gym.make("LinearGame-v0", disturbance_bound=0.2)
+    line.reset(seed=0, options={"disturbance_sequence": np.array([[0.5], [-0.7], [0.1]])})
+    got = [line.step(np.array([0.0]))[4]["disturbance"][0] for _ in range(3)]
+    np.testing.assert_allclose(got, [0.2, -0.2, 0.1])
+
+
 @pytest.mark.parametrize("action", [np.array([np.nan]), np.array([0.0, np.inf]), np.zeros(3)])
 def test_bad_actions_raise_a_clear_error(action):
     env = gym.make("LinearGame-v0")

@@ -121,8 +121,14 @@ class PyBulletBackend(PhysicsBackend):
         if not norm > 1e-9:
             raise ValueError(f"the state's quaternion must be nonzero, got {(w, x, y, z)}")
         orn = (x / norm, y / norm, z / norm, w / norm)
-        a, b, d, e, f, g, h, i, j = pybullet.getMatrixFromQuaternion(orn)
-        angular_world = (a * ox + b * oy + d * oz, e * ox + f * oy + g * oz, h * ox + i * oy + j * oz)
+        # omega = R omega_b: the rotation by q = (r, w), v + w t + r x t with t = 2 r x v
+        qx, qy, qz, qw = orn
+        tx, ty, tz = 2.0 * (qy * oz - qz * oy), 2.0 * (qz * ox - qx * oz), 2.0 * (qx * oy - qy * ox)
+        angular_world = (
+            ox + qw * tx + qy * tz - qz * ty,
+            oy + qw * ty + qz * tx - qx * tz,
+            oz + qw * tz + qx * ty - qy * tx,
+        )
         c = self._client
         pybullet.resetBasePositionAndOrientation(self._body, (px, py, pz), orn, physicsClientId=c)
         pybullet.resetBaseVelocity(self._body, (vx, vy, vz), angular_world, physicsClientId=c)
@@ -186,13 +192,15 @@ class PyBulletBackend(PhysicsBackend):
         x, y, z, w = self._orn
         if w < 0.0:  # report the quaternion with w >= 0 (q and -q are the same attitude)
             x, y, z, w = -x, -y, -z, -w
+        # body rates omega_b = R^T omega, by the conjugate rotation as in step() (t = 2 omega x r); the
+        # sign of q does not matter (it appears twice in every term)
         ox, oy, oz = self._ang
-        a, b, d, e, f, g, h, i, j = pybullet.getMatrixFromQuaternion(self._orn)
+        tx, ty, tz = 2.0 * (oy * z - oz * y), 2.0 * (oz * x - ox * z), 2.0 * (ox * y - oy * x)
         return [
             px, py, pz, *self._lin, w, x, y, z,
-            a * ox + e * oy + h * oz,
-            b * ox + f * oy + i * oz,
-            d * ox + g * oy + j * oz,
+            ox + w * tx + ty * z - tz * y,
+            oy + w * ty + tz * x - tx * z,
+            oz + w * tz + tx * y - ty * x,
         ]  # fmt: skip
 
     def close(self) -> None:

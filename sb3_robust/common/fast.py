@@ -12,6 +12,9 @@ Each helper removes work that stock SB3 does and then throws away, without chang
   (:func:`parameters_of`: walking a module tree for its parameters costs as much as the update);
 * :func:`adam_step`: a fused Adam's ``step()`` as its one kernel call, without ``torch.optim``'s
   per-call Python (the same kernel on the same tensors, so bitwise the same update);
+* :func:`relu_in_place`: each ReLU that follows a linear layer overwrites that layer's output instead of
+  allocating a second activation tensor (the linear layer's backward needs its input, not its output), so
+  a forward pass allocates and touches half the memory; ``max(0, z)`` is the same number either way;
 * :func:`predict_players`: ``u = pi(x)`` and ``w = mu(x)`` from one observation conversion and one
   no-grad block, equal to ``policy.predict`` and ``policy.predict_disturbance``.
 
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -38,6 +42,7 @@ __all__ = [
     "parameters_of",
     "polyak_update_all",
     "predict_players",
+    "relu_in_place",
 ]
 
 
@@ -142,6 +147,28 @@ def adam_step(optimizer: th.optim.Optimizer) -> None:
             grad_scale=None,
             found_inf=None,
         )
+
+
+def relu_in_place(module: nn.Module) -> int:
+    """Make every ``nn.ReLU`` that directly follows an ``nn.Linear`` in an ``nn.Sequential`` in-place.
+
+    SB3's ``create_mlp`` builds ``Linear, ReLU, Linear, ReLU, ...``. Autograd saves a linear layer's
+    input and weight, never its output, and ReLU's backward needs only its own result, so the ReLU may
+    overwrite the linear layer's output: the same values and gradients, one activation tensor fewer per
+    hidden layer. On CPU at width 256 those tensors do not all fit the cache, and every one saved is a
+    fresh allocation and a pass over memory not made. Other activations and layouts are left alone.
+
+    :return: the number of ReLU modules made in-place.
+    """
+    changed = 0
+    for sequential in module.modules():
+        if not isinstance(sequential, nn.Sequential):
+            continue
+        for previous, layer in pairwise(sequential):
+            if type(layer) is nn.ReLU and type(previous) is nn.Linear and not layer.inplace:
+                layer.inplace = True
+                changed += 1
+    return changed
 
 
 @contextmanager

@@ -27,7 +27,7 @@ from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
 from sb3_robust.common.channel import check_disturbance_space, joint_action_space
-from sb3_robust.common.fast import default_optimizer_kwargs
+from sb3_robust.common.fast import default_optimizer_kwargs, relu_in_place
 
 __all__ = ["AdversarialTD3Policy"]
 
@@ -109,6 +109,7 @@ class AdversarialTD3Policy(TD3Policy):
             **self.optimizer_kwargs,
         )
         self.adversary_target.set_training_mode(False)
+        relu_in_place(self)  # the same networks, one activation tensor fewer per hidden layer
 
     def make_adversary(self) -> Actor:
         """A TD3 ``Actor`` on ``disturbance_space``: tanh-bounded, rescaled to physical units on predict."""
