@@ -32,8 +32,11 @@ _RESET_OPTION_SET = frozenset(RESET_OPTIONS)
 _NO_FORCE = (0.0, 0.0, 0.0)
 
 _isfinite = math.isfinite
-_CHUNK = 24  # target evaluation chunk: 0.5 s of control steps
+_CHUNK = 48  # target evaluation chunk: 1 s of control steps
 _CHUNK_STEPS = np.arange(_CHUNK)
+# a pooled random target's first chunk: 0.25 s. Episodes that end early (random actions, a failing policy)
+# pay for no more; those that go on compute _CHUNK steps at a time (numpy's cost is mostly per call)
+_FIRST_CHUNK_STEPS = np.arange(12)
 _POOL = 64  # random targets drawn at once
 _CACHE_STEPS = 4800  # fixed targets of episodes up to 100 s are evaluated once for the whole episode
 _H = HOVER_RPM
@@ -447,8 +450,7 @@ class QuadTrackEnv(gym.Env):
         """
         if not self._random_pool:
             batch = random_trajectories(rng, n=_POOL, hover_probability=self.hover_probability)
-            position, velocity = batch.sample((_CHUNK_STEPS * self.dt)[:, None])  # (_CHUNK, _POOL, 3)
-            positions, velocities = position.transpose(1, 0, 2).tolist(), velocity.transpose(1, 0, 2).tolist()
+            positions, velocities = batch.series(_FIRST_CHUNK_STEPS * self.dt)  # (_POOL, _FIRST_CHUNK, 3)
             fields = (batch.center, batch.rate, batch.amplitude, batch.frequency, batch.phase)
             self._random_pool = [
                 (Trajectory._trusted(*(f[i] for f in fields), "random"), positions[i], velocities[i])

@@ -141,28 +141,32 @@ class Trajectory:
         velocity = self.rate + np.sum(self.amplitude * self.frequency * np.cos(angle), axis=-2)
         return position, velocity
 
-    def series(self, t: np.ndarray) -> tuple[list[list[float]], list[list[float]]]:
-        """``(position, velocity)`` of a single trajectory at the 1-D times ``t``, as nested lists.
+    def series(self, t: np.ndarray) -> tuple[list, list]:
+        """``(position, velocity)`` at the 1-D times ``t``, as nested lists.
 
-        The same formula as :meth:`sample`, arranged as two small matrix products (numpy's cost here is per
+        The same formula as :meth:`sample`, arranged as small matrix products (numpy's cost here is per
         call, not per element): the environment evaluates its target with it, a chunk of steps at a time.
+        A single trajectory gives lists of shape ``(T, 3)``; a batch of ``N`` gives ``(N, T, 3)`` (one
+        batched product instead of a sum over a short axis, which numpy does slowly).
         """
-        if self.batch_shape != ():
-            raise ValueError("series() needs a single trajectory")
+        if len(self.batch_shape) > 1:
+            raise ValueError(f"series() needs a single trajectory or a 1-D batch, got {self.batch_shape}")
         scatter = self.__dict__.get("_scatter")
-        if scatter is None:  # (3K, 3) matrices mapping the flat sines onto their axes, built once
-            count = self.amplitude.size
+        if scatter is None:  # (..., 3K, 3) matrices mapping the flat sines onto their axes, built once
+            batch, count = self.batch_shape, self.amplitude.shape[-2] * 3
             rows, axes = np.arange(count), np.arange(count) % 3
-            a_scatter, af_scatter = np.zeros((count, 3)), np.zeros((count, 3))
-            a_scatter[rows, axes] = self.amplitude.ravel()
-            af_scatter[rows, axes] = (self.amplitude * self.frequency).ravel()
-            scatter = (self.frequency.ravel(), self.phase.ravel(), a_scatter, af_scatter)
+            a_scatter, af_scatter = np.zeros((*batch, count, 3)), np.zeros((*batch, count, 3))
+            a_scatter[..., rows, axes] = self.amplitude.reshape(*batch, count)
+            af_scatter[..., rows, axes] = (self.amplitude * self.frequency).reshape(*batch, count)
+            flat = (self.frequency.reshape(*batch, 1, count), self.phase.reshape(*batch, 1, count))
+            scatter = (*flat, a_scatter, af_scatter)
             object.__setattr__(self, "_scatter", scatter)
         frequency, phase, a_scatter, af_scatter = scatter
-        t = np.asarray(t, dtype=np.float64)
-        angle = np.multiply.outer(t, frequency) + phase
-        position = np.sin(angle) @ a_scatter + np.multiply.outer(t, self.rate) + self.center
-        velocity = np.cos(angle) @ af_scatter + self.rate
+        t = np.asarray(t, dtype=np.float64)[:, None]  # (T, 1)
+        angle = t * frequency + phase  # (..., T, 3K)
+        center, rate = self.center[..., None, :], self.rate[..., None, :]
+        position = np.sin(angle) @ a_scatter + t * rate + center
+        velocity = np.cos(angle) @ af_scatter + rate
         return position.tolist(), velocity.tolist()
 
     def repeat(self, n: int) -> Trajectory:

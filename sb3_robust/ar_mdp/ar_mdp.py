@@ -30,7 +30,14 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.ar_mdp.policies import ActionRobustPolicy, MlpPolicy
-from sb3_robust.common.fast import adam_step, frozen, noisy_action, polyak_update_all, predict_players
+from sb3_robust.common.fast import (
+    adam_step,
+    clear_grads,
+    frozen,
+    noisy_action,
+    polyak_update_all,
+    predict_players,
+)
 from sb3_robust.common.noise import check_noise_scales, make_noise, smooth_target_action
 from sb3_robust.common.two_player import TwoPlayerMixin, check_int
 
@@ -246,7 +253,7 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
             critic_loss = sum(F.mse_loss(q, target_q) for q in self.critic(obs, batch.actions))
             assert isinstance(critic_loss, th.Tensor)
             critic_losses.append(critic_loss.item())
-            self.critic.optimizer.zero_grad()
+            clear_grads(self.critic.optimizer)
             critic_loss.backward()
             adam_step(self.critic.optimizer)
 
@@ -256,7 +263,7 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
                 optimizer = (self.actor if update_actor else self.adversary).optimizer
                 with frozen(self.critic):  # the critic's weight gradients would be discarded
                     loss = self._actor_loss(obs) if update_actor else self._adversary_loss(obs)
-                    optimizer.zero_grad()
+                    clear_grads(optimizer)
                     loss.backward()
                 adam_step(optimizer)
                 (actor_losses if update_actor else adversary_losses).append(loss.item())

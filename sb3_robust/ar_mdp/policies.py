@@ -15,7 +15,6 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
 from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
 from sb3_robust.common.policies import AdversarialTD3Policy
@@ -77,7 +76,7 @@ class ActionRobustPolicy(AdversarialTD3Policy):
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """SB3's TD3 critics ``Q_i(x, a)`` of the executed (normalized) action."""
-        return TD3Policy.make_critic(self, features_extractor)
+        return self.make_action_critic(self.action_space, features_extractor)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()

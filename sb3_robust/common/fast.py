@@ -15,6 +15,9 @@ Each helper removes work that stock SB3 does and then throws away, without chang
 * :func:`relu_in_place`: each ReLU that follows a linear layer overwrites that layer's output instead of
   allocating a second activation tensor (the linear layer's backward needs its input, not its output), so
   a forward pass allocates and touches half the memory; ``max(0, z)`` is the same number either way;
+* :func:`run_sequential`: an ``nn.Sequential`` of linear layers and activations as one loop of functional
+  calls (``F.linear``, ``relu``, ``tanh``), the same operations without a module call per layer;
+* :func:`clear_grads`: ``optimizer.zero_grad()`` (``set_to_none``) without its per-call overhead;
 * :func:`predict_players`: ``u = pi(x)`` and ``w = mu(x)`` from one observation conversion and one
   no-grad block, equal to ``policy.predict`` and ``policy.predict_disturbance``.
 
@@ -32,17 +35,22 @@ from typing import Any
 import numpy as np
 import torch as th
 from torch import nn
+from torch.nn import functional as F
+from torch.nn.modules import module as _module
 from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
 
 __all__ = [
     "adam_step",
+    "clear_grads",
     "default_optimizer_kwargs",
     "frozen",
+    "has_hooks",
     "noisy_action",
     "parameters_of",
     "polyak_update_all",
     "predict_players",
     "relu_in_place",
+    "run_sequential",
 ]
 
 
@@ -169,6 +177,62 @@ def relu_in_place(module: nn.Module) -> int:
                 layer.inplace = True
                 changed += 1
     return changed
+
+
+def _own_hooks(module: nn.Module) -> bool:
+    return bool(
+        module._forward_hooks
+        or module._forward_pre_hooks
+        or module._backward_hooks
+        or module._backward_pre_hooks
+    )
+
+
+def has_hooks(module: nn.Module) -> bool:
+    """Whether calling ``module`` would run a hook: its own forward or backward hooks, or global ones."""
+    return _own_hooks(module) or bool(
+        _module._global_forward_hooks
+        or _module._global_forward_pre_hooks
+        or _module._global_backward_hooks
+        or _module._global_backward_pre_hooks
+    )
+
+
+def run_sequential(sequential: nn.Module, x: th.Tensor) -> th.Tensor:
+    """``sequential(x)``, the ``nn.Linear``, ``nn.ReLU`` and ``nn.Tanh`` layers called as functions.
+
+    ``nn.Module.__call__`` costs a few microseconds per layer (hook checks, ``forward`` dispatch), as much
+    as a small layer's arithmetic. The loop runs each layer's own operation (``F.linear(x, weight,
+    bias)``, ``relu`` or ``relu_`` as the layer's ``inplace`` says, ``tanh``) on the same tensors, so the
+    result and its gradients are bitwise those of ``sequential(x)``. Any other layer, a layer with hooks,
+    or a container that is not exactly ``nn.Sequential`` (or has hooks itself) is called as a module.
+    """
+    if type(sequential) is not nn.Sequential or has_hooks(sequential):
+        return sequential(x)
+    for layer in sequential:
+        kind = type(layer)
+        if _own_hooks(layer):  # global hooks were ruled out above
+            x = layer(x)
+        elif kind is nn.Linear:
+            x = F.linear(x, layer.weight, layer.bias)
+        elif kind is nn.ReLU:
+            x = th.relu_(x) if layer.inplace else th.relu(x)
+        elif kind is nn.Tanh:
+            x = th.tanh(x)
+        else:
+            x = layer(x)
+    return x
+
+
+def clear_grads(optimizer: th.optim.Optimizer) -> None:
+    """``optimizer.zero_grad(set_to_none=True)``: every parameter's ``grad`` set to ``None``.
+
+    ``Optimizer.zero_grad`` wraps the same loop in profiling and dispatch code, about 25 microseconds a
+    call on CPU, several times a training step.
+    """
+    for group in optimizer.param_groups:
+        for param in group["params"]:
+            param.grad = None
 
 
 @contextmanager

@@ -9,6 +9,10 @@
 * ``critic`` / ``critic_target``: ``n_critics`` SB3 ``ContinuousCritic`` heads on the normalized joint
   action ``[u, w]``, so ``critic(obs, th.cat([u, w], dim=1))``.
 
+The actors and critics are SB3's classes with a forward pass of less Python
+(:mod:`sb3_robust.common.networks`: the same modules and numbers), and each ReLU after a linear layer
+runs in place (:func:`~sb3_robust.common.fast.relu_in_place`).
+
 Each of ``actor``, ``adversary`` and ``critic`` has its own ``optimizer``; the algorithm sets their
 learning rates. ``predict`` returns ``u`` only, so the policy deploys on an env without the adversary.
 """
@@ -28,6 +32,7 @@ from torch import nn
 
 from sb3_robust.common.channel import check_disturbance_space, joint_action_space
 from sb3_robust.common.fast import default_optimizer_kwargs, relu_in_place
+from sb3_robust.common.networks import FastActor, FastContinuousCritic
 
 __all__ = ["AdversarialTD3Policy"]
 
@@ -111,19 +116,35 @@ class AdversarialTD3Policy(TD3Policy):
         self.adversary_target.set_training_mode(False)
         relu_in_place(self)  # the same networks, one activation tensor fewer per hidden layer
 
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
+        """The user's TD3 ``Actor`` (as SB3's, a :class:`~sb3_robust.common.networks.FastActor`)."""
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        return FastActor(**actor_kwargs).to(self.device)
+
     def make_adversary(self) -> Actor:
         """A TD3 ``Actor`` on ``disturbance_space``: tanh-bounded, rescaled to physical units on predict."""
         kwargs = self._update_features_extractor(self.actor_kwargs, None)
         kwargs["action_space"] = self.disturbance_space
         if self.adversary_net_arch is not None:
             kwargs["net_arch"] = list(self.adversary_net_arch)
-        return Actor(**kwargs).to(self.device)
+        return FastActor(**kwargs).to(self.device)
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """``n_critics`` heads ``Q_i(x, [u, w])`` on the normalized joint action."""
+        joint = joint_action_space(self.action_space, self.disturbance_space)
+        return self.make_action_critic(joint, features_extractor)
+
+    def make_action_critic(
+        self, action_space: spaces.Box, features_extractor: BaseFeaturesExtractor | None = None
+    ) -> ContinuousCritic:
+        """TD3's critic heads ``Q_i(x, a)`` on ``action_space`` (normalized), with the policy's settings.
+
+        The critic of every two-player policy: the joint ``[u, w]`` here, ``u`` or ``w`` alone (RARL),
+        the executed action (PR-MDP, NR-MDP). A :class:`~sb3_robust.common.networks.FastContinuousCritic`.
+        """
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        critic_kwargs["action_space"] = joint_action_space(self.action_space, self.disturbance_space)
-        return ContinuousCritic(**critic_kwargs).to(self.device)
+        critic_kwargs["action_space"] = action_space
+        return FastContinuousCritic(**critic_kwargs).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()

@@ -16,7 +16,6 @@ from __future__ import annotations
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.td3.policies import TD3Policy
 
 from sb3_robust.common.policies import AdversarialTD3Policy
 
@@ -48,13 +47,11 @@ class RARLPolicy(AdversarialTD3Policy):
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """The user's ``Q_u(x, u)``: SB3's TD3 critic on the user's action alone."""
-        return TD3Policy.make_critic(self, features_extractor)
+        return self.make_action_critic(self.action_space, features_extractor)
 
     def make_adversary_critic(self) -> ContinuousCritic:
         """The adversary's ``Q_w(x, w)`` on the normalized ``w``, with its own features extractor."""
-        kwargs = self._update_features_extractor(self.critic_kwargs, None)
-        kwargs["action_space"] = self.disturbance_space
-        return ContinuousCritic(**kwargs).to(self.device)
+        return self.make_action_critic(self.disturbance_space)
 
     def set_training_mode(self, mode: bool) -> None:
         super().set_training_mode(mode)

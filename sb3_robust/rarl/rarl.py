@@ -16,7 +16,7 @@ from stable_baselines3.td3.policies import Actor
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import adam_step, frozen, polyak_update_all
+from sb3_robust.common.fast import adam_step, clear_grads, frozen, polyak_update_all
 from sb3_robust.common.noise import check_noise_scales, smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.two_player import check_int
@@ -285,7 +285,7 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         # L(psi_i) = 1/|B| sum (y - Q_psi_i(x, a))^2, with a this player's own stored action
         critic_loss = sum(F.mse_loss(q, target_q) for q in learner.critic(obs, actions))
         assert isinstance(critic_loss, th.Tensor)
-        learner.critic.optimizer.zero_grad()
+        clear_grads(learner.critic.optimizer)
         critic_loss.backward()
         adam_step(learner.critic.optimizer)
         if not delayed:
@@ -294,7 +294,7 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         # The player ascends its own Q:  L_actor = -1/|B| sum Q_psi_1(x, pi(x))
         with frozen(learner.critic):  # the critic's weight gradients would be discarded
             actor_loss = -learner.critic.q1_forward(obs, learner.actor(obs)).mean()
-            learner.actor.optimizer.zero_grad()
+            clear_grads(learner.actor.optimizer)
             actor_loss.backward()
         adam_step(learner.actor.optimizer)
         # psi' <- tau psi + (1 - tau) psi',  theta' <- tau theta + (1 - tau) theta'

@@ -15,7 +15,8 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import adam_step, frozen, polyak_update_all
+from sb3_robust.common.fast import adam_step, clear_grads, frozen, parameters_of, polyak_update_all
+from sb3_robust.common.noise import smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.policies import AdversarialTD3Policy
 from sb3_robust.rddpg.policies import MlpPolicy
@@ -199,12 +200,6 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
         self.adversary_batch_norm_stats = get_parameters_by_name(self.adversary, ["running_"])
         self.adversary_batch_norm_stats_target = get_parameters_by_name(self.adversary_target, ["running_"])
 
-    @staticmethod
-    def _smoothed(action: th.Tensor, std: float, clip: float) -> th.Tensor:
-        """``a + clip(eps, -delta, delta)``, ``eps ~ N(0, std^2)``, kept in the normalized box."""
-        noise = th.randn_like(action).mul_(std).clamp_(-clip, clip)
-        return (action + noise).clamp(-1, 1)
-
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
         if self.fast:
             return self._train_fast(gradient_steps, batch_size)
@@ -225,10 +220,10 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
             with th.no_grad():
                 # u~ = pi_theta'(x') + clip(eps_1, -delta, delta)
                 # w~ = mu_phi'(x') + clip(eps_2, -delta, delta)
-                next_u = self._smoothed(
+                next_u = smooth_target_action(
                     self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip
                 )
-                next_w = self._smoothed(
+                next_w = smooth_target_action(
                     self.adversary_target(next_obs),
                     self.adversary_target_noise,
                     self.adversary_target_noise_clip,
@@ -328,10 +323,10 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
 
             with th.no_grad():
                 # u~, w~: target smoothing on both players; y = c + gamma * min_i Q'_i(x', u~, w~)
-                next_u = self._smoothed(
+                next_u = smooth_target_action(
                     self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip
                 )
-                next_w = self._smoothed(
+                next_w = smooth_target_action(
                     self.adversary_target(next_obs),
                     self.adversary_target_noise,
                     self.adversary_target_noise_clip,
@@ -344,23 +339,25 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                 target_q = batch.costs + (1 - batch.dones) * self.gamma * next_q
 
             # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2
-            critic_loss = sum(F.mse_loss(q, target_q) for q in critic(obs, batch.actions))
-            assert isinstance(critic_loss, th.Tensor)
+            current_q = critic(obs, batch.actions)
+            critic_loss = F.mse_loss(current_q[0], target_q)  # sum() would add a first op, 0 + L_1
+            for q in current_q[1:]:
+                critic_loss = critic_loss + F.mse_loss(q, target_q)
             critic_losses.append(critic_loss.detach())
-            critic.optimizer.zero_grad()
+            clear_grads(critic.optimizer)
             critic_loss.backward()
             adam_step(critic.optimizer)
 
             if self._n_updates % self.policy_delay == 0:
-                actor.optimizer.zero_grad()
-                adversary.optimizer.zero_grad()
+                clear_grads(actor.optimizer)
+                clear_grads(adversary.optimizer)
                 with frozen(critic):
                     w = adversary(obs)  # phi does not change before the adversary's own step
                     if self.actor_update == "simultaneous":
                         # L_actor(theta, phi; B): theta descends, phi ascends the same loss
                         user_loss = critic.q1_forward(obs, th.cat([actor(obs), w], dim=1)).mean()
                         user_loss.backward()
-                        th._foreach_neg_([p.grad for p in adversary.parameters() if p.grad is not None])
+                        th._foreach_neg_([p.grad for p in parameters_of(adversary) if p.grad is not None])
                         adam_step(actor.optimizer)
                     else:
                         user_loss = critic.q1_forward(obs, th.cat([actor(obs), w.detach()], dim=1)).mean()
