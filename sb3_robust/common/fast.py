@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from torch import nn
 from torch.nn import functional as F
 from torch.nn.modules import module as _module
@@ -198,26 +199,34 @@ def has_hooks(module: nn.Module) -> bool:
     )
 
 
+_MODULE, _LINEAR, _RELU, _TANH = range(4)
+_KINDS = {nn.Linear: _LINEAR, nn.ReLU: _RELU, nn.Tanh: _TANH}
+
+
 def run_sequential(sequential: nn.Module, x: th.Tensor) -> th.Tensor:
     """``sequential(x)``, the ``nn.Linear``, ``nn.ReLU`` and ``nn.Tanh`` layers called as functions.
 
-    ``nn.Module.__call__`` costs a few microseconds per layer (hook checks, ``forward`` dispatch), as much
-    as a small layer's arithmetic. The loop runs each layer's own operation (``F.linear(x, weight,
-    bias)``, ``relu`` or ``relu_`` as the layer's ``inplace`` says, ``tanh``) on the same tensors, so the
-    result and its gradients are bitwise those of ``sequential(x)``. Any other layer, a layer with hooks,
-    or a container that is not exactly ``nn.Sequential`` (or has hooks itself) is called as a module.
+    ``nn.Module.__call__`` costs a few microseconds per layer (hook checks, ``forward`` dispatch), and so
+    does reading ``layer.weight`` through ``nn.Module.__getattr__``: together as much as a small layer's
+    arithmetic. The loop runs each layer's own operation (``F.linear(x, weight, bias)``, ``relu`` or
+    ``relu_`` as the layer's ``inplace`` says, ``tanh``) on the same tensors, read from the layer's
+    ``_parameters`` at every call, so the result and its gradients are bitwise those of
+    ``sequential(x)``. Any other layer, a layer with hooks, or a container that is not exactly
+    ``nn.Sequential`` (or has hooks itself) is called as a module.
     """
     if type(sequential) is not nn.Sequential or has_hooks(sequential):
         return sequential(x)
-    for layer in sequential:
-        kind = type(layer)
-        if _own_hooks(layer):  # global hooks were ruled out above
-            x = layer(x)
-        elif kind is nn.Linear:
-            x = F.linear(x, layer.weight, layer.bias)
-        elif kind is nn.ReLU:
+    layers = sequential._modules
+    plan = sequential.__dict__.get("_sb3_robust_plan")
+    if plan is None or len(plan) != len(layers):  # built once; rebuilt if layers are added or removed
+        plan = [(layer, _KINDS.get(type(layer), _MODULE), layer._parameters) for layer in layers.values()]
+        sequential.__dict__["_sb3_robust_plan"] = plan
+    for layer, kind, parameters in plan:
+        if kind == _LINEAR and not _own_hooks(layer):  # global hooks were ruled out above
+            x = F.linear(x, parameters["weight"], parameters["bias"])
+        elif kind == _RELU and not _own_hooks(layer):
             x = th.relu_(x) if layer.inplace else th.relu(x)
-        elif kind is nn.Tanh:
+        elif kind == _TANH and not _own_hooks(layer):
             x = th.tanh(x)
         else:
             x = layer(x)
@@ -295,7 +304,18 @@ def predict_players(
     :return: one array of shape ``(n_envs, *space.shape)`` per actor.
     """
     policy.set_training_mode(False)  # as BasePolicy.predict does
-    obs, _ = policy.obs_to_tensor(observation)
+    space = policy.observation_space
+    if (
+        type(observation) is np.ndarray
+        and isinstance(space, spaces.Box)
+        and observation.ndim == 2
+        and observation.shape[1:] == space.shape
+    ):
+        # a batch of flat Box observations: obs_to_tensor's copy, checks and device lookup (a walk over
+        # the parameters) end in this same as_tensor call; nothing writes to the input in place
+        obs = th.as_tensor(observation, device=parameters_of(policy)[0].device)
+    else:
+        obs, _ = policy.obs_to_tensor(observation)
     with th.no_grad():
         outputs = [getattr(policy, name)(obs) for name in actors]
     results = []

@@ -331,11 +331,11 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                     self.adversary_target_noise,
                     self.adversary_target_noise_clip,
                 )
-                next_q = th.cat(self.critic_target(next_obs, th.cat([next_u, next_w], dim=1)), dim=1)
-                if self.target_aggregation == "min_cost":
-                    next_q = next_q.amin(dim=1, keepdim=True)
-                else:
-                    next_q = next_q.amax(dim=1, keepdim=True)
+                # min (or max) over the heads pairwise: exact, and one op per head instead of cat + amin
+                pick = th.minimum if self.target_aggregation == "min_cost" else th.maximum
+                next_q, *other_q = self.critic_target(next_obs, th.cat([next_u, next_w], dim=1))
+                for q in other_q:
+                    next_q = pick(next_q, q)
                 target_q = batch.costs + (1 - batch.dones) * self.gamma * next_q
 
             # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2
