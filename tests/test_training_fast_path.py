@@ -9,6 +9,7 @@ changes, and to float rounding with the fused Adam kernel.
 from __future__ import annotations
 
 import copy
+import io
 from typing import Any
 
 import gymnasium as gym
@@ -201,6 +202,11 @@ def test_adam_step_is_bitwise_the_fused_optimizers_step(optimizer_class: type, o
                 group["lr"] = 1e-2 / (1 + k)  # SB3 rewrites the rate before every update
         opt_a.step()
         adam_step(opt_b)
+        if k == 5:  # a save and load halfway: fresh state tensors, which adam_step takes up again
+            saved = io.BytesIO()
+            th.save(opt_b.state_dict(), saved)
+            saved.seek(0)
+            opt_b.load_state_dict(th.load(saved))
     for a, b in zip(net_a.parameters(), net_b.parameters(), strict=True):
         assert th.equal(a, b)
     state_a, state_b = opt_a.state_dict()["state"], opt_b.state_dict()["state"]
@@ -208,6 +214,8 @@ def test_adam_step_is_bitwise_the_fused_optimizers_step(optimizer_class: type, o
     for key, entry in state_a.items():
         for name, tensor in entry.items():
             assert th.equal(tensor, state_b[key][name]), name
+            assert tensor.shape == state_b[key][name].shape, name
+    assert all(entry["step"].item() == len(data) for entry in state_b.values())
 
 
 def test_adam_step_leaves_other_optimizers_and_hooks_to_step() -> None:

@@ -46,6 +46,7 @@ __all__ = [
     "default_optimizer_kwargs",
     "frozen",
     "has_hooks",
+    "mean_of",
     "noisy_action",
     "parameters_of",
     "polyak_update_all",
@@ -135,10 +136,9 @@ def adam_step(optimizer: th.optim.Optimizer) -> None:
             optimizer.step()
             return
         calls.append((group, params, states))
-    for group, params, states in calls:
+    for index, (group, params, states) in enumerate(calls):
         beta1, beta2 = group["betas"]
-        steps = [s["step"] for s in states]
-        th._foreach_add_(steps, 1)
+        steps = _increment_steps(optimizer, index, states)
         kernel(
             params,
             [p.grad for p in params],
@@ -242,6 +242,39 @@ def clear_grads(optimizer: th.optim.Optimizer) -> None:
     for group in optimizer.param_groups:
         for param in group["params"]:
             param.grad = None
+
+
+def mean_of(values: Sequence[th.Tensor]) -> float:
+    """The mean of 0-d tensors (losses kept as tensors over the gradient steps) as a float.
+
+    One ``item()`` for a single step (the common ``gradient_steps=1``), where a stack, a mean and an
+    ``item()`` would be three ops for the same number.
+    """
+    if len(values) == 1:
+        return values[0].item()
+    return th.stack(list(values)).mean().item()
+
+
+def _increment_steps(optimizer: th.optim.Optimizer, index: int, states: list[dict]) -> list[th.Tensor]:
+    """Add one to the ``step`` counters of ``states``, as ``torch._foreach_add_(steps, 1)`` would.
+
+    A CPU ``_foreach_add_`` on 0-d tensors loops over them (about 4 microseconds each). The counters are
+    made views of one 1-D tensor, once, so a single ``add_`` advances them all; they stay tensors in
+    ``optimizer.state`` with their values, so ``step()``, ``state_dict()`` and loading are unchanged
+    (a load brings new counters: they are gathered again).
+    """
+    cache = optimizer.__dict__.setdefault("_sb3_robust_steps", {})
+    steps = [state["step"] for state in states]
+    cached = cache.get(index)
+    stale = cached is None or len(cached[1]) != len(steps)
+    if stale or any(a is not b for a, b in zip(cached[1], steps, strict=True)):
+        flat = th.stack(steps)  # the current values, in one tensor
+        views = list(flat.unbind())
+        for state, view in zip(states, views, strict=True):
+            state["step"] = view
+        cached = cache[index] = (flat, views)
+    cached[0].add_(1)
+    return cached[1]
 
 
 @contextmanager

@@ -15,7 +15,7 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import adam_step, clear_grads, frozen, parameters_of, polyak_update_all
+from sb3_robust.common.fast import adam_step, clear_grads, frozen, mean_of, parameters_of, polyak_update_all
 from sb3_robust.common.noise import smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.policies import AdversarialTD3Policy
@@ -375,13 +375,14 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                 polyak_update_all(batch_norm_stats, 1.0)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/critic_loss", th.stack(critic_losses).mean().item())
-        self.logger.record("train/batch_game_cost", th.stack(costs).mean().item())
-        self.logger.record("train/batch_mean_abs_w", th.stack(abs_w).mean().item())
+        self.logger.record("train/critic_loss", mean_of(critic_losses))
+        self.logger.record("train/batch_game_cost", mean_of(costs))
+        self.logger.record("train/batch_mean_abs_w", mean_of(abs_w))
         if user_losses:
-            losses = th.stack(user_losses)  # columns: L_actor, then Q of the adversary's step if sequential
-            q_value = losses[:, -1].mean().item()
-            self.logger.record("train/actor_loss", losses[:, 0].mean().item())
+            # L_actor, then Q of the adversary's step if sequential
+            losses = (user_losses[0] if len(user_losses) == 1 else th.stack(user_losses).mean(dim=0)).tolist()
+            q_value = losses[-1]
+            self.logger.record("train/actor_loss", losses[0])
             self.logger.record("train/adversary_loss", -q_value)
             self.logger.record("train/q_value", q_value)
 
