@@ -349,11 +349,11 @@ def predict_players(
         obs = th.as_tensor(observation, device=parameters_of(policy)[0].device)
     else:
         obs, _ = policy.obs_to_tensor(observation)
+    networks = [policy._modules[name] for name in actors]  # not getattr: nn.Module.__getattr__ is slow
     with th.no_grad():
-        outputs = [getattr(policy, name)(obs) for name in actors]
+        outputs = [actor(obs) for actor in networks]
     results = []
-    for name, output in zip(actors, outputs, strict=True):
-        actor = getattr(policy, name)
+    for actor, output in zip(networks, outputs, strict=True):
         action = output.cpu().numpy().reshape((-1, *actor.action_space.shape))
         results.append(actor.unscale_action(action))  # TD3 actors squash with tanh
     return tuple(results)

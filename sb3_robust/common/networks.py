@@ -22,34 +22,37 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import BaseModel, ContinuousCritic
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.td3.policies import Actor
+from torch import nn
 
 from sb3_robust.common.fast import has_hooks, run_sequential
 
 __all__ = ["FastActor", "FastContinuousCritic"]
 
 
-def _flat_box(model: BaseModel) -> bool:
-    """Whether ``model``'s observations are a flat ``Box`` read through a plain ``FlattenExtractor``."""
-    flag = model.__dict__.get("_sb3_robust_flat_box")
-    if flag is None:
+def _flat_box(model: BaseModel) -> tuple[bool, nn.Module, nn.Module | None]:
+    """Whether ``model``'s observations are a flat ``Box`` read through a plain ``FlattenExtractor``,
+    with the extractor and its ``nn.Flatten`` (looked up once: ``nn.Module.__getattr__`` is slow)."""
+    cached = model.__dict__.get("_sb3_robust_flat_box")
+    extractor = model._modules["features_extractor"]
+    if cached is None or cached[1] is not extractor:
         space = model.observation_space
-        extractor = model.features_extractor
-        flag = model.__dict__["_sb3_robust_flat_box"] = (
-            isinstance(space, spaces.Box) and len(space.shape) == 1 and type(extractor) is FlattenExtractor
-        )
-    return flag
+        flat = isinstance(space, spaces.Box) and len(space.shape) == 1 and type(extractor) is FlattenExtractor
+        cached = (flat, extractor, extractor._modules.get("flatten") if flat else None)
+        model.__dict__["_sb3_robust_flat_box"] = cached
+    return cached
 
 
 def _features(model: BaseModel, obs: th.Tensor) -> th.Tensor | None:
     """``obs`` itself where SB3's ``extract_features`` would return it unchanged, else ``None``."""
+    flat, extractor, flatten = _flat_box(model)
     if (
-        _flat_box(model)
+        flat
         and type(obs) is th.Tensor
         and obs.dtype == th.float32
         and obs.dim() == 2
         and not obs.requires_grad
-        and not has_hooks(model.features_extractor)
-        and not has_hooks(model.features_extractor.flatten)
+        and not has_hooks(extractor)
+        and not has_hooks(flatten)
     ):
         return obs
     return None
@@ -62,7 +65,7 @@ class FastActor(Actor):
         features = _features(self, obs)
         if features is None:
             features = self.extract_features(obs, self.features_extractor)
-        return run_sequential(self.mu, features)
+        return run_sequential(self._modules["mu"], features)
 
 
 class FastContinuousCritic(ContinuousCritic):
