@@ -102,3 +102,18 @@ def test_clear_grads_sets_every_grad_to_none() -> None:
     assert all(p.grad is not None for p in net.parameters())
     clear_grads(optimizer)
     assert all(p.grad is None for p in net.parameters())
+
+
+def test_the_critic_takes_its_actions_in_parts() -> None:
+    th.manual_seed(1)
+    critic, _ = pair("critic", spaces.Box(-1.0, 1.0, shape=(5,), dtype=np.float32))
+    obs = th.randn(6, 5)
+    u = th.randn(6, 2, requires_grad=True)
+    w = th.randn(6, 1, requires_grad=True)
+    whole = critic(obs, th.cat([u, w], dim=1))
+    grads_whole = th.autograd.grad(sum(q.sum() for q in whole), (u, w))
+    parts = critic(obs, (u, w))
+    grads_parts = th.autograd.grad(sum(q.sum() for q in parts), (u, w))
+    for a, b in zip((*whole, *grads_whole), (*parts, *grads_parts), strict=True):
+        th.testing.assert_close(a, b, rtol=0, atol=0)
+    th.testing.assert_close(critic.q1_forward(obs, (u, w)), whole[0], rtol=0, atol=0)

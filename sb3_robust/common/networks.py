@@ -17,6 +17,8 @@ extractor, image or dict observations, an observation that requires grad) takes 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import BaseModel, ContinuousCritic
@@ -71,17 +73,20 @@ class FastActor(Actor):
 class FastContinuousCritic(ContinuousCritic):
     """SB3's ``ContinuousCritic`` (``n_critics`` heads ``Q_i(x, a)``); the same numbers with less Python."""
 
-    def _input(self, obs: th.Tensor, actions: th.Tensor, grad: bool) -> th.Tensor:
+    def _input(self, obs: th.Tensor, actions: th.Tensor | Sequence[th.Tensor], grad: bool) -> th.Tensor:
         features = _features(self, obs)
         if features is None:
             # SB3: the critic's loss trains a features extractor only if the actor does not share it
             with th.set_grad_enabled(grad):
                 features = self.extract_features(obs, self.features_extractor)
-        return th.cat([features, actions], dim=1)
+        parts = [actions] if isinstance(actions, th.Tensor) else list(actions)
+        return th.cat([features, *parts], dim=1)
 
-    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+    def forward(self, obs: th.Tensor, actions: th.Tensor | Sequence[th.Tensor]) -> tuple[th.Tensor, ...]:
+        """Every head's ``Q_i(x, a)``; ``actions`` may come in parts (``(u, w)``), joined in one ``cat``."""
         x = self._input(obs, actions, grad=not self.share_features_extractor)
         return tuple(run_sequential(q_net, x) for q_net in self.q_networks)
 
-    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor | Sequence[th.Tensor]) -> th.Tensor:
+        """The first head's ``Q_1(x, a)``, features without gradient (as SB3's); ``actions`` as in forward."""
         return run_sequential(self.q_networks[0], self._input(obs, actions, grad=False))

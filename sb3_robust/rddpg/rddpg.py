@@ -16,6 +16,7 @@ from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
 from sb3_robust.common.fast import adam_step, clear_grads, frozen, mean_of, parameters_of, polyak_update_all
+from sb3_robust.common.networks import FastContinuousCritic
 from sb3_robust.common.noise import smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.policies import AdversarialTD3Policy
@@ -27,6 +28,16 @@ SelfRDDPG = TypeVar("SelfRDDPG", bound="RDDPG")
 
 TARGET_AGGREGATIONS = ("min_cost", "max_cost")
 ACTOR_UPDATES = ("simultaneous", "sequential")
+
+
+def _in_parts(*parts: th.Tensor) -> tuple[th.Tensor, ...]:
+    """``[u, w]`` for a :class:`FastContinuousCritic`, which joins the parts with ``x`` in one ``cat``."""
+    return parts
+
+
+def _joined(*parts: th.Tensor) -> th.Tensor:
+    """``[u, w]`` as one tensor, for any critic."""
+    return th.cat(parts, dim=1)
 
 
 class RDDPG(AdversarialOffPolicyMixin, TD3):
@@ -312,6 +323,11 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
         ]
 
         critic_losses, user_losses, costs, abs_w = [], [], [], []
+        # [u, w] for the critics: in parts where the critic joins them with x in one cat (the fast critic)
+        fast_critics = isinstance(critic, FastContinuousCritic) and isinstance(
+            self.critic_target, FastContinuousCritic
+        )
+        joint = _in_parts if fast_critics else _joined
         for _ in range(gradient_steps):
             self._n_updates += 1
             batch: GameReplayBufferSamples = self.replay_buffer.sample(
@@ -333,7 +349,7 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                 )
                 # min (or max) over the heads pairwise: exact, and one op per head instead of cat + amin
                 pick = th.minimum if self.target_aggregation == "min_cost" else th.maximum
-                next_q, *other_q = self.critic_target(next_obs, th.cat([next_u, next_w], dim=1))
+                next_q, *other_q = self.critic_target(next_obs, joint(next_u, next_w))
                 for q in other_q:
                     next_q = pick(next_q, q)
                 target_q = batch.costs + (1 - batch.dones) * self.gamma * next_q
@@ -355,17 +371,17 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                     w = adversary(obs)  # phi does not change before the adversary's own step
                     if self.actor_update == "simultaneous":
                         # L_actor(theta, phi; B): theta descends, phi ascends the same loss
-                        user_loss = critic.q1_forward(obs, th.cat([actor(obs), w], dim=1)).mean()
+                        user_loss = critic.q1_forward(obs, joint(actor(obs), w)).mean()
                         user_loss.backward()
                         th._foreach_neg_([p.grad for p in parameters_of(adversary) if p.grad is not None])
                         adam_step(actor.optimizer)
                     else:
-                        user_loss = critic.q1_forward(obs, th.cat([actor(obs), w.detach()], dim=1)).mean()
+                        user_loss = critic.q1_forward(obs, joint(actor(obs), w.detach())).mean()
                         user_loss.backward()
                         adam_step(actor.optimizer)
                         with th.no_grad():
                             u = actor(obs)  # the updated user
-                        q_adv = critic.q1_forward(obs, th.cat([u, w], dim=1)).mean()
+                        q_adv = critic.q1_forward(obs, joint(u, w)).mean()
                         (-q_adv).backward()
                         user_loss = th.stack([user_loss.detach(), q_adv.detach()])
                     adam_step(adversary.optimizer)
