@@ -182,7 +182,7 @@ def sweep(args: argparse.Namespace) -> None:
     work = [multiply_adds(w)["TD3"] / multiply_adds(w)["RDDPG"] for w in args.widths]
     ax_ratio.plot(args.widths, work, ls=":", color="C3", label="multiply-adds TD3 / RDDPG")
     ax_ratio.axhline(1.0, color="gray", lw=0.8, ls="--")
-    ax_ratio.set_ylim(0.75, 1.1)
+    ax_ratio.set_ylim(0.75, max(1.1, 1.05 * max(ratios)))
     ax_ratio.legend(loc="lower left")
     ax_ratio.set_xscale("log", base=2)
     ax_ratio.set_xticks(args.widths, [str(w) for w in args.widths])
