@@ -34,9 +34,9 @@ _NO_FORCE = (0.0, 0.0, 0.0)
 _isfinite = math.isfinite
 _CHUNK = 48  # target evaluation chunk: 1 s of control steps
 _CHUNK_STEPS = np.arange(_CHUNK)
-# a pooled random target's first chunk: 0.25 s. Episodes that end early (random actions, a failing policy)
-# pay for no more; those that go on compute _CHUNK steps at a time (numpy's cost is mostly per call)
-_FIRST_CHUNK_STEPS = np.arange(12)
+# a pooled random target's first chunk: 0.5 s, which covers most episodes that end early (random actions,
+# a failing policy); those that go on compute _CHUNK steps at a time (numpy's cost is mostly per call)
+_FIRST_CHUNK_STEPS = np.arange(24)
 _POOL = 64  # random targets drawn at once
 _CACHE_STEPS = 4800  # fixed targets of episodes up to 100 s are evaluated once for the whole episode
 _H = HOVER_RPM
