@@ -3,7 +3,7 @@
 :class:`FastActor` and :class:`FastContinuousCritic` are SB3's :class:`~stable_baselines3.td3.policies.Actor`
 and :class:`~stable_baselines3.common.policies.ContinuousCritic` (subclasses: the same modules, parameters,
 ``state_dict``, saving and loading), and their forward passes run the same operations on the same tensors,
-so they give the same numbers bit for bit (``tests/test_training_fast_path.py``). What they skip is Python:
+so they give the same numbers bit for bit (``tests/test_networks.py``). What they skip is Python:
 
 * the hidden layers run through :func:`~sb3_robust.common.fast.run_sequential` (one ``F.linear`` or
   activation call per layer, instead of a module call each);
