@@ -356,6 +356,19 @@ def test_trajectories_have_analytic_velocities(trajectory):
     np.testing.assert_allclose(series[1], velocity[:24], atol=1e-12)
 
 
+def test_series_of_a_batch_matches_sample():
+    batch = random_trajectories(np.random.default_rng(3), n=5)
+    t = np.arange(12) / 48.0
+    positions, velocities = batch.series(t)  # (N, T, 3) nested lists
+    position, velocity = batch.sample(t[:, None])  # (T, N, 3)
+    np.testing.assert_allclose(np.array(positions), position.transpose(1, 0, 2), atol=1e-12)
+    np.testing.assert_allclose(np.array(velocities), velocity.transpose(1, 0, 2), atol=1e-12)
+    shapes = [(3,), (3,), (1, 3), (1, 3), (1, 3)]  # a (2, 2) batch
+    grid = Trajectory._trusted(*(np.zeros((2, 2, *shape)) for shape in shapes), "grid")
+    with pytest.raises(ValueError, match="1-D batch"):
+        grid.series(t)
+
+
 def test_traj1_and_traj2_closed_forms():
     t = np.linspace(0, 10, 7)
     np.testing.assert_allclose(
