@@ -11,18 +11,20 @@ Each helper removes work that stock SB3 does and then throws away, without chang
   SB3's per-tensor ``polyak_update``, on parameter lists gathered once per network
   (:func:`parameters_of`: walking a module tree for its parameters costs as much as the update);
 * :func:`adam_step`: a fused Adam's ``step()`` as its one kernel call, without ``torch.optim``'s
-  per-call Python (the same kernel on the same tensors, so bitwise the same update);
+  per-call Python, and its step counters advanced by one ``add_`` (the same kernel on the same tensors,
+  so bitwise the same update);
 * :func:`relu_in_place`: each ReLU that follows a linear layer overwrites that layer's output instead of
   allocating a second activation tensor (the linear layer's backward needs its input, not its output), so
   a forward pass allocates and touches half the memory; ``max(0, z)`` is the same number either way;
 * :func:`run_sequential`: an ``nn.Sequential`` of linear layers and activations as one loop of functional
   calls (``F.linear``, ``relu``, ``tanh``), the same operations without a module call per layer;
 * :func:`clear_grads`: ``optimizer.zero_grad()`` (``set_to_none``) without its per-call overhead;
+* :func:`mean_of`: a logged mean of loss tensors, one ``item()`` when there is one;
 * :func:`predict_players`: ``u = pi(x)`` and ``w = mu(x)`` from one observation conversion and one
   no-grad block, equal to ``policy.predict`` and ``policy.predict_disturbance``.
 
-``docs/guide/performance.md`` measures what they buy; ``tests/test_training_fast_path.py`` checks that they
-change no number.
+``docs/guide/performance.md`` measures what they buy; ``tests/test_training_fast_path.py`` and
+``tests/test_networks.py`` check that they change no number.
 """
 
 from __future__ import annotations
