@@ -115,3 +115,22 @@ def test_vec_env_rejects_bad_actions(actions):
 def test_vec_env_rejects_another_backend():
     with pytest.raises(ValueError, match="numpy backend"):
         QuadTrackVecEnv(2, backend="pybullet")
+
+
+def test_pybullet_body_rates_are_the_world_rates_rotated_by_scipy() -> None:
+    """The quaternion formulas of reset() and state (omega = R omega_b and back) against scipy's R."""
+    import pybullet
+    from scipy.spatial.transform import Rotation
+
+    backend = make_backend("pybullet")
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)  # (w, x, y, z)
+        body_rates = rng.normal(size=3)
+        backend.reset(np.r_[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, q, body_rates])
+        world = np.array(pybullet.getBaseVelocity(backend.body_id, backend.client_id)[1])
+        expected = Rotation.from_quat([q[1], q[2], q[3], q[0]]).apply(body_rates)
+        np.testing.assert_allclose(world, expected, atol=1e-12)
+        np.testing.assert_allclose(backend.state[10:], body_rates, atol=1e-12)
+    backend.close()

@@ -93,6 +93,8 @@ def test_every_two_player_policy_builds_fast_networks() -> None:
         model = cls("MlpPolicy", gym.make("LinearGame-v0"), policy_kwargs={"net_arch": [8]})
         nets = [m for m in model.policy.children() if isinstance(m, (Actor, ContinuousCritic))]
         assert nets and all(type(m) in (FastActor, FastContinuousCritic) for m in nets), cls.__name__
+        relus = [m for m in model.policy.modules() if isinstance(m, th.nn.ReLU)]
+        assert relus and all(m.inplace for m in relus), cls.__name__  # RARL's adversary critic too
 
 
 def test_clear_grads_sets_every_grad_to_none() -> None:

@@ -19,7 +19,7 @@ Each helper removes work that stock SB3 does and then throws away, without chang
 * :func:`run_sequential`: an ``nn.Sequential`` of linear layers and activations as one loop of functional
   calls (``F.linear``, ``relu``, ``tanh``), the same operations without a module call per layer;
 * :func:`clear_grads`: ``optimizer.zero_grad()`` (``set_to_none``) without its per-call overhead;
-* :func:`mean_of`: a logged mean of loss tensors, one ``item()`` when there is one;
+* :func:`mean_of`: a logged mean of loss tensors over the gradient steps, no op when there is one step;
 * :func:`predict_players`: ``u = pi(x)`` and ``w = mu(x)`` from one observation conversion and one
   no-grad block, equal to ``policy.predict`` and ``policy.predict_disturbance``.
 
@@ -224,14 +224,14 @@ def run_sequential(sequential: nn.Module, x: th.Tensor) -> th.Tensor:
         plan = [(layer, _KINDS.get(type(layer), _MODULE), layer._parameters) for layer in layers.values()]
         sequential.__dict__["_sb3_robust_plan"] = plan
     for layer, kind, parameters in plan:
-        if kind == _LINEAR and not _own_hooks(layer):  # global hooks were ruled out above
-            x = F.linear(x, parameters["weight"], parameters["bias"])
-        elif kind == _RELU and not _own_hooks(layer):
-            x = th.relu_(x) if layer.inplace else th.relu(x)
-        elif kind == _TANH and not _own_hooks(layer):
-            x = th.tanh(x)
-        else:
+        if kind == _MODULE or _own_hooks(layer):  # global hooks were ruled out above
             x = layer(x)
+        elif kind == _LINEAR:
+            x = F.linear(x, parameters["weight"], parameters["bias"])
+        elif kind == _RELU:
+            x = th.relu_(x) if layer.inplace else th.relu(x)
+        else:
+            x = th.tanh(x)
     return x
 
 
@@ -246,15 +246,15 @@ def clear_grads(optimizer: th.optim.Optimizer) -> None:
             param.grad = None
 
 
-def mean_of(values: Sequence[th.Tensor]) -> float:
-    """The mean of 0-d tensors (losses kept as tensors over the gradient steps) as a float.
+def mean_of(values: Sequence[th.Tensor]) -> th.Tensor:
+    """The mean over the gradient steps of equally shaped tensors (losses kept as tensors).
 
-    One ``item()`` for a single step (the common ``gradient_steps=1``), where a stack, a mean and an
-    ``item()`` would be three ops for the same number.
+    A single step (the common ``gradient_steps=1``) returns its tensor as it is: a stack and a mean would
+    be two ops for the same numbers.
     """
     if len(values) == 1:
-        return values[0].item()
-    return th.stack(list(values)).mean().item()
+        return values[0]
+    return th.stack(list(values)).mean(dim=0)
 
 
 def _increment_steps(optimizer: th.optim.Optimizer, index: int, states: list[dict]) -> list[th.Tensor]:

@@ -3,7 +3,8 @@
 :class:`FastActor` and :class:`FastContinuousCritic` are SB3's :class:`~stable_baselines3.td3.policies.Actor`
 and :class:`~stable_baselines3.common.policies.ContinuousCritic` (subclasses: the same modules, parameters,
 ``state_dict``, saving and loading), and their forward passes run the same operations on the same tensors,
-so they give the same numbers bit for bit (``tests/test_networks.py``). What they skip is Python:
+so they give the same numbers bit for bit (``tests/test_networks.py``). Each ReLU right after a linear
+layer runs in place (:func:`~sb3_robust.common.fast.relu_in_place`). What they skip is Python:
 
 * the hidden layers run through :func:`~sb3_robust.common.fast.run_sequential` (one ``F.linear`` or
   activation call per layer, instead of a module call each);
@@ -18,6 +19,7 @@ extractor, image or dict observations, an observation that requires grad) takes 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import torch as th
 from gymnasium import spaces
@@ -26,7 +28,7 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.td3.policies import Actor
 from torch import nn
 
-from sb3_robust.common.fast import has_hooks, run_sequential
+from sb3_robust.common.fast import has_hooks, relu_in_place, run_sequential
 
 __all__ = ["FastActor", "FastContinuousCritic"]
 
@@ -61,7 +63,14 @@ def _features(model: BaseModel, obs: th.Tensor) -> th.Tensor | None:
 
 
 class FastActor(Actor):
-    """SB3's TD3 ``Actor`` (deterministic, tanh-squashed); the same numbers with less Python per call."""
+    """SB3's TD3 ``Actor`` (deterministic, tanh-squashed); the same numbers with less Python per call.
+
+    Built with SB3's arguments; each ReLU right after a linear layer runs in place (:func:`relu_in_place`).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        relu_in_place(self)
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
         features = _features(self, obs)
@@ -71,7 +80,14 @@ class FastActor(Actor):
 
 
 class FastContinuousCritic(ContinuousCritic):
-    """SB3's ``ContinuousCritic`` (``n_critics`` heads ``Q_i(x, a)``); the same numbers with less Python."""
+    """SB3's ``ContinuousCritic`` (``n_critics`` heads ``Q_i(x, a)``); the same numbers with less Python.
+
+    Built with SB3's arguments; each ReLU right after a linear layer runs in place (:func:`relu_in_place`).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        relu_in_place(self)
 
     def _input(self, obs: th.Tensor, actions: th.Tensor | Sequence[th.Tensor], grad: bool) -> th.Tensor:
         features = _features(self, obs)

@@ -10,8 +10,8 @@
   action ``[u, w]``, so ``critic(obs, th.cat([u, w], dim=1))``.
 
 The actors and critics are SB3's classes with a forward pass of less Python
-(:mod:`sb3_robust.common.networks`: the same modules and numbers), and each ReLU after a linear layer
-runs in place (:func:`~sb3_robust.common.fast.relu_in_place`).
+(:mod:`sb3_robust.common.networks`: the same modules and numbers), whose ReLUs after a linear layer
+run in place (:func:`~sb3_robust.common.fast.relu_in_place`).
 
 Each of ``actor``, ``adversary`` and ``critic`` has its own ``optimizer``; the algorithm sets their
 learning rates. ``predict`` returns ``u`` only, so the policy deploys on an env without the adversary.
@@ -31,7 +31,7 @@ from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
 from sb3_robust.common.channel import check_disturbance_space, joint_action_space
-from sb3_robust.common.fast import default_optimizer_kwargs, relu_in_place
+from sb3_robust.common.fast import default_optimizer_kwargs
 from sb3_robust.common.networks import FastActor, FastContinuousCritic
 
 __all__ = ["AdversarialTD3Policy"]
@@ -114,7 +114,6 @@ class AdversarialTD3Policy(TD3Policy):
             **self.optimizer_kwargs,
         )
         self.adversary_target.set_training_mode(False)
-        relu_in_place(self)  # the same networks, one activation tensor fewer per hidden layer
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
         """The user's TD3 ``Actor`` (as SB3's, a :class:`~sb3_robust.common.networks.FastActor`)."""

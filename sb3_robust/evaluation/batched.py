@@ -103,7 +103,8 @@ def batched_rollout(
             # Ended episodes keep stepping with the batch. Their drones get a zero command (hover thrust)
             # and the policy sees zeros for them: a failed drone left to the policy can spin up until its
             # state overflows, and a NaN there would stop the whole batch. No active slot depends on them.
-            if not active.all():
+            some_ended = not active.all()
+            if some_ended:
                 obs = np.where(active[:, None], obs, 0).astype(obs.dtype)
             u = policy_action(policy, obs).reshape(len(index), -1)
             action = (
@@ -111,7 +112,7 @@ def batched_rollout(
                 if adversary is None
                 else np.concatenate([u, policy_action(adversary, obs).reshape(len(index), -1)], axis=1)
             )
-            if not active.all():
+            if some_ended:
                 action = np.where(active[:, None], action, 0.0)
             obs, _, dones, infos = venv.step(action)
             step_cost = venv.last_costs["cost_user"]  # float64, as the single env's reward

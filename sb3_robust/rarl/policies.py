@@ -53,9 +53,5 @@ class RARLPolicy(AdversarialTD3Policy):
         """The adversary's ``Q_w(x, w)`` on the normalized ``w``, with its own features extractor."""
         return self.make_action_critic(self.disturbance_space)
 
-    def set_training_mode(self, mode: bool) -> None:
-        super().set_training_mode(mode)
-        self.adversary_critic.set_training_mode(mode)
-
 
 MlpPolicy = RARLPolicy

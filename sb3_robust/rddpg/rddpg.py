@@ -391,12 +391,11 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                 polyak_update_all(batch_norm_stats, 1.0)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/critic_loss", mean_of(critic_losses))
-        self.logger.record("train/batch_game_cost", mean_of(costs))
-        self.logger.record("train/batch_mean_abs_w", mean_of(abs_w))
+        self.logger.record("train/critic_loss", mean_of(critic_losses).item())
+        self.logger.record("train/batch_game_cost", mean_of(costs).item())
+        self.logger.record("train/batch_mean_abs_w", mean_of(abs_w).item())
         if user_losses:
-            # L_actor, then Q of the adversary's step if sequential
-            losses = (user_losses[0] if len(user_losses) == 1 else th.stack(user_losses).mean(dim=0)).tolist()
+            losses = mean_of(user_losses).tolist()  # L_actor, then Q of the adversary's step if sequential
             q_value = losses[-1]
             self.logger.record("train/actor_loss", losses[0])
             self.logger.record("train/adversary_loss", -q_value)
