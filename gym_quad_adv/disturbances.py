@@ -49,6 +49,8 @@ class DisturbanceModel:
     """
 
     name = "base"
+    #: whether every draw lies in ``[-bound, bound]`` by construction (the channel then skips its clip)
+    draws_inside_bound = False
 
     def __init__(self, dim: int = 3, bound: float = 0.1) -> None:
         if not np.isfinite(bound) or bound < 0:
@@ -106,6 +108,7 @@ class DisturbanceModel:
 
 class NoDisturbance(DisturbanceModel):
     name = "none"
+    draws_inside_bound = True
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         return np.zeros(self.shape)
@@ -117,6 +120,7 @@ class NoDisturbance(DisturbanceModel):
 
 class Uniform(DisturbanceModel):
     name = "uniform"
+    draws_inside_bound = True
 
     def _draw(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(-self.bound, self.bound, size=self.shape)
@@ -130,6 +134,7 @@ class Uniform(DisturbanceModel):
 
 class Constant(DisturbanceModel):
     name = "constant"
+    draws_inside_bound = True
 
     def _redraw(self, rng: np.random.Generator, mask: np.ndarray) -> None:
         fresh = rng.uniform(-self.bound, self.bound, size=self.shape)
@@ -143,6 +148,7 @@ class Gusts(DisturbanceModel):
     """Piecewise-constant gusts with geometric hold times (mean ``mean_hold_steps`` control steps)."""
 
     name = "gusts"
+    draws_inside_bound = True
 
     def __init__(self, dim: int = 3, bound: float = 0.1, mean_hold_steps: float = 24.0) -> None:
         super().__init__(dim, bound)
@@ -165,6 +171,7 @@ class Sinusoid(DisturbanceModel):
     """``w_i(t) = bound * sin(2 pi frequency t + phase_i)`` sampled at the control period ``dt``."""
 
     name = "sinusoid"
+    draws_inside_bound = True
 
     def __init__(
         self,

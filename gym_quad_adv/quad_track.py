@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost_scalar
+from gym_quad_adv.cost import PAPER_COST, CostWeights
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
 from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory, random_trajectories
@@ -38,6 +38,7 @@ _CHUNK_STEPS = np.arange(_CHUNK)
 # a failing policy); those that go on compute _CHUNK steps at a time (numpy's cost is mostly per call)
 _FIRST_CHUNK_STEPS = np.arange(24)
 _POOL = 64  # random targets drawn at once
+_RING_ROWS = 64  # frames the observation ring holds beyond the stack
 _CACHE_STEPS = 4800  # fixed targets of episodes up to 100 s are evaluated once for the whole episode
 _H = HOVER_RPM
 _UP = MAX_RPM - HOVER_RPM
@@ -59,21 +60,15 @@ def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
     return np.where(r <= _H, r / _H - 1.0, (r - _H) / _UP)
 
 
-def _rpy(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """:func:`gym_quad_adv.physics.base.quat_to_euler` on plain floats."""
-    s = 2.0 * (w * y - x * z)
-    return (
-        math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
-        math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s),
-        math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)),
-    )
-
-
-def _rpm(a: float) -> float:
-    """One action component to RPM, clipped to ``[-1, 1]`` first (:func:`action_to_rpm` on a float)."""
-    if a <= 0.0:
-        return 0.0 if a <= -1.0 else _H * (1.0 + a)
-    return MAX_RPM if a >= 1.0 else _H + a * _UP
+def _rpms(action: list[float]) -> list[float]:
+    """:func:`action_to_rpm` on 4 plain floats (each clipped to ``[-1, 1]`` first), in one call."""
+    a0, a1, a2, a3 = action
+    return [
+        (_H * (1.0 + a0) if a0 > -1.0 else 0.0) if a0 <= 0.0 else (_H + a0 * _UP if a0 < 1.0 else MAX_RPM),
+        (_H * (1.0 + a1) if a1 > -1.0 else 0.0) if a1 <= 0.0 else (_H + a1 * _UP if a1 < 1.0 else MAX_RPM),
+        (_H * (1.0 + a2) if a2 > -1.0 else 0.0) if a2 <= 0.0 else (_H + a2 * _UP if a2 < 1.0 else MAX_RPM),
+        (_H * (1.0 + a3) if a3 > -1.0 else 0.0) if a3 <= 0.0 else (_H + a3 * _UP if a3 < 1.0 else MAX_RPM),
+    ]
 
 
 def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> list[float]:
@@ -165,7 +160,8 @@ class QuadTrackEnv(gym.Env):
     + c_tr`` evaluated on the state reached by the step (:mod:`gym_quad_adv.cost`; the paper's alpha = 10,
     beta = 1, epsilon = 1, zeta = 1000). ``info`` holds each term: ``cost_position``, ``cost_velocity``,
     ``cost_angle``, ``cost_penalty`` (``c_tr``) and ``cost_user`` (their sum), plus ``failure`` (bool),
-    ``time`` (s), ``position`` and ``target_position`` (m). The game's ``eta^2 ||w||^2`` is never added.
+    ``time`` (s), ``position`` and ``target_position`` (m), and after a step ``disturbance``, the force ``w``
+    applied during it (N). The game's ``eta^2 ||w||^2`` is never added.
 
     ## Starting State
 
@@ -274,23 +270,46 @@ class QuadTrackEnv(gym.Env):
         self._w: tuple[float, ...] | list[float] = _NO_FORCE
         self._step_index = 0
         self._state = [0.0] * STATE_DIM
-        # the stacked frames, oldest first, in a private buffer (a returned observation is a copy, so a
-        # caller that edits it cannot change the next one), with its views made once: numpy's cost per call
-        self._frames = np.zeros(STATE_DIM * self.frame_stack, dtype=np.float32)
-        self._frames_older = self._frames[:-STATE_DIM]  # empty for frame_stack=1
-        self._frames_newer = self._frames[STATE_DIM:]
-        self._frames_last = self._frames[-STATE_DIM:]
-        self._frames_slots = self._frames.reshape(self.frame_stack, STATE_DIM)
-        self._frames_full = False  # False until reset has filled every slot with the first frame
+        # The stacked frames live in a ring of rows, written in order, and the observation is a copy of the
+        # last frame_stack rows (so a caller that edits it cannot change the next one). When the ring is
+        # full, its newest frame_stack - 1 rows move to its start. Every view is made once: numpy's cost
+        # is per call, and a ring saves shifting the stack at every step.
+        n = self.frame_stack
+        ring_rows = n - 1 + max(_RING_ROWS, n)
+        ring = np.zeros((ring_rows, STATE_DIM), dtype=np.float32)
+        flat = ring.reshape(-1)
+        self._ring_rows = list(ring)  # row i: the frame written at slot i
+        self._ring_windows = [flat[(i + 1 - n) * STATE_DIM : (i + 1) * STATE_DIM] for i in range(ring_rows)]
+        self._ring_first = ring[:n]  # filled with the first frame at reset
+        self._ring_head, self._ring_tail = ring[: n - 1], ring[ring_rows - n + 1 :]
+        self._ring_index = -1  # the newest frame's row; -1 until reset has filled the first window
         # gymnasium.make's OrderEnforcing layer is switched off for QuadTrack-v0 (it costs a layer per
         # step); the environment enforces reset-before-step itself
         self._needs_reset = True
         self.current_trajectory: Trajectory | None = None
-        self._episode_targets: tuple[Any, list, list] = (None, [], [])
-        self._random_pool: list[tuple[Trajectory, list, list]] = []
-        self._pool_position: list | None = None
-        self._pool_velocity: list | None = None
+        # the target, 6 floats [p, v] per control step from step _table_start on (Trajectory.table)
+        self._table_start = 0
+        self._table: list[float] = []
+        self._episode_table: tuple[Trajectory | None, list[float]] = (None, [])  # a fixed target's
+        self._random_pool: list[tuple[Trajectory, list[float]]] = []
+        self._pool_table: list[float] | None = None
         self._set_trajectory(make_trajectory("hover"))
+
+    @property
+    def cost_weights(self) -> CostWeights:
+        """The weights and failure thresholds of ``c_user`` (settable)."""
+        return self._cost_weights
+
+    @cost_weights.setter
+    def cost_weights(self, weights: CostWeights) -> None:
+        if not isinstance(weights, CostWeights):
+            raise ValueError(f"cost_weights must be a gym_quad_adv.cost.CostWeights, got {weights!r}")
+        self._cost_weights = weights
+        # the per-step path reads them as plain floats (attribute lookups cost per step)
+        self._cost_terms = (
+            weights.alpha, weights.beta, weights.epsilon, weights.zeta, weights.max_position_error,
+            weights.max_tilt,
+        )  # fmt: skip
 
     # -- the disturbance channel's hook ---------------------------------------------------------------
     def set_disturbance(self, w: np.ndarray) -> None:
@@ -342,15 +361,15 @@ class QuadTrackEnv(gym.Env):
         # the start's perturbation is always drawn, so an option does not shift the other draws
         scale = 0.4 * self.reset_noise_scale
         u = [scale * (x - 0.5) for x in rng.random(12).tolist()]  # U(-0.2, 0.2) * reset_noise_scale
-        p0, v0 = self._target(0)
+        target = self._target(0)  # [p, v] at t = 0
         if "position" in options:
             position = _vector(options["position"], 3, "position")
         else:
-            position = [p0[0] + u[0], p0[1] + u[1], p0[2] + u[2]]
+            position = [target[0] + u[0], target[1] + u[1], target[2] + u[2]]
         if "velocity" in options:
             velocity = _vector(options["velocity"], 3, "velocity")
         else:
-            velocity = [v0[0] + u[3], v0[1] + u[4], v0[2] + u[5]]
+            velocity = [target[3] + u[3], target[4] + u[4], target[5] + u[5]]
         attitude = _attitude(options["attitude"]) if "attitude" in options else _quat_from_rpy(*u[6:9])
         rates = _vector(options["body_rates"], 3, "body_rates") if "body_rates" in options else u[9:12]
 
@@ -359,8 +378,9 @@ class QuadTrackEnv(gym.Env):
         self._step_index = 0
         self._w = _NO_FORCE
         self._needs_reset = False
-        self._frames_full = False  # _observe pads every slot with the first frame
-        observation, info = self._observe()
+        self._ring_index = -1  # _observe fills the first window with the first frame
+        observation, info = self._observe(_NO_FORCE)
+        del info["disturbance"]  # no step, no force applied
         info["time"] = 0.0
         info["trajectory"] = trajectory.name
         return observation, info
@@ -391,11 +411,10 @@ class QuadTrackEnv(gym.Env):
         if self._needs_reset:
             raise ResetNeeded("QuadTrackEnv: call reset() before step()")
         self._w = _NO_FORCE  # a set_disturbance() pending from before is superseded by this w
-        a0, a1, a2, a3 = action
-        self.backend.step([_rpm(a0), _rpm(a1), _rpm(a2), _rpm(a3)], w)
+        self.backend.step(_rpms(action), w)
         self._state = self.backend.state_list()
         self._step_index = k = self._step_index + 1
-        observation, info = self._observe()
+        observation, info = self._observe(w)
         info["time"] = k * self.dt
         return observation, -info["cost_user"], info["failure"], k >= self.episode_steps, info
 
@@ -403,43 +422,63 @@ class QuadTrackEnv(gym.Env):
         self.backend.close()
 
     # -- internals ------------------------------------------------------------------------------------
-    def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
-        """The observation (the last ``frame_stack`` frames ``[e_p, e_v, q, omega]``) and the cost terms.
+    def _observe(self, w: list[float] | tuple[float, ...]) -> tuple[np.ndarray, dict[str, Any]]:
+        """The observation (the last ``frame_stack`` frames ``[e_p, e_v, q, omega]``) and the ``info``.
 
-        The cost terms are computed on plain floats and the new frame is written into the stacked buffer
-        through views made once: numpy's per-call cost, not the arithmetic, is what a 13-vector costs, and
-        the environment must keep half the bare-physics speed.
+        The per-step path, written for CPython's and numpy's per-call costs (numpy's cost on a 3-vector is
+        its call, not the arithmetic, and the environment must keep half the bare-physics speed):
+        the cost is :func:`~gym_quad_adv.cost.user_cost_scalar` and the angles
+        :func:`~gym_quad_adv.physics.base.quat_to_euler`, inlined on plain floats (the tests check both
+        against the vectorized :func:`~gym_quad_adv.cost.user_cost`); the new frame is written into a
+        ring of frames through views made once; and one float64 array holds the three vectors of
+        ``info``: the position, the target's position and the applied force ``w``.
         """
-        s = self._state
-        i = self._step_index - self._chunk_start
-        if 0 <= i < len(self._chunk_position):  # the common case, inlined: _target costs a call
-            tp, tv = self._chunk_position[i], self._chunk_velocity[i]
+        px, py, pz, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = self._state
+        j, table = 6 * (self._step_index - self._table_start), self._table
+        if 0 <= j < len(table):  # the common case, inlined: _target costs a call
+            tx, ty, tz, tvx, tvy, tvz = table[j : j + 6]
         else:
-            tp, tv = self._target(self._step_index)
-        e_p = (tp[0] - s[0], tp[1] - s[1], tp[2] - s[2])
-        e_v = (tv[0] - s[3], tv[1] - s[4], tv[2] - s[5])
-        c_p, c_v, c_rho, c_tr, total, failure = user_cost_scalar(
-            e_p, e_v, _rpy(s[6], s[7], s[8], s[9]), self.cost_weights
+            tx, ty, tz, tvx, tvy, tvz = self._target(self._step_index)
+        ex, ey, ez, evx, evy, evz = tx - px, ty - py, tz - pz, tvx - vx, tvy - vy, tvz - vz
+        # roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll), as quat_to_euler (asin's argument clamped)
+        sin_pitch = 2.0 * (qw * qy - qx * qz)
+        roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        pitch = math.asin(1.0 if sin_pitch > 1.0 else -1.0 if sin_pitch < -1.0 else sin_pitch)
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        # c_user = alpha |e_p|^2 + beta |e_v|^2 + epsilon |rpy|^2 + c_tr, as user_cost_scalar
+        alpha, beta, epsilon, zeta, max_position_error, max_tilt = self._cost_terms
+        position_sq = ex * ex + ey * ey + ez * ez
+        failure = (
+            math.sqrt(position_sq) >= max_position_error or abs(roll) >= max_tilt or abs(pitch) >= max_tilt
         )
-        frame = [*e_p, *e_v, *s[6:]]
-        if self._frames_full:  # shift the older frames up one slot (numpy handles the overlap)
-            self._frames_older[...] = self._frames_newer
-            self._frames_last[...] = frame
-        else:  # at reset every slot holds the first frame
-            self._frames_slots[...] = frame
-            self._frames_full = True
-        positions = np.array((s[0], s[1], s[2], tp[0], tp[1], tp[2]))  # one conversion for both entries
+        c_p = alpha * position_sq
+        c_v = beta * (evx * evx + evy * evy + evz * evz)
+        c_rho = epsilon * (roll * roll + pitch * pitch + yaw * yaw)
+        c_tr = zeta if failure else 0.0
+        frame = [ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz]
+        i = self._ring_index + 1
+        if i == 0:  # reset: every slot of the stack holds the first frame
+            self._ring_first[...] = frame
+            i = self.frame_stack - 1
+        else:
+            if i == len(self._ring_rows):  # the ring is full: the newest frame_stack - 1 rows go to its start
+                self._ring_head[...] = self._ring_tail
+                i = self.frame_stack - 1
+            self._ring_rows[i][...] = frame
+        self._ring_index = i
+        vectors = np.array((px, py, pz, tx, ty, tz, w[0], w[1], w[2]))  # one conversion for three entries
         info = {
             "cost_position": c_p,
             "cost_velocity": c_v,
             "cost_angle": c_rho,
             "cost_penalty": c_tr,
-            "cost_user": total,
+            "cost_user": c_p + c_v + c_rho + c_tr,
             "failure": failure,
-            "position": positions[:3],
-            "target_position": positions[3:],
+            "position": vectors[:3],
+            "target_position": vectors[3:6],
+            "disturbance": vectors[6:],
         }
-        return self._frames.copy(), info
+        return self._ring_windows[i].copy(), info
 
     def _draw_random(self, rng: np.random.Generator) -> Trajectory:
         """The next random target, from a pool drawn ``_POOL`` at a time with its first chunk evaluated.
@@ -450,50 +489,38 @@ class QuadTrackEnv(gym.Env):
         """
         if not self._random_pool:
             batch = random_trajectories(rng, n=_POOL, hover_probability=self.hover_probability)
-            positions, velocities = batch.series(_FIRST_CHUNK_STEPS * self.dt)  # (_POOL, _FIRST_CHUNK, 3)
-            fields = (batch.center, batch.rate, batch.amplitude, batch.frequency, batch.phase)
-            self._random_pool = [
-                (Trajectory._trusted(*(f[i] for f in fields), "random"), positions[i], velocities[i])
-                for i in reversed(range(_POOL))
-            ]
-        trajectory, self._pool_position, self._pool_velocity = self._random_pool.pop()
+            tables = batch.table(_FIRST_CHUNK_STEPS * self.dt)  # _POOL lists of _FIRST_CHUNK rows
+            self._random_pool = list(zip(batch.split(), tables, strict=True))
+            self._random_pool.reverse()  # pop() takes them in the batch's order
+        trajectory, self._pool_table = self._random_pool.pop()
         return trajectory
 
     def _set_trajectory(self, trajectory: Trajectory) -> None:
         self.current_trajectory = trajectory
-        if self._pool_position is not None:  # a pooled random target: its first chunk is ready
-            self._chunk_start, self._chunk_position, self._chunk_velocity = (
-                0,
-                self._pool_position,
-                self._pool_velocity,
-            )
-            self._pool_position = self._pool_velocity = None
-            return
-        cached = self._episode_targets if self._episode_targets[0] is trajectory else None
-        if cached is None:
-            self._chunk_start = 0
-            self._chunk_position: list[list[float]] = []
-            self._chunk_velocity: list[list[float]] = []
-        else:  # the same fixed trajectory as last episode: reuse its whole-episode targets
-            self._chunk_start, self._chunk_position, self._chunk_velocity = 0, cached[1], cached[2]
-        if trajectory.name != "random" and cached is None and self.episode_steps <= _CACHE_STEPS:
-            times = np.arange(self.episode_steps + 1) * self.dt
-            self._episode_targets = (trajectory, *trajectory.series(times))
-            self._chunk_position, self._chunk_velocity = self._episode_targets[1], self._episode_targets[2]
+        self._table_start = 0
+        if self._pool_table is not None:  # a pooled random target: its first chunk is ready
+            self._table, self._pool_table = self._pool_table, None
+        elif self._episode_table[0] is trajectory:  # the same fixed target as last episode: reuse it
+            self._table = self._episode_table[1]
+        elif trajectory.name != "random" and self.episode_steps <= _CACHE_STEPS:
+            # a fixed target is evaluated once for the whole episode
+            self._table = trajectory.table(np.arange(self.episode_steps + 1) * self.dt)
+            self._episode_table = (trajectory, self._table)
+        else:  # evaluated a chunk at a time by _target
+            self._table = []
 
-    def _target(self, k: int) -> tuple[list[float], list[float]]:
-        """Target position and velocity at control step ``k``, evaluated in chunks of ``_CHUNK`` steps.
+    def _target(self, k: int) -> list[float]:
+        """Target ``[p, v]`` (6 floats) at control step ``k``, evaluated in chunks of ``_CHUNK`` steps.
 
         numpy's cost is per call rather than per element, so the episode's targets are computed
         ``_CHUNK`` steps at a time, when first needed (episodes that fail early pay for one chunk).
         """
-        i = k - self._chunk_start
-        if not 0 <= i < len(self._chunk_position):
+        j = 6 * (k - self._table_start)
+        if not 0 <= j < len(self._table):
             assert self.current_trajectory is not None
-            self._chunk_start, i = k, 0
-            times = (k + _CHUNK_STEPS) * self.dt
-            self._chunk_position, self._chunk_velocity = self.current_trajectory.series(times)
-        return self._chunk_position[i], self._chunk_velocity[i]
+            self._table_start, j = k, 0
+            self._table = self.current_trajectory.table((k + _CHUNK_STEPS) * self.dt)
+        return self._table[j : j + 6]
 
     @property
     def state(self) -> np.ndarray:

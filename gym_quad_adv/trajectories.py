@@ -44,8 +44,6 @@ __all__ = [
     "traj2",
 ]
 
-_FIELDS = ("center", "rate", "amplitude", "frequency", "phase", "name")
-
 #: angular frequency of Traj (1) and Traj (2): one lap in 10 s
 OMEGA = 2 * np.pi / 10.0
 
@@ -103,8 +101,10 @@ class Trajectory:
     ) -> Trajectory:
         """Build from float arrays already of matching shapes, skipping the checks (an internal fast path)."""
         self = object.__new__(cls)
-        for key, value in zip(_FIELDS, (center, rate, amplitude, frequency, phase, name), strict=True):
-            object.__setattr__(self, key, value)
+        # the dataclass is frozen against users; its fields live in __dict__ like any attribute
+        self.__dict__.update(
+            center=center, rate=rate, amplitude=amplitude, frequency=frequency, phase=phase, name=name
+        )
         return self
 
     @property
@@ -141,33 +141,56 @@ class Trajectory:
         velocity = self.rate + np.sum(self.amplitude * self.frequency * np.cos(angle), axis=-2)
         return position, velocity
 
-    def series(self, t: np.ndarray) -> tuple[list, list]:
-        """``(position, velocity)`` at the 1-D times ``t``, as nested lists.
+    def table(self, t: np.ndarray) -> list:
+        """``(position, velocity)`` at the 1-D times ``t``, as one flat list of 6 floats per time.
 
-        The same formula as :meth:`sample`, arranged as small matrix products (numpy's cost here is per
-        call, not per element): the environment evaluates its target with it, a chunk of steps at a time.
-        A single trajectory gives lists of shape ``(T, 3)``; a batch of ``N`` gives ``(N, T, 3)`` (one
-        batched product instead of a sum over a short axis, which numpy does slowly).
+        Row ``k`` is ``[p_x, p_y, p_z, v_x, v_y, v_z]`` at ``t[k]``, stored at ``6 k`` to ``6 k + 5``: a
+        single trajectory gives a list of ``6 T`` floats, a batch of ``N`` gives ``N`` such lists. It is the
+        formula of :meth:`sample` arranged for numpy's cost, which here is per call rather than per element
+        (the environment evaluates its target with it, a chunk of steps at a time):
+
+        * the cosines are sines a quarter turn ahead, ``cos(x) = sin(x + pi / 2)``, so one ``sin`` of the
+          stacked angles ``[omega t + phi, omega t + phi + pi / 2]`` gives both;
+        * one matrix product weights them (``a_k`` onto the position columns, ``a_k omega_k`` onto the
+          velocity columns), batched over ``N`` instead of a sum over the short axis of ``K`` sines;
+        * ``[c + r t, r]`` is added, and one flat ``tolist`` per trajectory is cheaper than nested rows.
         """
         if len(self.batch_shape) > 1:
-            raise ValueError(f"series() needs a single trajectory or a 1-D batch, got {self.batch_shape}")
-        scatter = self.__dict__.get("_scatter")
-        if scatter is None:  # (..., 3K, 3) matrices mapping the flat sines onto their axes, built once
-            batch, count = self.batch_shape, self.amplitude.shape[-2] * 3
-            rows, axes = np.arange(count), np.arange(count) % 3
-            a_scatter, af_scatter = np.zeros((*batch, count, 3)), np.zeros((*batch, count, 3))
-            a_scatter[..., rows, axes] = self.amplitude.reshape(*batch, count)
-            af_scatter[..., rows, axes] = (self.amplitude * self.frequency).reshape(*batch, count)
-            flat = (self.frequency.reshape(*batch, 1, count), self.phase.reshape(*batch, 1, count))
-            scatter = (*flat, a_scatter, af_scatter)
-            object.__setattr__(self, "_scatter", scatter)
-        frequency, phase, a_scatter, af_scatter = scatter
+            raise ValueError(f"table() needs a single trajectory or a 1-D batch, got {self.batch_shape}")
+        terms = self.__dict__.get("_table_terms")
+        if terms is None:  # built once per trajectory
+            terms = self._build_table_terms()
+            object.__setattr__(self, "_table_terms", terms)
+        frequency, phase, weights, slope, offset = terms
         t = np.asarray(t, dtype=np.float64)[:, None]  # (T, 1)
-        angle = t * frequency + phase  # (..., T, 3K)
-        center, rate = self.center[..., None, :], self.rate[..., None, :]
-        position = np.sin(angle) @ a_scatter + t * rate + center
-        velocity = np.cos(angle) @ af_scatter + rate
-        return position.tolist(), velocity.tolist()
+        rows = np.sin(t * frequency + phase) @ weights + (t * slope + offset)  # (..., T, 6)
+        return rows.reshape(*self.batch_shape, -1).tolist()
+
+    def _build_table_terms(self) -> tuple[np.ndarray, ...]:
+        """:meth:`table`'s constants: stacked frequencies and phases ``(..., 1, 6K)``, the weights
+        ``(..., 6K, 6)``, and the rows' slope ``[r, 0]`` and offset ``[c, r]`` ``(..., 1, 6)``."""
+        batch, count = self.batch_shape, self.amplitude.shape[-2] * 3
+        frequency = self.frequency.reshape(*batch, 1, count)
+        phase = self.phase.reshape(*batch, 1, count)
+        rows, axes = np.arange(count), np.arange(count) % 3
+        weights = np.zeros((*batch, 2 * count, 6))
+        weights[..., rows, axes] = self.amplitude.reshape(*batch, count)  # sin -> position
+        weights[..., count + rows, 3 + axes] = (self.amplitude * self.frequency).reshape(*batch, count)
+        zeros = np.zeros_like(self.rate)
+        return (
+            np.concatenate([frequency, frequency], axis=-1),
+            np.concatenate([phase, phase + np.pi / 2], axis=-1),  # the cosines' quarter turn
+            weights,
+            np.concatenate([self.rate, zeros], axis=-1)[..., None, :],
+            np.concatenate([self.center, self.rate], axis=-1)[..., None, :],
+        )
+
+    def split(self) -> list[Trajectory]:
+        """The trajectories of a 1-D batch, as single ones (views of this batch's arrays)."""
+        if len(self.batch_shape) != 1:
+            raise ValueError(f"split() needs a 1-D batch, got batch shape {self.batch_shape}")
+        fields = zip(self.center, self.rate, self.amplitude, self.frequency, self.phase, strict=True)
+        return [Trajectory._trusted(*values, self.name) for values in fields]
 
     def repeat(self, n: int) -> Trajectory:
         """A batch of ``n`` copies of a single trajectory (for batched rollouts)."""

@@ -23,9 +23,13 @@ callable ``hook(w)`` that makes the next ``step`` apply ``w``. By default it use
 
 An environment may also offer a fused entry point, ``step_with_disturbance(u, w)``: one step with ``w``
 applied, taking ``u`` and ``w`` as lists of floats that the channel has already checked (finite, the
-right lengths, ``w`` clipped). When the channel wraps such an environment directly and uses its default
-hook, it calls that method instead of ``hook(w)`` followed by ``step(u)``, with the same result: it
-saves the second round of checks and two numpy conversions per step (``QuadTrackEnv`` offers it).
+right lengths, ``w`` clipped), and returning ``info["disturbance"]``, ``w`` as an array. When the channel
+wraps such an environment directly and uses its default hook, it calls that method instead of ``hook(w)``
+followed by ``step(u)``, with the same result: it saves the second round of checks and the numpy
+conversions per step (``QuadTrackEnv`` offers it).
+
+The channel clips ``w`` to ``disturbance_space``: always an adversary's, and a model's only when the model
+does not declare ``draws_inside_bound`` (the built-in models do; a replayed sequence does not).
 """
 
 from __future__ import annotations
@@ -121,6 +125,7 @@ class DisturbanceChannel(gym.Wrapper):
         self._disturbance_dim = int(disturbance_dim)
         self._bound = float(self.disturbance_space.high[0])  # the box is [-bound, bound] in every component
         self._episode_model: DisturbanceModel = self._model
+        self._check_model = True  # whether the episode model's draws are clipped (see step)
         self._rng = np.random.default_rng()
 
     @property
@@ -145,6 +150,9 @@ class DisturbanceChannel(gym.Wrapper):
                 f"the channel has {self._disturbance_dim}"
             )
         self._episode_model.reset(self._rng)
+        # the float32 space's bound may round below the model's
+        model = self._episode_model
+        self._check_model = not (model.draws_inside_bound and model.bound <= self._bound)
         return self.env.reset(seed=seed, options=options or None)
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -160,21 +168,22 @@ class DisturbanceChannel(gym.Wrapper):
         if not all(map(math.isfinite, values)):
             raise _non_finite_error(action)
         if len(values) == n_user:
-            w, source = self._episode_model.sample_list(self._rng), "model"
+            w, source, user = self._episode_model.sample_list(self._rng), "model", values
+            check = self._check_model  # the built-in models draw inside the box; a replayed sequence may not
         else:
-            w, source = values[n_user:], "adversary"
-        # clip to disturbance_space (a model's draws are inside it already; an adversary's may not be)
-        bound = self._bound
-        for x in w:
-            if not -bound <= x <= bound:  # rare: check first, build a clipped list only when needed
-                w = [-bound if x < -bound else bound if x > bound else x for x in w]
-                break
-        applied = np.array(w)
-        if self._fused_step is not None:
-            obs, reward, terminated, truncated, info = self._fused_step(values[:n_user], w)
+            w, source, user, check = values[n_user:], "adversary", values[:n_user], True
+        if check:  # clip to disturbance_space
+            bound = self._bound
+            for x in w:
+                if not -bound <= x <= bound:  # rare: check first, build a clipped list only when needed
+                    w = [-bound if x < -bound else bound if x > bound else x for x in w]
+                    break
+        if self._fused_step is not None:  # its info holds w as "disturbance" (see the module docstring)
+            obs, reward, terminated, truncated, info = self._fused_step(user, w)
         else:
+            applied = np.array(w)
             self._hook(applied)
             obs, reward, terminated, truncated, info = self.env.step(action[:n_user])
-        info["disturbance"] = applied
+            info["disturbance"] = applied
         info["disturbance_source"] = source
         return obs, reward, terminated, truncated, info

@@ -13,7 +13,7 @@ import gym_quad_adv  # noqa: F401
 from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost, user_cost_scalar
 from gym_quad_adv.crazyflie import HOVER_RPM, MAX_RPM
 from gym_quad_adv.physics.base import euler_to_quat, quat_to_euler
-from gym_quad_adv.quad_track import FlatFrameStack, QuadTrackEnv, action_to_rpm, rpm_to_action
+from gym_quad_adv.quad_track import FlatFrameStack, QuadTrackEnv, _rpms, action_to_rpm, rpm_to_action
 from gym_quad_adv.trajectories import OMEGA, Trajectory, random_trajectories, traj1, traj2
 from gym_quad_adv.wrappers import DisturbanceChannel
 
@@ -78,17 +78,22 @@ def test_the_observation_is_the_stacked_state_errors(env):
     assert info["time"] == pytest.approx(1 / 48)
 
 
-@pytest.mark.parametrize("stacking", ["wrapper", "built-in"])
-def test_frame_stacking_equals_gymnasiums_wrappers(stacking):
-    ours = FlatFrameStack(QuadTrackEnv(), 4) if stacking == "wrapper" else QuadTrackEnv(frame_stack=4)
-    theirs = FlattenObservation(FrameStackObservation(QuadTrackEnv(), 4, padding_type="reset"))
+@pytest.mark.parametrize(
+    ("stacking", "size"), [("wrapper", 4), ("built-in", 4), ("built-in", 1), ("built-in", 70)]
+)
+def test_frame_stacking_equals_gymnasiums_wrappers(stacking, size):
+    ours = FlatFrameStack(QuadTrackEnv(), size) if stacking == "wrapper" else QuadTrackEnv(frame_stack=size)
+    theirs = FlattenObservation(FrameStackObservation(QuadTrackEnv(), size, padding_type="reset"))
     rng = np.random.default_rng(0)
-    for episode in range(2):  # the second reset must clear the first episode's frames
+    # the second reset must clear the first episode's frames; 150 steps wrap the built-in ring of frames
+    for episode, steps in enumerate((150, 10)):
         a, b = ours.reset(seed=5 + episode)[0], theirs.reset(seed=5 + episode)[0]
         np.testing.assert_array_equal(a, b)
-        for _ in range(10):
+        for _ in range(steps):
             action = rng.uniform(-0.1, 0.1, 4)
-            np.testing.assert_array_equal(ours.step(action)[0], theirs.step(action)[0])
+            observation = ours.step(action)[0]
+            np.testing.assert_array_equal(observation, theirs.step(action)[0])
+            observation[:] = np.nan  # a caller's edit must not reach the next observation
     assert ours.observation_space == theirs.observation_space
     ours.close()
     theirs.close()
@@ -230,6 +235,37 @@ def test_info_reports_each_term_of_the_step_cost(env):
         assert info[name] == pytest.approx(float(expected[name]), rel=1e-9, abs=1e-12)
     assert reward == pytest.approx(-info["cost_user"])
     np.testing.assert_allclose(info["target_position"], p_target)
+    np.testing.assert_allclose(info["position"], state[:3])
+
+    # the weights can be replaced between steps, and the per-step path follows them
+    weights = CostWeights(alpha=3.0, beta=0.5, epsilon=2.0, zeta=7.0, max_position_error=0.05)
+    env.unwrapped.cost_weights = weights
+    _, reward, terminated, _, info = env.step(np.array([0.9, -0.9, 0.9, -0.9]))
+    state = env.unwrapped.state
+    p_target, v_target = traj2()(2 / 48)
+    expected = user_cost(p_target - state[:3], v_target - state[3:6], quat_to_euler(state[6:10]), weights)
+    for name in ("cost_position", "cost_velocity", "cost_angle", "cost_penalty", "cost_user"):
+        assert info[name] == pytest.approx(float(expected[name]), rel=1e-9, abs=1e-12)
+    assert terminated == info["failure"] == bool(expected["failure"])
+    with pytest.raises(ValueError, match="CostWeights"):
+        env.unwrapped.cost_weights = {"alpha": 1.0}
+
+
+def test_the_plain_env_reports_the_hooks_force_for_one_step():
+    env = QuadTrackEnv(trajectory="hover")
+    _, info = env.reset(seed=0)
+    assert "disturbance" not in info  # no step yet
+    env.set_disturbance(np.array([0.01, -0.02, 0.03]))
+    np.testing.assert_array_equal(env.step(np.zeros(4))[4]["disturbance"], [0.01, -0.02, 0.03])
+    np.testing.assert_array_equal(env.step(np.zeros(4))[4]["disturbance"], [0.0, 0.0, 0.0])
+    env.close()
+
+
+def test_the_per_step_action_map_equals_action_to_rpm():
+    values = [-2.0, -1.0, -0.999, -0.5, -1e-9, 0.0, 1e-9, 0.25, 0.999, 1.0, 3.0]
+    for start in range(0, len(values), 4):
+        action = (values[start : start + 4] + [0.0] * 4)[:4]
+        np.testing.assert_array_equal(_rpms(action), action_to_rpm(np.array(action)))
 
 
 @pytest.mark.parametrize(
@@ -351,22 +387,28 @@ def test_trajectories_have_analytic_velocities(trajectory):
     position, velocity = trajectory(t)
     np.testing.assert_allclose(np.gradient(position, t, axis=0)[1:-1], velocity[1:-1], atol=2e-4)
     np.testing.assert_allclose(position[0], [0.0, 0.0, 1.0], atol=1e-12)
-    series = trajectory.series(t[:24])
-    np.testing.assert_allclose(series[0], position[:24], atol=1e-12)
-    np.testing.assert_allclose(series[1], velocity[:24], atol=1e-12)
+    rows = np.array(trajectory.table(t[:24])).reshape(24, 6)  # [p, v] per time
+    np.testing.assert_allclose(rows[:, :3], position[:24], atol=1e-12)
+    np.testing.assert_allclose(rows[:, 3:], velocity[:24], atol=1e-12)
 
 
-def test_series_of_a_batch_matches_sample():
+def test_table_of_a_batch_matches_sample():
     batch = random_trajectories(np.random.default_rng(3), n=5)
     t = np.arange(12) / 48.0
-    positions, velocities = batch.series(t)  # (N, T, 3) nested lists
+    tables = batch.table(t)  # N flat lists of 6 T floats
+    assert len(tables) == 5 and all(len(table) == 6 * 12 for table in tables)
+    rows = np.array(tables).reshape(5, 12, 6)
     position, velocity = batch.sample(t[:, None])  # (T, N, 3)
-    np.testing.assert_allclose(np.array(positions), position.transpose(1, 0, 2), atol=1e-12)
-    np.testing.assert_allclose(np.array(velocities), velocity.transpose(1, 0, 2), atol=1e-12)
+    np.testing.assert_allclose(rows[..., :3], position.transpose(1, 0, 2), atol=1e-12)
+    np.testing.assert_allclose(rows[..., 3:], velocity.transpose(1, 0, 2), atol=1e-12)
+    for single, table in zip(batch.split(), tables, strict=True):  # split() keeps each one's values
+        np.testing.assert_allclose(single.table(t), table, atol=1e-12)
     shapes = [(3,), (3,), (1, 3), (1, 3), (1, 3)]  # a (2, 2) batch
     grid = Trajectory._trusted(*(np.zeros((2, 2, *shape)) for shape in shapes), "grid")
     with pytest.raises(ValueError, match="1-D batch"):
-        grid.series(t)
+        grid.table(t)
+    with pytest.raises(ValueError, match="1-D batch"):
+        grid.split()
 
 
 def test_traj1_and_traj2_closed_forms():

@@ -7,7 +7,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 import gym_quad_adv  # noqa: F401
-from gym_quad_adv.disturbances import make_disturbance
+from gym_quad_adv.disturbances import DisturbanceModel, make_disturbance
 from gym_quad_adv.wrappers import DisturbanceChannel
 
 
@@ -42,6 +42,36 @@ def test_clipping_is_per_component_and_covers_replayed_sequences():
     line.reset(seed=0, options={"disturbance_sequence": np.array([[0.5], [-0.7], [0.1]])})
     got = [line.step(np.array([0.0]))[4]["disturbance"][0] for _ in range(3)]
     np.testing.assert_allclose(got, [0.2, -0.2, 0.1])
+
+
+def test_model_draws_stay_in_the_float32_space():
+    # float32(0.7) rounds below 0.7, so the uniform model's draws are clipped to the space after all
+    env = gym.make("QuadTrack-v0", disturbance="uniform", disturbance_bound=0.7)
+    env.reset(seed=0)
+    high = env.get_wrapper_attr("disturbance_space").high
+    assert float(high[0]) < 0.7
+    draws = []
+    for _ in range(300):
+        _, _, terminated, truncated, info = env.step(np.zeros(4))
+        draws.append(info["disturbance"])
+        if terminated or truncated:
+            env.reset()
+    assert np.abs(draws).max() <= high[0]
+    assert np.abs(draws).max() > 0.69  # the draws reach the bound: a real check, not a loose box
+
+
+class _Overshoot(DisturbanceModel):
+    """A model that draws outside its own bound (and does not claim otherwise)."""
+
+    def _draw(self, rng):
+        return np.full(self.dim, 3.0 * self.bound)
+
+
+def test_a_models_draws_are_clipped_unless_it_declares_them_inside():
+    assert not DisturbanceModel.draws_inside_bound and not _Overshoot.draws_inside_bound
+    env = gym.make("LinearGame-v0", disturbance=_Overshoot(dim=1, bound=0.2), disturbance_bound=0.2)
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.step(np.array([0.0]))[4]["disturbance"], [np.float32(0.2)])
 
 
 @pytest.mark.parametrize("action", [np.array([np.nan]), np.array([0.0, np.inf]), np.zeros(3)])

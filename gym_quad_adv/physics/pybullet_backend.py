@@ -99,6 +99,7 @@ class PyBulletBackend(PhysicsBackend):
             raise RuntimeError(f"pybullet loaded mass {info[0]} and inertia {info[2]}, not the model's")
         self._mixer = _rotor_mixer(params)
         self._mixer_rows = [tuple(float(x) for x in row) for row in self._mixer]
+        self._thrust_along_z = not self._mixer[:2].any()  # then the x and y force rows are skipped
         self._drag_gain = _drag_gain(params)
         self._pos: tuple[float, ...] = (0.0, 0.0, 1.0)
         self._orn: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)  # pybullet's (x, y, z, w)
@@ -140,8 +141,11 @@ class PyBulletBackend(PhysicsBackend):
         s0, s1, s2, s3 = r0 * r0, r1 * r1, r2 * r2, r3 * r3
         # rotor wrench (exactly rotor_wrench(rpm), see _rotor_mixer) plus the disturbance
         (m0, m1, m2, m3, m4, m5) = self._mixer_rows
-        fx = m0[0] * s0 + m0[1] * s1 + m0[2] * s2 + m0[3] * s3 + wx
-        fy = m1[0] * s0 + m1[1] * s1 + m1[2] * s2 + m1[3] * s3 + wy
+        if self._thrust_along_z:  # the rotors push along the body z axis only (every Crazyflie model)
+            fx, fy = wx, wy
+        else:
+            fx = m0[0] * s0 + m0[1] * s1 + m0[2] * s2 + m0[3] * s3 + wx
+            fy = m1[0] * s0 + m1[1] * s1 + m1[2] * s2 + m1[3] * s3 + wy
         fz = m2[0] * s0 + m2[1] * s1 + m2[2] * s2 + m2[3] * s3 + wz
         torque = (
             m3[0] * s0 + m3[1] * s1 + m3[2] * s2 + m3[3] * s3,
