@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any
 
 import gymnasium as gym
@@ -39,6 +40,9 @@ _CHUNK_STEPS = np.arange(_CHUNK)
 _FIRST_CHUNK_STEPS = np.arange(24)
 _POOL = 64  # random targets drawn at once
 _RING_ROWS = 64  # frames the observation ring holds beyond the stack
+_FRAME = struct.Struct(f"{STATE_DIM}f")  # one frame, as the float32 observation holds it
+_VECTORS = struct.Struct("9d")  # info's position, target position and disturbance
+_VECTOR_ROWS = 64  # steps whose info vectors one block holds
 _CACHE_STEPS = 4800  # fixed targets of episodes up to 100 s are evaluated once for the whole episode
 _H = HOVER_RPM
 _UP = MAX_RPM - HOVER_RPM
@@ -281,8 +285,10 @@ class QuadTrackEnv(gym.Env):
         self._ring_rows = list(ring)  # row i: the frame written at slot i
         self._ring_windows = [flat[(i + 1 - n) * STATE_DIM : (i + 1) * STATE_DIM] for i in range(ring_rows)]
         self._ring_first = ring[:n]  # filled with the first frame at reset
+        self._ring_bytes, self._ring_size = memoryview(ring).cast("B"), ring_rows  # frames are packed in
         self._ring_head, self._ring_tail = ring[: n - 1], ring[ring_rows - n + 1 :]
         self._ring_index = -1  # the newest frame's row; -1 until reset has filled the first window
+        self._new_vector_block()
         # gymnasium.make's OrderEnforcing layer is switched off for QuadTrack-v0 (it costs a layer per
         # step); the environment enforces reset-before-step itself
         self._needs_reset = True
@@ -395,7 +401,8 @@ class QuadTrackEnv(gym.Env):
                     f"action must have shape (4,) (one value per motor), got shape {array.shape}"
                 )
             values = array.tolist()
-        if not all(map(_isfinite, values)):
+        # the sum is finite only if every value is (an overflow to inf falls back to the exact check)
+        if not _isfinite(sum(values)) and not all(map(_isfinite, values)):
             raise ValueError(f"action contains NaN or infinite values: {action!r}")
         return self.step_with_disturbance(values, self._w)
 
@@ -455,18 +462,29 @@ class QuadTrackEnv(gym.Env):
         c_v = beta * (evx * evx + evy * evy + evz * evz)
         c_rho = epsilon * (roll * roll + pitch * pitch + yaw * yaw)
         c_tr = zeta if failure else 0.0
-        frame = [ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz]
         i = self._ring_index + 1
         if i == 0:  # reset: every slot of the stack holds the first frame
-            self._ring_first[...] = frame
+            self._ring_first[...] = [ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz]
             i = self.frame_stack - 1
         else:
-            if i == len(self._ring_rows):  # the ring is full: the newest frame_stack - 1 rows go to its start
+            if i == self._ring_size:  # the ring is full: the newest frame_stack - 1 rows go to its start
                 self._ring_head[...] = self._ring_tail
                 i = self.frame_stack - 1
-            self._ring_rows[i][...] = frame
+            try:
+                _FRAME.pack_into(
+                    self._ring_bytes, _FRAME.size * i, ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz
+                )
+            except OverflowError:  # beyond float32's range: numpy's cast gives inf, as the space allows
+                self._ring_rows[i][...] = [ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz]
         self._ring_index = i
-        vectors = np.array((px, py, pz, tx, ty, tz, w[0], w[1], w[2]))  # one conversion for three entries
+        # info's three vectors: fresh arrays, carved out of a block (numpy's cost is per array it creates)
+        k = self._vectors_row
+        if k == _VECTOR_ROWS:
+            self._new_vector_block()
+            k = 0
+        self._vectors_row = k + 1
+        _VECTORS.pack_into(self._vectors_bytes, _VECTORS.size * k, px, py, pz, tx, ty, tz, w[0], w[1], w[2])
+        position, target_position, disturbance = self._vector_views[k]
         info = {
             "cost_position": c_p,
             "cost_velocity": c_v,
@@ -474,11 +492,23 @@ class QuadTrackEnv(gym.Env):
             "cost_penalty": c_tr,
             "cost_user": c_p + c_v + c_rho + c_tr,
             "failure": failure,
-            "position": vectors[:3],
-            "target_position": vectors[3:6],
-            "disturbance": vectors[6:],
+            "position": position,
+            "target_position": target_position,
+            "disturbance": disturbance,
         }
         return self._ring_windows[i].copy(), info
+
+    def _new_vector_block(self) -> None:
+        """A block of ``_VECTOR_ROWS`` rows of info's three 3-vectors, each row handed out once.
+
+        No row is ever written twice, so an info array stays as the step left it, and one created by
+        iterating the block costs a fraction of ``np.array``.
+        """
+        block = np.empty((3 * _VECTOR_ROWS, 3))
+        views = iter(list(block))
+        self._vector_views = list(zip(views, views, views, strict=True))
+        self._vectors_bytes = memoryview(block).cast("B")
+        self._vectors_row = 0
 
     def _draw_random(self, rng: np.random.Generator) -> Trajectory:
         """The next random target, from a pool drawn ``_POOL`` at a time with its first chunk evaluated.

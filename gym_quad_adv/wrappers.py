@@ -165,7 +165,8 @@ class DisturbanceChannel(gym.Wrapper):
         n_user = self._user_dim
         if len(values) not in (n_user, n_user + self._disturbance_dim):
             raise _joint_shape_error(action.shape, n_user, self._disturbance_dim)
-        if not all(map(math.isfinite, values)):
+        # the sum is finite only if every value is (an overflow to inf falls back to the exact check)
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise _non_finite_error(action)
         if len(values) == n_user:
             w, source, user = self._episode_model.sample_list(self._rng), "model", values

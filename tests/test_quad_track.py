@@ -251,6 +251,35 @@ def test_info_reports_each_term_of_the_step_cost(env):
         env.unwrapped.cost_weights = {"alpha": 1.0}
 
 
+def test_info_vectors_are_fresh_arrays_that_later_steps_leave_alone():
+    env = gym.make("QuadTrack-v0", trajectory="traj1", disturbance="uniform", frame_stack=1)
+    env.reset(seed=0, options=HOVER_START)
+    infos, states = [], []
+    for _ in range(150):  # more steps than one block of info vectors holds
+        infos.append(env.step(np.zeros(4))[4])
+        states.append(env.unwrapped.state)
+    infos[0]["position"][:] = np.nan  # a caller's edit stays in its own array
+    times = np.arange(1, 151) / 48
+    targets = traj1()(times)[0]
+    for step, (info, state) in enumerate(zip(infos, states, strict=True)):
+        if step > 0:
+            np.testing.assert_array_equal(info["position"], state[:3])
+        np.testing.assert_allclose(info["target_position"], targets[step], atol=1e-12)
+        assert info["disturbance"].shape == (3,) and np.abs(info["disturbance"]).max() <= 0.1
+        assert all(info[key].dtype == np.float64 for key in ("position", "target_position", "disturbance"))
+    assert len({id(info["position"]) for info in infos}) == 150
+    env.close()
+
+
+def test_a_state_beyond_float32_gives_inf_in_the_observation_not_an_error():
+    env = QuadTrackEnv(trajectory="hover")
+    with np.errstate(over="ignore"):  # numpy's cast warns; the packed path falls back to it
+        env.reset(seed=0, options={**HOVER_START, "position": [1e39, 0.0, 1.0]})
+        observation = env.step(np.zeros(4))[0]
+    assert observation[0] == -np.inf and np.isfinite(observation[3:]).all()
+    env.close()
+
+
 def test_the_plain_env_reports_the_hooks_force_for_one_step():
     env = QuadTrackEnv(trajectory="hover")
     _, info = env.reset(seed=0)
