@@ -169,6 +169,10 @@ class Trajectory:
     def _build_table_terms(self) -> tuple[np.ndarray, ...]:
         """:meth:`table`'s constants: stacked frequencies and phases ``(..., 1, 6K)``, the weights
         ``(..., 6K, 6)``, and the rows' slope ``[r, 0]`` and offset ``[c, r]`` ``(..., 1, 6)``."""
+        parent = self.__dict__.get("_split_from")
+        if parent is not None:  # one of a split batch: views of the batch's terms
+            batch_terms, index = parent
+            return tuple(term[index] for term in batch_terms)
         batch, count = self.batch_shape, self.amplitude.shape[-2] * 3
         frequency = self.frequency.reshape(*batch, 1, count)
         phase = self.phase.reshape(*batch, 1, count)
@@ -190,7 +194,12 @@ class Trajectory:
         if len(self.batch_shape) != 1:
             raise ValueError(f"split() needs a 1-D batch, got batch shape {self.batch_shape}")
         fields = zip(self.center, self.rate, self.amplitude, self.frequency, self.phase, strict=True)
-        return [Trajectory._trusted(*values, self.name) for values in fields]
+        singles = [Trajectory._trusted(*values, self.name) for values in fields]
+        terms = self.__dict__.get("_table_terms")
+        if terms is not None:  # a single's table() slices the batch's terms instead of building its own
+            for index, single in enumerate(singles):
+                single.__dict__["_split_from"] = (terms, index)
+        return singles
 
     def repeat(self, n: int) -> Trajectory:
         """A batch of ``n`` copies of a single trajectory (for batched rollouts)."""

@@ -431,7 +431,9 @@ def test_table_of_a_batch_matches_sample():
     np.testing.assert_allclose(rows[..., :3], position.transpose(1, 0, 2), atol=1e-12)
     np.testing.assert_allclose(rows[..., 3:], velocity.transpose(1, 0, 2), atol=1e-12)
     for single, table in zip(batch.split(), tables, strict=True):  # split() keeps each one's values
-        np.testing.assert_allclose(single.table(t), table, atol=1e-12)
+        np.testing.assert_allclose(single.table(t), table, atol=1e-12)  # the batch's terms, sliced
+    fresh = random_trajectories(np.random.default_rng(3), n=5).split()  # before any table(): own terms
+    np.testing.assert_allclose(fresh[2].table(t), tables[2], atol=1e-12)
     shapes = [(3,), (3,), (1, 3), (1, 3), (1, 3)]  # a (2, 2) batch
     grid = Trajectory._trusted(*(np.zeros((2, 2, *shape)) for shape in shapes), "grid")
     with pytest.raises(ValueError, match="1-D batch"):
