@@ -433,7 +433,8 @@ def test_trial_id_without_its_study_is_an_error(capsys: pytest.CaptureFixture) -
 # ---------------------------------------------------------------------------------------------------
 
 
-def test_defaults_added_only_when_missing(tmp_path: Path) -> None:
+def test_defaults_added_only_when_missing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # the sqlite storage below is opened relative to the working directory
     folder = str(tmp_path)
     argv = prepare_argv(["--algo", "td3", "--env", ENV, "-optimize", "-f", folder], "train", "p")
     assert argv[-6:] == [
