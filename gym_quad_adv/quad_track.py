@@ -436,9 +436,10 @@ class QuadTrackEnv(gym.Env):
         its call, not the arithmetic, and the environment must keep half the bare-physics speed):
         the cost is :func:`~gym_quad_adv.cost.user_cost_scalar` and the angles
         :func:`~gym_quad_adv.physics.base.quat_to_euler`, inlined on plain floats (the tests check both
-        against the vectorized :func:`~gym_quad_adv.cost.user_cost`); the new frame is written into a
-        ring of frames through views made once; and one float64 array holds the three vectors of
-        ``info``: the position, the target's position and the applied force ``w``.
+        against the vectorized :func:`~gym_quad_adv.cost.user_cost`); the new frame is packed into a
+        ring of frames whose views are made once; and ``info``'s three vectors (the position, the
+        target's position and the applied force ``w``) are one row of a block of fresh arrays
+        (:meth:`_new_vector_block`).
         """
         px, py, pz, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = self._state
         j, table = 6 * (self._step_index - self._table_start), self._table
