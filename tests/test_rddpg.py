@@ -63,6 +63,25 @@ def test_run_logs_the_game(algo: type[RDDPG]) -> None:
     assert 0 < logger.seen["rollout/mean_abs_w"] <= 1.0  # within the disturbance bound
 
 
+def test_rollout_game_statistics_equal_the_hand_computed_sums() -> None:
+    venv = make_vec_env(lambda: make_env(bound=0.5), n_envs=2)
+    model = RDDPG("MlpPolicy", venv, seed=0, **{**SMALL, "eta": 2.0})
+    model._last_obs = model._last_original_obs = venv.reset()
+    model._reset_game_stats()
+    # env 0 reports the force it applied; env 1 does not, so the requested one counts
+    buffer_action = np.array([[0.1, 0.9], [-0.3, -0.4]], dtype=np.float32)  # normalized [u, w]
+    infos = [{"disturbance": np.array([0.3])}, {}]
+    reward = np.array([-1.5, -0.25], dtype=np.float32)
+    model._store_transition(model.replay_buffer, buffer_action, venv.reset(), reward, np.zeros(2), infos)
+    w = np.array([0.3, -0.4 * 0.5])  # the requested -0.4 of the +-0.5 box
+    user_cost = -reward.astype(np.float64)
+    abs_w, game_cost, user_sum, count = model._game_stats
+    assert abs_w == pytest.approx(np.abs(w).sum()) and count == 2
+    assert user_sum == pytest.approx(user_cost.sum())
+    assert game_cost == pytest.approx(np.sum(user_cost - 4.0 * w**2))
+    venv.close()
+
+
 def test_rdpg_is_the_single_critic_undelayed_form() -> None:
     rdpg, rddpg = RDPG("MlpPolicy", make_env(), **SMALL), RDDPG("MlpPolicy", make_env(), **SMALL)
     assert len(rdpg.critic.q_networks) == 1 and len(rddpg.critic.q_networks) == 2
@@ -169,6 +188,18 @@ def test_train_and_eval_mode() -> None:
     assert not (
         model.actor_target.training or model.adversary_target.training or model.critic_target.training
     )
+
+
+def test_the_buffer_stores_each_envs_applied_w_and_the_request_where_none_is_reported() -> None:
+    box = spaces.Box(-2.0, 2.0, shape=(2,), dtype=np.float32)
+    buffer = GameReplayBuffer(
+        10, spaces.Box(-1, 1, (1,)), spaces.Box(-1, 1, (1,)), disturbance_space=box, eta=1.0, n_envs=3
+    )
+    requested = np.array([[0.1, 0.9, 0.9], [0.2, -0.5, 0.25], [0.3, 0.9, 0.9]])
+    infos = [{"disturbance": np.array([0.5, -1.0])}, {}, {"disturbance": [2.0, 0.0]}]
+    buffer.add(np.zeros((3, 1)), np.zeros((3, 1)), requested, np.zeros(3), np.zeros(3), infos)
+    np.testing.assert_allclose(buffer.actions[0, :, 0], [0.1, 0.2, 0.3], rtol=1e-6)  # u untouched
+    np.testing.assert_allclose(buffer.actions[0, :, 1:], [[0.25, -0.5], [-0.5, 0.25], [1.0, 0.0]])
 
 
 def test_game_cost_in_physical_units_under_vecnormalize() -> None:

@@ -177,7 +177,7 @@ class AdversarialOffPolicyMixin(TwoPlayerMixin):
 
     # --- storing and logging ------------------------------------------------------------------------
     def _reset_game_stats(self) -> None:
-        self._game_stats = np.zeros(4)  # sum |w_i| / d, sum game cost, sum user cost, count
+        self._game_stats = [0.0, 0.0, 0.0, 0]  # sum |w_i| / d, sum game cost, sum user cost, count
 
     def _store_transition(
         self,
@@ -191,13 +191,21 @@ class AdversarialOffPolicyMixin(TwoPlayerMixin):
         user_reward = (
             self._vec_normalize_env.get_original_reward() if self._vec_normalize_env is not None else reward
         )
-        w = unscale_from_unit(buffer_action[:, -self.disturbance_space.shape[0] :], self.disturbance_space)
-        w = np.stack(
-            [np.asarray(info.get("disturbance", w[i]), dtype=np.float64) for i, info in enumerate(infos)]
-        )
-        user_cost = -np.asarray(user_reward, dtype=np.float64).reshape(-1)
-        game_cost = user_cost - self.eta**2 * np.sum(w * w, axis=1)
-        self._game_stats += (np.abs(w).mean(axis=1).sum(), game_cost.sum(), user_cost.sum(), len(user_cost))
+        # The rollout's game statistics, summed over the envs (logging only: a few whole-batch numpy calls,
+        # which cost more than their arithmetic at every step). w is the force applied (contract item 4),
+        # or the one requested where the env does not report it.
+        d = self.disturbance_space.shape[0]
+        applied = [info.get("disturbance") for info in infos]
+        if any(w is None for w in applied):
+            requested = unscale_from_unit(buffer_action[:, -d:], self.disturbance_space)
+            applied = [requested[i] if w is None else w for i, w in enumerate(applied)]
+        w = np.array(applied, dtype=np.float64).reshape(len(applied), d)
+        user_cost = -float(np.sum(user_reward, dtype=np.float64))
+        stats = self._game_stats
+        stats[0] += float(np.abs(w).sum()) / d  # sum over envs of mean_i |w_i|
+        stats[1] += user_cost - self.eta**2 * float(np.vdot(w, w))  # c = c_user - eta^2 ||w||^2, summed
+        stats[2] += user_cost
+        stats[3] += len(applied)
         # Stores, then resets the adversary's noise at episode ends (TwoPlayerMixin)
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
