@@ -137,13 +137,12 @@ class GameReplayBuffer(ReplayBuffer):
         """Store a step; ``action`` is the normalized joint ``[u, w]`` of shape ``(n_envs, m + d)``."""
         action = np.array(action, dtype=np.float32).reshape((self.n_envs, self.action_dim))
         # Store the w the env applied (contract item 4): it differs from the request only if the env clipped.
-        # One conversion for every env that reports it (numpy's cost is per call, not per env).
-        reported = [i for i, info in enumerate(infos) if info.get("disturbance") is not None]
-        if reported:
-            applied = np.array([infos[i]["disturbance"] for i in reported], dtype=np.float32)
-            action[reported, self.user_dim :] = scale_to_unit(
-                applied.reshape(len(reported), -1), self.disturbance_space
-            )
+        for i, info in enumerate(infos):
+            applied = info.get("disturbance")
+            if applied is not None:
+                action[i, self.user_dim :] = scale_to_unit(
+                    np.asarray(applied, dtype=np.float32).reshape(-1), self.disturbance_space
+                )
         super().add(obs, next_obs, action, reward, done, infos)
 
     def game_reward(self, user_reward: np.ndarray, disturbance: np.ndarray) -> np.ndarray:
