@@ -181,6 +181,8 @@ class DisturbanceChannel(gym.Wrapper):
                     break
         if self._fused_step is not None:  # its info holds w as "disturbance" (see the module docstring)
             obs, reward, terminated, truncated, info = self._fused_step(user, w)
+            if "disturbance" not in info:  # an env written to the earlier contract
+                info["disturbance"] = np.array(w)
         else:
             applied = np.array(w)
             self._hook(applied)

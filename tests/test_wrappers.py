@@ -60,6 +60,36 @@ def test_model_draws_stay_in_the_float32_space():
     assert np.abs(draws).max() > 0.69  # the draws reach the bound: a real check, not a loose box
 
 
+class _FusedWithoutInfo(gym.Env):
+    """An env with the fused entry point whose info does not report the force."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (1,))
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+    disturbance_dim = 1
+
+    def reset(self, *, seed=None, options=None):
+        return np.zeros(1, dtype=np.float32), {}
+
+    def set_disturbance(self, w):
+        self.w = w
+
+    def step(self, action):
+        return np.zeros(1, dtype=np.float32), 0.0, False, False, {}
+
+    def step_with_disturbance(self, u, w):
+        self.w = w
+        return self.step(u)
+
+
+def test_the_channel_reports_w_for_a_fused_env_that_does_not():
+    env = DisturbanceChannel(_FusedWithoutInfo(), disturbance_bound=0.5)
+    assert env._fused_step is not None
+    env.reset(seed=0)
+    info = env.step(np.array([0.0, 0.3]))[4]
+    np.testing.assert_allclose(info["disturbance"], [0.3])
+    assert info["disturbance_source"] == "adversary" and env.unwrapped.w == pytest.approx([0.3])
+
+
 class _Overshoot(DisturbanceModel):
     """A model that draws outside its own bound (and does not claim otherwise)."""
 
