@@ -24,6 +24,8 @@ from sb3_robust.common.fast import (
     adam_step,
     default_optimizer_kwargs,
     frozen,
+    min_over_heads,
+    mse_over_heads,
     polyak_update_all,
     predict_players,
     relu_in_place,
@@ -143,6 +145,19 @@ def test_helpers() -> None:
     u, w = predict_players(model.policy, obs)
     np.testing.assert_array_equal(u, model.predict(obs, deterministic=True)[0])
     np.testing.assert_array_equal(w, model.predict_disturbance(obs))
+
+
+@pytest.mark.parametrize("n_heads", [1, 2, 3])
+def test_head_reductions_equal_cat_amin_and_the_sum_of_losses(n_heads: int) -> None:
+    generator = th.Generator().manual_seed(n_heads)
+    heads = [th.randn(16, 1, generator=generator) for _ in range(n_heads)]
+    target = th.randn(16, 1, generator=generator)
+    stacked = th.cat(heads, dim=1)
+    assert th.equal(min_over_heads(heads), stacked.amin(dim=1, keepdim=True))
+    assert th.equal(min_over_heads(heads, largest=True), stacked.amax(dim=1, keepdim=True))
+    by_hand = sum(((q - target) ** 2).mean() for q in heads)  # the squared errors, written out
+    th.testing.assert_close(mse_over_heads(heads, target), by_hand)
+    assert th.equal(mse_over_heads(heads, target), sum(th.nn.functional.mse_loss(q, target) for q in heads))
 
 
 def test_relu_in_place_changes_no_number() -> None:

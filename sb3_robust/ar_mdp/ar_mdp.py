@@ -27,13 +27,14 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import get_parameters_by_name
 from stable_baselines3.td3 import TD3
-from torch.nn import functional as F
 
 from sb3_robust.ar_mdp.policies import ActionRobustPolicy, MlpPolicy
 from sb3_robust.common.fast import (
     adam_step,
     clear_grads,
     frozen,
+    min_over_heads,
+    mse_over_heads,
     noisy_action,
     polyak_update_all,
     predict_players,
@@ -214,8 +215,7 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
 
     def _min_target_q(self, next_obs: th.Tensor, next_action: th.Tensor) -> th.Tensor:
         """TD3's clipped double Q: ``min_i Q'_i(x', a')``."""
-        next_q = th.cat(self.critic_target(next_obs, next_action), dim=1)
-        return th.min(next_q, dim=1, keepdim=True)[0]
+        return min_over_heads(self.critic_target(next_obs, next_action))
 
     def _next_value(self, next_obs: th.Tensor) -> th.Tensor:
         """The bootstrapped value of ``x'`` in the critic target ``y = r + gamma * value``."""
@@ -250,8 +250,7 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
                 target_q = batch.rewards + (1 - batch.dones) * self.gamma * next_value
 
             # L(psi_i) = 1/|B| sum (y - Q_psi_i(x, a))^2, a the executed action
-            critic_loss = sum(F.mse_loss(q, target_q) for q in self.critic(obs, batch.actions))
-            assert isinstance(critic_loss, th.Tensor)
+            critic_loss = mse_over_heads(self.critic(obs, batch.actions), target_q)
             critic_losses.append(critic_loss.item())
             clear_grads(self.critic.optimizer)
             critic_loss.backward()

@@ -20,6 +20,8 @@ Each helper removes work that stock SB3 does and then throws away, without chang
   calls (``F.linear``, ``relu``, ``tanh``), the same operations without a module call per layer;
 * :func:`clear_grads`: ``optimizer.zero_grad()`` (``set_to_none``) without its per-call overhead;
 * :func:`mean_of`: a logged mean of loss tensors over the gradient steps, no op when there is one step;
+* :func:`min_over_heads` and :func:`mse_over_heads`: TD3's clipped double Q and the twin critics' loss in
+  one op per head (exactly ``cat`` + ``amin`` and ``sum`` of the losses);
 * :func:`predict_players`: ``u = pi(x)`` and ``w = mu(x)`` from one observation conversion and one
   no-grad block, equal to ``policy.predict`` and ``policy.predict_disturbance``.
 
@@ -49,6 +51,8 @@ __all__ = [
     "frozen",
     "has_hooks",
     "mean_of",
+    "min_over_heads",
+    "mse_over_heads",
     "noisy_action",
     "parameters_of",
     "polyak_update_all",
@@ -255,6 +259,28 @@ def mean_of(values: Sequence[th.Tensor]) -> th.Tensor:
     if len(values) == 1:
         return values[0]
     return th.stack(list(values)).mean(dim=0)
+
+
+def min_over_heads(heads: Sequence[th.Tensor], largest: bool = False) -> th.Tensor:
+    """``min_i Q_i`` (``max_i`` when ``largest``) of the critic heads' ``(B, 1)`` outputs, pairwise.
+
+    TD3's clipped double Q, exactly ``th.cat(heads, dim=1).amin(dim=1, keepdim=True)``, in one op per
+    head instead of a ``cat`` and a reduction.
+    """
+    pick = th.maximum if largest else th.minimum
+    result, *others = heads
+    for q in others:
+        result = pick(result, q)
+    return result
+
+
+def mse_over_heads(heads: Sequence[th.Tensor], target: th.Tensor) -> th.Tensor:
+    """``sum_i mean((Q_i - y)^2)``, the twin critics' loss, without ``sum()``'s first op ``0 + L_1``."""
+    first, *others = heads
+    loss = F.mse_loss(first, target)
+    for q in others:
+        loss = loss + F.mse_loss(q, target)
+    return loss
 
 
 def _increment_steps(optimizer: th.optim.Optimizer, index: int, states: list[dict]) -> list[th.Tensor]:

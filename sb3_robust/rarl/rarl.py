@@ -13,10 +13,16 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import get_parameters_by_name, update_learning_rate
 from stable_baselines3.td3 import TD3
 from stable_baselines3.td3.policies import Actor
-from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import adam_step, clear_grads, frozen, polyak_update_all
+from sb3_robust.common.fast import (
+    adam_step,
+    clear_grads,
+    frozen,
+    min_over_heads,
+    mse_over_heads,
+    polyak_update_all,
+)
 from sb3_robust.common.noise import check_noise_scales, smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
 from sb3_robust.common.two_player import check_int
@@ -278,13 +284,11 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             next_actions = smooth_target_action(
                 learner.actor_target(next_obs), learner.target_noise, learner.noise_clip
             )
-            next_q = th.cat(learner.critic_target(next_obs, next_actions), dim=1)
-            next_q, _ = th.min(next_q, dim=1, keepdim=True)
+            next_q = min_over_heads(learner.critic_target(next_obs, next_actions))
             target_q = rewards + (1 - batch.dones) * self.gamma * next_q
 
         # L(psi_i) = 1/|B| sum (y - Q_psi_i(x, a))^2, with a this player's own stored action
-        critic_loss = sum(F.mse_loss(q, target_q) for q in learner.critic(obs, actions))
-        assert isinstance(critic_loss, th.Tensor)
+        critic_loss = mse_over_heads(learner.critic(obs, actions), target_q)
         clear_grads(learner.critic.optimizer)
         critic_loss.backward()
         adam_step(learner.critic.optimizer)

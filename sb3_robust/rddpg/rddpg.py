@@ -15,7 +15,16 @@ from stable_baselines3.td3 import TD3
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import adam_step, clear_grads, frozen, mean_of, parameters_of, polyak_update_all
+from sb3_robust.common.fast import (
+    adam_step,
+    clear_grads,
+    frozen,
+    mean_of,
+    min_over_heads,
+    mse_over_heads,
+    parameters_of,
+    polyak_update_all,
+)
 from sb3_robust.common.networks import FastContinuousCritic
 from sb3_robust.common.noise import smooth_target_action
 from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
@@ -347,18 +356,14 @@ class RDDPG(AdversarialOffPolicyMixin, TD3):
                     self.adversary_target_noise,
                     self.adversary_target_noise_clip,
                 )
-                # min (or max) over the heads pairwise: exact, and one op per head instead of cat + amin
-                pick = th.minimum if self.target_aggregation == "min_cost" else th.maximum
-                next_q, *other_q = self.critic_target(next_obs, joint(next_u, next_w))
-                for q in other_q:
-                    next_q = pick(next_q, q)
+                next_q = min_over_heads(
+                    self.critic_target(next_obs, joint(next_u, next_w)),
+                    largest=self.target_aggregation == "max_cost",
+                )
                 target_q = batch.costs + (1 - batch.dones) * self.gamma * next_q
 
             # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2
-            current_q = critic(obs, batch.actions)
-            critic_loss = F.mse_loss(current_q[0], target_q)  # sum() would add a first op, 0 + L_1
-            for q in current_q[1:]:
-                critic_loss = critic_loss + F.mse_loss(q, target_q)
+            critic_loss = mse_over_heads(critic(obs, batch.actions), target_q)
             critic_losses.append(critic_loss.detach())
             clear_grads(critic.optimizer)
             critic_loss.backward()
