@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from gym_quad_adv.checks import all_finite
 from gym_quad_adv.cost import PAPER_COST, CostWeights
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
@@ -32,7 +33,6 @@ RESET_OPTIONS = ("trajectory", "position", "velocity", "attitude", "body_rates")
 _RESET_OPTION_SET = frozenset(RESET_OPTIONS)
 _NO_FORCE = (0.0, 0.0, 0.0)
 
-_isfinite = math.isfinite
 _CHUNK = 48  # target evaluation chunk: 1 s of control steps
 _CHUNK_STEPS = np.arange(_CHUNK)
 # a pooled random target's first chunk: 0.5 s, which covers most episodes that end early (random actions,
@@ -65,7 +65,10 @@ def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
 
 
 def _rpms(action: list[float]) -> list[float]:
-    """:func:`action_to_rpm` on 4 plain floats (each clipped to ``[-1, 1]`` first), in one call."""
+    """:func:`action_to_rpm` on 4 plain floats (each clipped to ``[-1, 1]`` first), in one call.
+
+    Written out per motor on purpose: a comprehension's frame costs more than the four expressions.
+    """
     a0, a1, a2, a3 = action
     return [
         (_H * (1.0 + a0) if a0 > -1.0 else 0.0) if a0 <= 0.0 else (_H + a0 * _UP if a0 < 1.0 else MAX_RPM),
@@ -326,7 +329,7 @@ class QuadTrackEnv(gym.Env):
         """
         array = w if type(w) is np.ndarray else np.asarray(w, dtype=np.float64)
         values = array.tolist()
-        if array.shape != (3,) or not all(map(math.isfinite, values)):
+        if array.shape != (3,) or not all_finite(values):
             raise ValueError(f"the disturbance must be a finite vector of 3 forces (N), got {w!r}")
         self._w = values
 
@@ -401,8 +404,7 @@ class QuadTrackEnv(gym.Env):
                     f"action must have shape (4,) (one value per motor), got shape {array.shape}"
                 )
             values = array.tolist()
-        # the sum is finite only if every value is (an overflow to inf falls back to the exact check)
-        if not _isfinite(sum(values)) and not all(map(_isfinite, values)):
+        if not all_finite(values):
             raise ValueError(f"action contains NaN or infinite values: {action!r}")
         return self.step_with_disturbance(values, self._w)
 

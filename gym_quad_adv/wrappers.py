@@ -34,7 +34,6 @@ does not declare ``draws_inside_bound`` (the built-in models do; a replayed sequ
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -42,6 +41,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from gym_quad_adv.checks import all_finite
 from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 
 __all__ = ["DisturbanceChannel", "split_joint_action"]
@@ -65,7 +65,7 @@ def split_joint_action(
     array = np.asarray(action, dtype=np.float64)
     if array.shape not in ((user_dim,), (user_dim + disturbance_dim,)):
         raise _joint_shape_error(array.shape, user_dim, disturbance_dim)
-    if not all(map(math.isfinite, array.tolist())):  # faster than np.isfinite(...).all() on short vectors
+    if not all_finite(array.tolist()):
         raise _non_finite_error(array)
     if array.shape == (user_dim,):
         return array, None
@@ -165,8 +165,7 @@ class DisturbanceChannel(gym.Wrapper):
         n_user = self._user_dim
         if len(values) not in (n_user, n_user + self._disturbance_dim):
             raise _joint_shape_error(action.shape, n_user, self._disturbance_dim)
-        # the sum is finite only if every value is (an overflow to inf falls back to the exact check)
-        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+        if not all_finite(values):
             raise _non_finite_error(action)
         if len(values) == n_user:
             w, source, user = self._episode_model.sample_list(self._rng), "model", values

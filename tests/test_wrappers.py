@@ -7,6 +7,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 import gym_quad_adv  # noqa: F401
+from gym_quad_adv.checks import all_finite
 from gym_quad_adv.disturbances import DisturbanceModel, make_disturbance
 from gym_quad_adv.wrappers import DisturbanceChannel
 
@@ -172,3 +173,15 @@ def test_constant_and_sinusoid_follow_their_formulas():
 def test_bad_models_are_rejected(name, bound):
     with pytest.raises(ValueError):
         make_disturbance(name, bound=bound)
+
+
+def test_all_finite_checks_every_value_even_when_the_sum_overflows():
+    assert all_finite([0.1, -2.0, 3.0]) and all_finite([])
+    assert all_finite([1e308, 1e308])  # the sum overflows to inf; each value is finite
+    for bad in (
+        [float("nan")],
+        [1.0, float("inf")],
+        [float("inf"), float("-inf")],
+        [1e308, 1e308, float("nan")],
+    ):
+        assert not all_finite(bad)

@@ -28,6 +28,7 @@ from importlib import resources
 import numpy as np
 import pybullet
 
+from gym_quad_adv.checks import all_finite
 from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
 from gym_quad_adv.physics.base import PHYSICS_HZ, STATE_DIM, PhysicsBackend
 
@@ -115,7 +116,7 @@ class PyBulletBackend(PhysicsBackend):
             )
         except (TypeError, ValueError):
             values = []
-        if len(values) != STATE_DIM or not all(map(math.isfinite, values)):  # values are floats already
+        if len(values) != STATE_DIM or not all_finite(values):
             raise ValueError(f"a state must be a finite vector of shape ({STATE_DIM},), got {state!r}")
         px, py, pz, vx, vy, vz, w, x, y, z, ox, oy, oz = values
         norm = math.sqrt(w * w + x * x + y * y + z * z)
