@@ -159,8 +159,7 @@ class Trajectory:
             raise ValueError(f"table() needs a single trajectory or a 1-D batch, got {self.batch_shape}")
         terms = self.__dict__.get("_table_terms")
         if terms is None:  # built once per trajectory
-            terms = self._build_table_terms()
-            object.__setattr__(self, "_table_terms", terms)
+            terms = self.__dict__["_table_terms"] = self._build_table_terms()  # frozen: via __dict__
         frequency, phase, weights, slope, offset = terms
         t = np.asarray(t, dtype=np.float64)[:, None]  # (T, 1)
         rows = np.sin(t * frequency + phase) @ weights + (t * slope + offset)  # (..., T, 6)
