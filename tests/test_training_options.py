@@ -1,0 +1,100 @@
+"""The training-side options of QuadTrack-v0 (gym_quad_adv.training) and the in-training evaluation."""
+
+import csv
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import gym_quad_adv  # noqa: F401
+from gym_quad_adv.training import DisturbanceRamp, FlightReward
+
+
+def _flown_step(env, action):
+    obs, reward, terminated, truncated, info = env.step(action)
+    return reward, terminated, info
+
+
+def test_flight_reward_while_flying_matches_the_hand_computed_formula():
+    env = FlightReward(
+        gym.make("QuadTrack-v0", trajectory="hover"), bonus=2.0, cost_scale=0.5, position_weight=2.0
+    )
+    env.reset(seed=0, options={"position": [0.1, -0.2, 1.3], "velocity": [0, 0, 0], "attitude": [0, 0, 0]})
+    reward, terminated, info = _flown_step(env, np.zeros(4))
+    assert not terminated and not info["failure"]
+    e = np.asarray(info["target_position"]) - np.asarray(info["position"])
+    # the running cost alpha |e_p|^2 + beta |e_v|^2 + eps |rpy|^2 with the paper's 10, 1, 1
+    assert info["cost_penalty"] == 0.0
+    expected = 2.0 - 0.5 * info["cost_user"] - 2.0 * float(e @ e)
+    assert reward == pytest.approx(expected, rel=1e-12)
+    # the position error is (0, 0, 1) - p, about (-0.1, 0.2, -0.3): |e|^2 about 0.14
+    assert float(e @ e) == pytest.approx(0.14, abs=0.01)
+    assert 0.0 < reward < 2.0
+
+
+def test_flight_reward_is_zero_on_the_failing_step():
+    env = FlightReward(gym.make("QuadTrack-v0", trajectory="hover", max_position_error=1.0))
+    env.reset(seed=0, options={"position": [0.0, 0.0, 1.99], "velocity": [0, 0, 3.0]})
+    reward, terminated, info = _flown_step(env, np.zeros(4))  # 1 m above the target within 0.05 s
+    assert terminated and info["failure"] and info["cost_penalty"] == 1000.0
+    assert reward == 0.0
+
+
+def test_flight_reward_rejects_bad_weights():
+    base = gym.make("QuadTrack-v0")
+    for kwargs in ({"bonus": float("nan")}, {"cost_scale": -1.0}, {"position_weight": "2"}):
+        with pytest.raises(ValueError, match=next(iter(kwargs))):
+            FlightReward(base, **kwargs)
+
+
+def test_disturbance_ramp_scales_only_the_adversary_force():
+    env = DisturbanceRamp(gym.make("QuadTrack-v0", disturbance_bound=0.1), start=2, length=4)
+    env.reset(seed=0)
+    joint = np.array([0, 0, 0, 0, 0.1, -0.1, 0.05])
+    applied = [env.step(joint)[4]["disturbance"] for _ in range(8)]
+    scales = [0, 0, 0, 0.25, 0.5, 0.75, 1, 1]
+    for w, k in zip(applied, scales, strict=True):
+        np.testing.assert_allclose(w, k * joint[4:], atol=1e-7)
+    # a plain u lets the env's own model act, unscaled
+    plain = gym.make("QuadTrack-v0", disturbance="uniform", disturbance_bound=0.1)
+    ramped = DisturbanceRamp(gym.make("QuadTrack-v0", disturbance="uniform", disturbance_bound=0.1), start=10)
+    plain.reset(seed=0)
+    ramped.reset(seed=0)
+    w = ramped.step(np.zeros(4))[4]["disturbance"]
+    np.testing.assert_array_equal(w, plain.step(np.zeros(4))[4]["disturbance"])
+    assert np.abs(w).max() > 0
+
+
+def test_disturbance_ramp_keeps_a_nan_visible():
+    env = DisturbanceRamp(gym.make("QuadTrack-v0"), start=5)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([0, 0, 0, 0, np.nan, 0, 0]))
+
+
+def test_disturbance_ramp_rejects_bad_steps():
+    with pytest.raises(ValueError, match="length"):
+        DisturbanceRamp(gym.make("QuadTrack-v0"), length=-1)
+
+
+def test_paper_eval_callback_writes_the_curve_and_the_best_model(tmp_path):
+    from stable_baselines3 import TD3
+
+    from sb3_robust.evaluation.callbacks import CURVE_COLUMNS, PaperEvalCallback
+
+    env = FlightReward(gym.make("QuadTrack-v0", max_position_error=1.0))
+    callback = PaperEvalCallback(eval_freq=100, n_episodes=2, log_path=str(tmp_path), verbose=0)
+    model = TD3("MlpPolicy", env, learning_starts=50, train_freq=10, policy_kwargs={"net_arch": [8]}, seed=0)
+    model.learn(200, callback=callback)
+    with (tmp_path / "evaluations.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == CURVE_COLUMNS
+    # steps 100 and 200, each nominal and +-0.2 N on both trajectories; the end does not repeat 200
+    assert [int(r["steps"]) for r in rows] == [100] * 4 + [200] * 4
+    assert {(r["bound"], r["trajectory"]) for r in rows} == {
+        (b, t) for b in ("0.0", "0.2") for t in ("traj1", "traj2")
+    }
+    # the untrained policy fails: the cost holds the paper's penalty of 1000
+    assert all(float(r["mean_cost"]) > 1000 and float(r["failure_rate"]) == 1.0 for r in rows)
+    assert (tmp_path / "best_model.zip").is_file()
+    assert TD3.load(tmp_path / "best_model.zip").observation_space.shape == (52,)
