@@ -1,4 +1,4 @@
-r"""Training-side options for ``QuadTrack-v0``: named wrappers that change what the learner sees, never the env.
+r"""Training-side options for ``QuadTrack-v0``: named wrappers that change what the learner sees, not the env.
 
 The paper's environment and cost stay the evaluation's (``gymnasium.make("QuadTrack-v0")`` with its
 defaults). A training recipe may add, around the disturbance channel, in this order:

@@ -11,7 +11,7 @@ from gym_quad_adv.training import DisturbanceRamp, FlightReward
 
 
 def _flown_step(env, action):
-    obs, reward, terminated, truncated, info = env.step(action)
+    _obs, reward, terminated, _truncated, info = env.step(action)
     return reward, terminated, info
 
 

@@ -161,7 +161,7 @@ class PaperEvalCallback(BaseCallback):
             self.model.save(self.path.parent / "best_model.zip")
         if self.verbose:
             text = ", ".join(
-                f"{r['trajectory']}@{r['bound']:g}N {r['mean_cost']:.0f} ({100 * r['failure_rate']:.0f}% fail)"
+                f"{r['trajectory']}@{r['bound']:g}N {r['mean_cost']:.0f} ({r['failure_rate']:.0%} fail)"
                 for r in rows
             )
             print(f"[paper eval] {self.num_timesteps} steps: {text}")
