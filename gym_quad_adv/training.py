@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["DisturbanceRamp", "FlightReward"]
+__all__ = ["SHAPES", "DisturbanceRamp", "FlightReward"]
 
 
 def _finite(value: Any, name: str, minimum: float | None = 0.0) -> float:
@@ -34,45 +34,70 @@ def _finite(value: Any, name: str, minimum: float | None = 0.0) -> float:
     return float(value)
 
 
+SHAPES = ("exp", "linear")
+
+
 class FlightReward(gym.Wrapper):
     r"""A reward that is positive while flying and 0 on the failing step.
+
+    With the running cost :math:`\hat c = s\,(c_\text{user} - c_\text{tr}) + k\,\lVert e_p\rVert^2`,
 
     .. math::
 
         r = \begin{cases}
-            b - s\,(c_\text{user} - c_\text{tr}) - k\,\lVert e_p\rVert^2 & \text{while flying}\\
+            b + \exp(-\hat c) & \text{while flying, } \texttt{shape="exp"}\\
+            b - \hat c & \text{while flying, } \texttt{shape="linear"}\\
             0 & \text{on the step that fails}
         \end{cases}
 
-    with ``c_user`` the env's per-step cost (``info["cost_user"]``) and ``c_tr`` its failure penalty
-    (``info["cost_penalty"]``), both read from ``info``. A policy that keeps
-    ``s (c_user - c_tr) + k ||e_p||^2 < b`` earns more by flying on than by ending the episode.
+    ``c_user`` is the env's per-step cost (``info["cost_user"]``) and ``c_tr`` its failure penalty
+    (``info["cost_penalty"]``), both read from ``info``.
 
-    The game's ``eta^2 ||w||^2`` is added by the robust algorithms' replay buffer to this reward, so the
-    cost scale ``s`` scales the user's side of the game alone: train with ``eta * sqrt(s)`` to keep the
-    paper's game ``c_user - eta^2 ||w||^2`` up to the factor ``s`` (the recipe's yml files do).
+    * ``"exp"`` (the recipe's): the reward lies in ``(b, b + 1]``, so flying always beats failing, and
+      it is most sensitive where a good policy flies (its slope is -1 at zero cost). Near zero cost
+      ``exp(-c) ~ 1 - c``: the shaping keeps the cost's scale ``s`` there.
+    * ``"linear"``: the form of Learning to Fly in Seconds. Flying beats failing only while
+      ``c^ < b``, and with a bonus large enough for that the critic's values are dominated by it.
+
+    The robust algorithms' replay buffer adds the game's ``eta^2 ||w||^2`` to this reward, so the cost
+    scale ``s`` scales the user's side of the game alone: train with ``eta * sqrt(s)`` to keep the paper's
+    game ``c_user - eta^2 ||w||^2`` up to the factor ``s`` (``s = 1`` in the recipe keeps eta as it is).
 
     :param env: a ``QuadTrack-v0`` env (its ``info`` carries the cost terms and ``failure``).
-    :param bonus: ``b``, the reward for a step flown with zero cost.
+    :param bonus: ``b``, the reward of surviving a step, whatever its cost.
     :param cost_scale: ``s``, the weight of the env's own per-step cost.
     :param position_weight: ``k``, an extra weight on the squared position error ``||e_p||^2`` (m^2).
+    :param shape: ``"exp"`` or ``"linear"``.
     """
 
     def __init__(
-        self, env: gym.Env, bonus: float = 2.0, cost_scale: float = 0.5, position_weight: float = 2.0
+        self,
+        env: gym.Env,
+        bonus: float = 0.5,
+        cost_scale: float = 1.0,
+        position_weight: float = 0.0,
+        shape: str = "exp",
     ) -> None:
         super().__init__(env)
+        if shape not in SHAPES:
+            raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
         self.bonus = _finite(bonus, "bonus")
         self.cost_scale = _finite(cost_scale, "cost_scale")
         self.position_weight = _finite(position_weight, "position_weight")
+        self.shape = shape
+
+    def running_cost(self, info: dict[str, Any]) -> float:
+        """``c^ = s (c_user - c_tr) + k ||e_p||^2`` of one step, from its ``info``."""
+        error = np.asarray(info["target_position"], dtype=np.float64) - np.asarray(info["position"])
+        user_cost = info["cost_user"] - info["cost_penalty"]
+        return self.cost_scale * user_cost + self.position_weight * float(error @ error)
 
     def flight_reward(self, info: dict[str, Any]) -> float:
         """The reward of one step from its ``info`` (the cost terms, ``failure`` and both positions)."""
         if info["failure"]:
             return 0.0
-        error = np.asarray(info["target_position"], dtype=np.float64) - np.asarray(info["position"])
-        running_cost = info["cost_user"] - info["cost_penalty"]
-        return self.bonus - self.cost_scale * running_cost - self.position_weight * float(error @ error)
+        cost = self.running_cost(info)
+        return self.bonus + math.exp(-cost) if self.shape == "exp" else self.bonus - cost
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, _reward, terminated, truncated, info = self.env.step(action)

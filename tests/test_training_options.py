@@ -17,7 +17,11 @@ def _flown_step(env, action):
 
 def test_flight_reward_while_flying_matches_the_hand_computed_formula():
     env = FlightReward(
-        gym.make("QuadTrack-v0", trajectory="hover"), bonus=2.0, cost_scale=0.5, position_weight=2.0
+        gym.make("QuadTrack-v0", trajectory="hover"),
+        bonus=2.0,
+        cost_scale=0.5,
+        position_weight=2.0,
+        shape="linear",
     )
     env.reset(seed=0, options={"position": [0.1, -0.2, 1.3], "velocity": [0, 0, 0], "attitude": [0, 0, 0]})
     reward, terminated, info = _flown_step(env, np.zeros(4))
@@ -32,6 +36,18 @@ def test_flight_reward_while_flying_matches_the_hand_computed_formula():
     assert 0.0 < reward < 2.0
 
 
+def test_exp_flight_reward_lies_between_the_bonus_and_one_above_it():
+    env = FlightReward(gym.make("QuadTrack-v0", trajectory="hover"), bonus=0.5, cost_scale=1.0)
+    env.reset(seed=0, options={"position": [0.1, -0.2, 1.3], "velocity": [0, 0, 0], "attitude": [0, 0, 0]})
+    reward, _, info = _flown_step(env, np.zeros(4))
+    assert reward == pytest.approx(0.5 + np.exp(-info["cost_user"]), rel=1e-12)
+    # |e_p|^2 about 0.14 gives c_user about 1.4 (alpha = 10): the reward is about 0.5 + exp(-1.4)
+    assert 0.5 + np.exp(-1.6) < reward < 0.5 + np.exp(-1.2)
+    env.reset(seed=0, options={"position": [0, 0, 1], "velocity": [0, 0, 0], "attitude": [0, 0, 0]})
+    reward, _, _ = _flown_step(env, np.zeros(4))  # at the target: nearly the full 1.5
+    assert 1.45 < reward <= 1.5
+
+
 def test_flight_reward_is_zero_on_the_failing_step():
     env = FlightReward(gym.make("QuadTrack-v0", trajectory="hover", max_position_error=1.0))
     env.reset(seed=0, options={"position": [0.0, 0.0, 1.99], "velocity": [0, 0, 3.0]})
@@ -42,7 +58,7 @@ def test_flight_reward_is_zero_on_the_failing_step():
 
 def test_flight_reward_rejects_bad_weights():
     base = gym.make("QuadTrack-v0")
-    for kwargs in ({"bonus": float("nan")}, {"cost_scale": -1.0}, {"position_weight": "2"}):
+    for kwargs in ({"bonus": float("nan")}, {"cost_scale": -1.0}, {"position_weight": "2"}, {"shape": "log"}):
         with pytest.raises(ValueError, match=next(iter(kwargs))):
             FlightReward(base, **kwargs)
 

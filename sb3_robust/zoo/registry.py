@@ -81,14 +81,42 @@ def load_algorithm(name: str) -> type[BaseAlgorithm] | None:
     return cls
 
 
+#: the two-player algorithms' own learning rates: they take rl-zoo3's ``lin_<value>`` as ``learning_rate`` does
+PLAYER_RATE_KEYS = ("adversary_learning_rate", "critic_learning_rate")
+
+
+def _with_player_schedules(preprocess: Callable[[dict[str, Any]], dict[str, Any]]) -> Any:
+    """rl-zoo3's schedule preprocessing, extended to :data:`PLAYER_RATE_KEYS` (it knows ``learning_rate``)."""
+    from rl_zoo3.utils import SimpleLinearSchedule
+
+    def preprocess_schedules(hyperparams: dict[str, Any]) -> dict[str, Any]:
+        hyperparams = preprocess(hyperparams)
+        for key in PLAYER_RATE_KEYS:
+            value = hyperparams.get(key)
+            if isinstance(value, str):
+                kind, _, initial = value.partition("_")
+                if kind != "lin":
+                    raise ValueError(f"{key}: {value!r} is not a schedule; use a number or 'lin_<value>'")
+                hyperparams[key] = SimpleLinearSchedule(float(initial))
+        return hyperparams
+
+    preprocess_schedules._sb3_robust = True  # type: ignore[attr-defined]
+    return staticmethod(preprocess_schedules)
+
+
 def register() -> list[str]:
     """Register the env ids and every importable algorithm with rl-zoo3; return the names registered.
 
     Idempotent. Importing :mod:`gym_quad_adv` registers ``QuadTrack-v0`` and ``LinearGame-v0``.
     """
     from rl_zoo3 import hyperparams_opt, utils
+    from rl_zoo3.exp_manager import ExperimentManager
 
     import gym_quad_adv  # noqa: F401  (registers the env ids with gymnasium)
+
+    if not getattr(ExperimentManager._preprocess_schedules, "_sb3_robust", False):
+        zoo_schedules = ExperimentManager._preprocess_schedules
+        ExperimentManager._preprocess_schedules = _with_player_schedules(zoo_schedules)
 
     registered = []
     for name, entry in ALGORITHMS.items():
