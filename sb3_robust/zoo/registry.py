@@ -81,7 +81,7 @@ def load_algorithm(name: str) -> type[BaseAlgorithm] | None:
     return cls
 
 
-#: the two-player algorithms' own learning rates: they take rl-zoo3's ``lin_<value>`` as ``learning_rate`` does
+#: the two-player algorithms' own learning rates: they take rl-zoo3's ``lin_<value>`` too
 PLAYER_RATE_KEYS = ("adversary_learning_rate", "critic_learning_rate")
 
 
