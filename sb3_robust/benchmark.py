@@ -4,7 +4,9 @@ Policies are given as
 
 * ``path/to/model.zip`` (the algorithm is read from the zip) or ``algo:path/to/model.zip``;
 * an rl-zoo3 log folder (``logs/`` or ``logs/rddpg`` or ``logs/rddpg/QuadTrack-v0_1``): every run
-  found is one training seed of its algorithm, and a ``vecnormalize.pkl`` beside the model is applied;
+  found is one training seed of its algorithm. The ``vecnormalize.pkl`` of a model's own rl-zoo3 run
+  (``<run>/<env_id>/vecnormalize.pkl``, beside its ``config.yml``) is applied, and the output says so;
+  no other file is opened. Model zips and statistics are pickles: load them only from trusted sources;
 * ``controller`` (the classical cascaded controller of :mod:`gym_quad_adv.controllers`) or ``zero``
   (the zero action: hover thrust on ``QuadTrack-v0``);
 * ``label=spec`` to name any of the above; several specs with one label are seeds of one algorithm.
@@ -39,6 +41,20 @@ from sb3_robust.evaluation.protocol import PolicyLike
 __all__ = ["algorithms", "load_policy", "main", "parse_policies", "run_benchmark"]
 
 STUDIES = ("sweep", "nominal", "attack", "l2", "mismatch")
+
+
+def check_writable(out: Path) -> Path:
+    """Create ``out`` and check that a file can be written there, before any episode runs."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise ValueError(
+            f"--out {out} cannot be written ({error.strerror or error}); choose a writable folder"
+        ) from None
+    return out
 
 
 def algorithms() -> dict[str, type]:
@@ -162,11 +178,15 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> PolicyLike:
         raise ValueError(f"unknown algorithm {name!r} for {path}; choose one of {sorted(algos)}")
     model = algos[name].load(path, device="cpu")
     _check_spaces(model, env, f"the model {path}")
-    # rl-zoo3 keeps the statistics at <run>/<env_id>/vecnormalize.pkl; only this run's count.
+    # rl-zoo3 keeps the statistics at <run>/<env_id>/vecnormalize.pkl, beside its config.yml. Only that
+    # file counts: a pickle runs code when loaded, so nothing else near a model is ever opened.
     env_id = env.spec.id if env.spec else ""
-    near = [path.parent / "vecnormalize.pkl", path.parent / env_id / "vecnormalize.pkl"]
-    stats_file = next((f for f in near if f.is_file()), None)
-    if stats_file is not None:
+    run_config = path.parent / env_id / "config.yml"
+    stats_file = path.parent / env_id / "vecnormalize.pkl"
+    if env_id and run_config.is_file() and stats_file.is_file():
+        print(
+            f"{path}: applying the observation statistics of its rl-zoo3 run, {stats_file}", file=sys.stderr
+        )
         with stats_file.open("rb") as handle:
             vec_normalize = pickle.load(handle)
         vec_normalize.training = False
@@ -274,7 +294,12 @@ def run_benchmark(
         raise ValueError(f"unknown studies {unknown}; choose from {list(STUDIES)} or 'all'")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    out = Path(out)
+    out = check_writable(Path(out))
+    if len(set(trajectories)) != len(trajectories):
+        raise ValueError(
+            f"trajectories {list(trajectories)} repeat a name, whose episodes would count twice: "
+            "give each once"
+        )
     policy_set = {k: (list(v) if isinstance(v, list | tuple) else [v]) for k, v in policies.items()}
     make_env = studies.env_factory(env_id, **(env_kwargs or {}))
     _check_trajectories(make_env, trajectories, bound)

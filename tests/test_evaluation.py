@@ -367,6 +367,7 @@ def test_zoo_log_folder_gives_one_model_per_seed_and_applies_vecnormalize(tmp_pa
     vec.obs_rms.mean[:], vec.obs_rms.var[:] = 2.0, 4.0
     (tmp_path / "logs" / "td3" / "LinearGame-v0_2" / "LinearGame-v0").mkdir()
     vec.save(tmp_path / "logs" / "td3" / "LinearGame-v0_2" / "LinearGame-v0" / "vecnormalize.pkl")
+    (tmp_path / "logs" / "td3" / "LinearGame-v0_2" / "LinearGame-v0" / "config.yml").write_text("{}\n")
     policies = benchmark.parse_policies([str(tmp_path / "logs")], env)
     assert list(policies) == ["td3"] and len(policies["td3"]) == 2
     plain, normalized = policies["td3"]

@@ -114,3 +114,62 @@ def test_paper_eval_callback_writes_the_curve_and_the_best_model(tmp_path):
     assert all(float(r["mean_cost"]) > 1000 and float(r["failure_rate"]) == 1.0 for r in rows)
     assert (tmp_path / "best_model.zip").is_file()
     assert TD3.load(tmp_path / "best_model.zip").observation_space.shape == (52,)
+
+
+def test_eta_schedule_is_geometric_and_relabels_through_the_buffer():
+    from sb3_robust import RDDPG
+    from sb3_robust.common.callbacks import EtaSchedule
+
+    schedule = EtaSchedule(initial=100.0, start=10, length=20, final=10.0)
+    assert schedule.value(0) == schedule.value(10) == 100.0
+    assert schedule.value(20) == pytest.approx(np.sqrt(100.0 * 10.0))  # halfway in log eta
+    assert schedule.value(30) == schedule.value(1000) == pytest.approx(10.0)
+
+    model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), eta=1.5, learning_starts=5, seed=0)
+    callback = EtaSchedule(initial=4.0, start=0, length=40)  # final: the model's eta, 1.5
+    model.learn(20, callback=callback)
+    expected = float(np.exp(0.5 * np.log(4.0) + 0.5 * np.log(1.5)))
+    assert model.eta == pytest.approx(expected, rel=1e-6)
+    assert model.replay_buffer.eta == model.eta
+    # the game reward is formed at sample time with the current eta: r + eta^2 |w|^2
+    r, w = np.array([[-1.0]]), np.array([[0.5]])
+    assert model.replay_buffer.game_reward(r, w)[0, 0] == pytest.approx(-1.0 + expected**2 * 0.25)
+
+
+def test_eta_schedule_rejects_bad_values_and_one_player_models():
+    from stable_baselines3 import TD3
+
+    from sb3_robust.common.callbacks import EtaSchedule
+
+    with pytest.raises(ValueError, match="initial"):
+        EtaSchedule(initial=0.0)
+    with pytest.raises(ValueError, match="length"):
+        EtaSchedule(length=-3)
+    with pytest.raises(ValueError, match="two-player"):
+        TD3("MlpPolicy", gym.make("LinearGame-v0")).learn(5, callback=EtaSchedule())
+
+
+def test_ship_copies_the_best_model_and_what_loading_needs(tmp_path):
+    from stable_baselines3 import TD3
+
+    from sb3_robust.zoo.ship import ship_run
+
+    run = tmp_path / "logs" / "td3" / "QuadTrack-v0_3"
+    (run / "QuadTrack-v0").mkdir(parents=True)
+    env = gym.make("QuadTrack-v0")
+    best, last = TD3("MlpPolicy", env, seed=1), TD3("MlpPolicy", env, seed=2)
+    best.save(run / "best_model.zip")
+    last.save(run / "QuadTrack-v0.zip")
+    (run / "QuadTrack-v0" / "config.yml").write_text("{}\n")
+    (run / "QuadTrack-v0" / "args.yml").write_text("seed: 7\n")
+    (run / "evaluations.csv").write_text("steps\n")
+    dest = ship_run(run, tmp_path / "shipped")
+    assert dest == tmp_path / "shipped" / "td3" / "QuadTrack-v0_7"  # named by the seed, not the run number
+    shipped = TD3.load(dest / "QuadTrack-v0.zip")
+    obs = np.zeros((1, 52), dtype=np.float32)
+    np.testing.assert_array_equal(shipped.predict(obs)[0], best.predict(obs)[0])
+    assert (dest / "last_model.zip").is_file() and (dest / "evaluations.csv").is_file()
+    assert (dest / "QuadTrack-v0" / "config.yml").is_file()
+    (run / "QuadTrack-v0.zip").unlink()
+    with pytest.raises(FileNotFoundError, match="did not finish"):
+        ship_run(run, tmp_path / "shipped")

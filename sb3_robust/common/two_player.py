@@ -25,7 +25,7 @@ from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 
-__all__ = ["TwoPlayerMixin", "check_int", "check_learning_rate"]
+__all__ = ["TwoPlayerMixin", "check_int", "check_learning_rate", "check_train_freq", "check_training_sizes"]
 
 
 def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
@@ -37,6 +37,24 @@ def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
     if not (np.isfinite(value) and value > 0):
         raise ValueError(f"{name}={value}: learning rates must be finite and > 0")
     return float(value)
+
+
+def check_train_freq(value: Any) -> None:
+    """``train_freq``: a positive integer, or ``(n, "step" | "episode")`` with ``n >= 1``."""
+    if isinstance(value, (tuple, list)) and len(value) == 2 and value[1] in ("step", "episode"):
+        check_int(value[0], "train_freq[0]", 1)
+    elif not isinstance(value, (tuple, list)):
+        check_int(value, "train_freq", 1)
+    else:
+        raise ValueError(f"train_freq={value!r} must be an integer >= 1 or (n, 'step' | 'episode')")
+
+
+def check_training_sizes(batch_size: Any, buffer_size: Any, learning_starts: Any, train_freq: Any) -> None:
+    """Reject sizes with which an off-policy algorithm would never train (or train on NaN losses)."""
+    check_int(batch_size, "batch_size", 1)
+    check_int(buffer_size, "buffer_size", 1)
+    check_int(learning_starts, "learning_starts", 0)
+    check_train_freq(train_freq)
 
 
 def check_int(value: Any, name: str, minimum: int) -> int:
@@ -68,6 +86,12 @@ class TwoPlayerMixin:
         self.adversary_learning_rate = check_learning_rate(adversary_learning_rate, "adversary_learning_rate")
         self.critic_learning_rate = check_learning_rate(critic_learning_rate, "critic_learning_rate")
         check_learning_rate(self.learning_rate, "learning_rate")  # type: ignore[attr-defined]
+        check_training_sizes(
+            self.batch_size,  # type: ignore[attr-defined]
+            self.buffer_size,  # type: ignore[attr-defined]
+            self.learning_starts,  # type: ignore[attr-defined]
+            self.train_freq,  # type: ignore[attr-defined]
+        )
         self.adversary_noise = adversary_noise  # type: ignore[assignment]  # made an ActionNoise in setup
 
     def _setup_lr_schedule(self) -> None:

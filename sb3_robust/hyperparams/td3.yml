@@ -1,21 +1,43 @@
-# Stock Stable-Baselines3 TD3 on the nominal env: the paper's TD3 baseline (no disturbance in training).
-# The paper's table ("Algorithm parameters") sets the QuadTrack-v0 values and applies them to every
-# algorithm: actor lr 1e-4, adversary lr 1e-4, critic lr 1e-3, batch 256, gamma 0.99, sigma 0.2.
+# Stock Stable-Baselines3 TD3: the paper's TD3 baseline (no disturbance in training).
+# QuadTrack-v0 holds the learning-to-fly recipe, the same for every algorithm (the paper: "All algorithms
+# were trained using the same set of hyperparameters"); docs/guide/learning_to_fly.md has its ablation.
+# The paper's table as printed is hyperparams/paper/td3.yml (--conf-file).
 # Envs without an entry here fall back to rl-zoo3's own td3.yml (e.g. Pendulum-v1), then to `default`.
 QuadTrack-v0:
-  # The paper states no training budget; 5e5 steps is our choice for every algorithm.
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  # Deviation: SB3's TD3 has one learning rate for its actor and its critics. We give both the paper's
-  # critic rate 1e-3 (TD3's own default) rather than the actor's 1e-4.
-  learning_rate: !!float 1e-3
+  # Training-side options only; the evaluation is the paper's env and cost. Episodes fail at 1 m instead
+  # of 5 m (gym_quad_adv.training explains each option).
+  env_kwargs:
+    max_position_error: 1.0
+  env_wrapper:
+    # r = 0.5 + exp(-c_user) while flying, 0 on the failing step: flying always beats crashing
+    - gym_quad_adv.training.FlightReward:
+        bonus: 0.5
+        cost_scale: 1.0
+        position_weight: 0.0
+        shape: exp
+  callback:
+    # the paper's cost on Traj (1) and (2), nominal and +-0.2 N, every 25 000 steps: evaluations.csv and
+    # best_model.zip in the run folder (its episodes are seeded apart from the final evaluation's)
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+  # Deviation: SB3's TD3 has one learning rate for its actor and its critics: the paper's critic rate,
+  # decayed linearly to 0 (a constant rate lets a flying policy drift off again).
+  learning_rate: lin_1e-3
   batch_size: 256
   gamma: 0.99
   noise_type: 'normal'
-  noise_std: 0.2
-  learning_starts: 10000
-  # The paper gives no network size: two layers of 256 for every algorithm.
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  # Deviation: exploration 0.1 instead of 0.2 (0.2 is about +-40 % thrust on a motor below hover).
+  noise_std: 0.1
+  learning_starts: 15000
+  # Deviation: 0.1 updates per env step, the actor every second one (Learning to Fly in Seconds).
+  train_freq: 10
+  gradient_steps: 1
+  policy_delay: 2
+  # The paper gives no network size: [64, 64] tanh, as Learning to Fly in Seconds.
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
 
 LinearGame-v0:
   # The 1-D game learns in a few thousand steps; small networks suffice for linear gains.

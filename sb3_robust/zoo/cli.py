@@ -111,6 +111,7 @@ def _peek_parser(prog: str, command: str) -> argparse.ArgumentParser:
         parser.add_argument("--study-name", default=None)
         parser.add_argument("--trial-id", type=int, default=None)
         parser.add_argument("-params", "--hyperparams", nargs="+", default=None)
+        parser.add_argument("-n", "--n-timesteps", type=int, default=None)
     else:
         parser.add_argument("-f", "--folder", default=None)
     return parser
@@ -185,6 +186,41 @@ def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> 
             )
 
 
+def check_hyperparam_values(hyperparams: dict[str, Any], where: str) -> None:
+    """Raise ``ValueError`` for the sizes with which an off-policy algorithm would never train.
+
+    ``batch_size`` and ``buffer_size`` must be at least 1, ``learning_starts`` at least 0, ``train_freq``
+    a positive integer or ``(n, "step" | "episode")`` (rl-zoo3 and SB3 would train nothing, silently).
+    """
+    from sb3_robust.common.two_player import check_int, check_train_freq
+
+    try:
+        for key, minimum in (("batch_size", 1), ("buffer_size", 1), ("learning_starts", 0)):
+            if key in hyperparams:
+                value = hyperparams[key]
+                check_int(
+                    int(value) if isinstance(value, float) and value.is_integer() else value, key, minimum
+                )
+        if "train_freq" in hyperparams:
+            check_train_freq(hyperparams["train_freq"])
+    except ValueError as error:
+        raise ValueError(f"{where}: {error}") from None
+
+
+def _params_values(items: Sequence[str]) -> dict[str, Any]:
+    """``-params key:value`` as rl-zoo3 reads them (Python literals); non-literals are left unchecked."""
+    import ast
+
+    values: dict[str, Any] = {}
+    for item in items:
+        key, _, text = item.partition(":")
+        try:
+            values[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            continue
+    return values
+
+
 def _validate_config(parser: argparse.ArgumentParser, known: argparse.Namespace, config_path: str) -> None:
     if not config_path.endswith((".yml", ".yaml")):
         return  # a python file or package: rl-zoo3 executes it, nothing to check statically
@@ -197,8 +233,10 @@ def _validate_config(parser: argparse.ArgumentParser, known: argparse.Namespace,
         if found is not None:
             key, entry = found
             validate_hyperparams(known.algo, entry, f"{config_path}, entry {key!r}")
+            check_hyperparam_values(entry, f"{config_path}, entry {key!r}")
         overrides = {item.split(":", 1)[0]: None for item in known.hyperparams or []}
         validate_hyperparams(known.algo, overrides, "-params")
+        check_hyperparam_values(_params_values(known.hyperparams or []), "-params")
     except ValueError as error:
         _fail(parser, str(error))
 
@@ -221,6 +259,9 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
             out += ["--folder", "logs"]
         return out
 
+    if known.n_timesteps is not None and known.n_timesteps < 1:
+        # rl-zoo3 reads a non-positive -n as "use the yml's n_timesteps"
+        _fail(parser, f"-n/--n-timesteps must be a positive number of steps, got {known.n_timesteps}")
     config = known.conf_file
     if config is None:
         config = _default_config(known.algo, known.env)

@@ -1,0 +1,70 @@
+"""Copy a finished training run into the shipped models' folder, in rl-zoo3's layout.
+
+``python -m sb3_robust.zoo.ship <run folder> [<run folder> ...] --to trained_agents`` copies each
+``<log folder>/<algo>/<env>_<seed>`` to ``<to>/<algo>/<env>_<seed>`` with:
+
+* ``<env>.zip``: the recipe's model, the run's ``best_model.zip`` (chosen by
+  :class:`~sb3_robust.evaluation.callbacks.PaperEvalCallback` on episodes seeded apart from the final
+  evaluation's); the model of the last step is kept as ``last_model.zip``;
+* ``<env>/``: rl-zoo3's ``config.yml`` and ``args.yml`` (what ``enjoy`` reads to rebuild the env);
+* ``evaluations.csv`` (the learning curve) and ``0.monitor.csv`` (the training episodes).
+
+Checkpoints, replay buffers and TensorBoard files stay behind. The run's seed is the one in
+``args.yml`` (``--seed``), so the folder is named by the seed, whatever run number rl-zoo3 gave it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+
+__all__ = ["main", "ship_run"]
+
+_KEPT = ("evaluations.csv", "0.monitor.csv")
+
+
+def _seed(run: Path, env_id: str) -> int:
+    args_file = run / env_id / "args.yml"
+    if not args_file.is_file():
+        raise FileNotFoundError(f"{args_file} is missing: {run} is not a finished rl-zoo3 run")
+    pairs = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)  # rl-zoo3 writes an OrderedDict
+    return int(dict(pairs)["seed"])
+
+
+def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0") -> Path:
+    """Copy one run (see the module docstring); return the shipped folder."""
+    run = Path(run)
+    final = run / f"{env_id}.zip"
+    if not final.is_file():
+        raise FileNotFoundError(f"{final} is missing: the run did not finish (resume it, then ship)")
+    best = run / "best_model.zip"
+    dest = Path(to) / run.parent.name / f"{env_id}_{_seed(run, env_id)}"
+    if dest.exists():
+        shutil.rmtree(dest)
+    (dest / env_id).mkdir(parents=True)
+    shutil.copy2(best if best.is_file() else final, dest / f"{env_id}.zip")
+    shutil.copy2(final, dest / "last_model.zip")
+    for name in ("config.yml", "args.yml"):
+        shutil.copy2(run / env_id / name, dest / env_id / name)
+    for name in _KEPT:
+        if (run / name).is_file():
+            shutil.copy2(run / name, dest / name)
+    return dest
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m sb3_robust.zoo.ship", description=__doc__)
+    parser.add_argument("runs", nargs="+", help="run folders <log folder>/<algo>/<env>_<n>")
+    parser.add_argument("--to", default="trained_agents", help="the shipped models' folder")
+    parser.add_argument("--env", default="QuadTrack-v0")
+    args = parser.parse_args(argv)
+    for run in args.runs:
+        print(f"{run} -> {ship_run(run, args.to, args.env)}")
+
+
+if __name__ == "__main__":
+    main()

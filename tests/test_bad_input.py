@@ -1,0 +1,90 @@
+"""Bad input gets a clear error naming the problem, before any work is done or lost (issue: bad input)."""
+
+import os
+
+import gymnasium as gym
+import pytest
+
+import gym_quad_adv  # noqa: F401
+from sb3_robust import benchmark
+from sb3_robust.zoo import cli
+
+
+@pytest.mark.parametrize("steps", ["-5", "0"])
+def test_train_rejects_a_non_positive_budget(steps, capsys):
+    # rl-zoo3 reads -n <= 0 as "train the yml's n_timesteps"
+    with pytest.raises(SystemExit) as exit_info:
+        cli.prepare_argv(["--algo", "td3", "--env", "QuadTrack-v0", "-n", steps], "train", "sb3-robust-train")
+    assert exit_info.value.code == 2
+    assert f"-n/--n-timesteps must be a positive number of steps, got {steps}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("param", "message"),
+    [
+        ("batch_size:0", "batch_size=0 must be an integer >= 1"),
+        ("buffer_size:0", "buffer_size=0 must be an integer >= 1"),
+        ("learning_starts:-1", "learning_starts=-1 must be an integer >= 0"),
+        ("train_freq:0", "train_freq=0 must be an integer >= 1"),
+    ],
+)
+@pytest.mark.parametrize("algo", ["td3", "rddpg"])
+def test_train_rejects_sizes_that_never_train(algo, param, message, capsys):
+    argv = ["--algo", algo, "--env", "QuadTrack-v0", "-params", param]
+    with pytest.raises(SystemExit):
+        cli.prepare_argv(argv, "train", "sb3-robust-train")
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("algo_name", ["RDDPG", "RDPG", "RARL", "PRMDP", "NRMDP"])
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"batch_size": 0}, "batch_size"),
+        ({"buffer_size": 0}, "buffer_size"),
+        ({"train_freq": (0, "step")}, "train_freq"),
+    ],
+)
+def test_two_player_algorithms_reject_sizes_that_never_train(algo_name, kwargs, name):
+    import sb3_robust
+
+    with pytest.raises(ValueError, match=name):
+        getattr(sb3_robust, algo_name)("MlpPolicy", gym.make("LinearGame-v0"), **kwargs)
+
+
+def test_benchmark_checks_the_output_folder_before_any_episode(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    os.chmod(locked, 0o500)
+    try:
+        if os.access(locked, os.W_OK):  # root ignores the mode bits: use a path under a file instead
+            out = tmp_path / "a_file" / "out"
+            (tmp_path / "a_file").write_text("")
+        else:
+            out = locked / "out"
+        code = benchmark.main(["controller", "--episodes", "2", "--out", str(out), "--no-progress"])
+    finally:
+        os.chmod(locked, 0o700)
+    assert code == 2
+    err = capsys.readouterr().err
+    assert f"--out {out} cannot be written" in err and "choose a writable folder" in err
+
+
+def test_benchmark_rejects_a_repeated_trajectory(tmp_path, capsys):
+    argv = ["controller", "--trajectories", "traj1", "traj1", "--episodes", "2", "--out", str(tmp_path)]
+    assert benchmark.main([*argv, "--no-progress"]) == 2
+    assert "repeat a name, whose episodes would count twice" in capsys.readouterr().err
+
+
+def test_benchmark_opens_no_pickle_beside_a_model_outside_its_zoo_run(tmp_path, capsys):
+    from stable_baselines3 import TD3
+
+    env = gym.make("LinearGame-v0")
+    TD3("MlpPolicy", env, seed=0).save(tmp_path / "model.zip")
+    # a pickle that would run code if loaded
+    (tmp_path / "vecnormalize.pkl").write_bytes(b"cos\nsystem\n(S'echo pwned > pwned.txt'\ntR.")
+    (tmp_path / "LinearGame-v0").mkdir()
+    (tmp_path / "LinearGame-v0" / "vecnormalize.pkl").write_bytes(b"not a pickle")
+    policies = benchmark.parse_policies([f"td3:{tmp_path / 'model.zip'}"], env)
+    assert not isinstance(policies["td3"][0], benchmark.NormalizedPolicy)
+    assert not (tmp_path / "pwned.txt").exists()
