@@ -173,3 +173,20 @@ def test_ship_copies_the_best_model_and_what_loading_needs(tmp_path):
     (run / "QuadTrack-v0.zip").unlink()
     with pytest.raises(FileNotFoundError, match="did not finish"):
         ship_run(run, tmp_path / "shipped")
+
+
+def test_freeze_adversary_holds_the_adversary_then_lets_it_learn(tmp_path):
+    import torch as th
+
+    from sb3_robust import RDDPG
+    from sb3_robust.common.callbacks import FreezeAdversary
+
+    model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), learning_starts=10, train_freq=1, seed=0)
+    start = [p.detach().clone() for p in model.adversary.parameters()]
+    user = [p.detach().clone() for p in model.actor.parameters()]
+    model.learn(30, callback=FreezeAdversary(until=40))
+    assert all(th.equal(a, b) for a, b in zip(start, model.adversary.parameters(), strict=True))
+    assert not all(th.equal(a, b) for a, b in zip(user, model.actor.parameters(), strict=True))
+    model.save(tmp_path / "frozen.zip")  # the wrapped schedule pickles with the model
+    model.learn(40, callback=FreezeAdversary(until=0), reset_num_timesteps=False)
+    assert not all(th.equal(a, b) for a, b in zip(start, model.adversary.parameters(), strict=True))

@@ -7,15 +7,22 @@ large :math:`\eta` makes every force expensive for the adversary, so early in tr
 and the user learns to fly; the game then hardens to the target :math:`\eta`. The replay buffer forms the
 game cost at sample time with the current :math:`\eta` (:class:`~sb3_robust.common.buffers.GameReplayBuffer`),
 so every stored transition is relabelled at once and the critics always learn one consistent game.
+
+:class:`FreezeAdversary` holds the adversary's learning rate at 0 for the first steps of training. A
+freshly initialised adversary pushes with forces near zero (about a tenth of the bound for the default
+networks), so the user learns to fly first against a nearly idle, slightly noisy opponent, and the
+critics learn on the very forces the adversary then plays. (Scaling the applied force down instead would
+leave the critics without data at the forces the adversary's own update asks them about.)
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-__all__ = ["EtaSchedule"]
+__all__ = ["EtaSchedule", "FreezeAdversary", "FrozenUntil"]
 
 
 class EtaSchedule(BaseCallback):
@@ -74,3 +81,49 @@ class EtaSchedule(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         self.logger.record("train/eta", self.model.eta)
+
+
+class FrozenUntil:
+    """A learning-rate schedule that is 0 while the remaining progress exceeds ``threshold``.
+
+    A plain class, so that a model saved with it pickles (a closure over the model would not).
+    """
+
+    def __init__(self, schedule: Callable[[float], float], threshold: float) -> None:
+        self.schedule, self.threshold = schedule, float(threshold)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return 0.0 if progress_remaining > self.threshold else self.schedule(progress_remaining)
+
+
+class FreezeAdversary(BaseCallback):
+    """Keep the adversary's learning rate at 0 until ``until`` env steps, then follow its own schedule.
+
+    The adversary still acts (its initial ``mu(x)`` plus its exploration noise), the critics still learn
+    ``Q(x, u, w)`` on those forces, and the user and critics train as usual. Only the adversary's steps
+    are held back, so its schedule (``adversary_learning_rate``) applies unchanged from ``until`` on.
+
+    :param until: env steps with a frozen adversary.
+    """
+
+    def __init__(self, until: int = 100_000) -> None:
+        super().__init__()
+        if isinstance(until, bool) or int(until) != until or until < 0:
+            raise ValueError(f"FreezeAdversary: until must be a number of steps >= 0, got {until!r}")
+        self.until = int(until)
+
+    def _init_callback(self) -> None:
+        schedule = getattr(self.model, "adversary_lr_schedule", None)
+        if schedule is None:
+            raise ValueError(
+                "FreezeAdversary needs a two-player algorithm with an adversary, "
+                f"got {type(self.model).__name__}"
+            )
+        if isinstance(schedule, FrozenUntil):
+            schedule = schedule.schedule  # a resumed run: wrap the original once
+        # SB3's schedules take the remaining progress, 1 - num_timesteps / total_timesteps
+        total = max(1, int(self.model._total_timesteps))
+        self.model.adversary_lr_schedule = FrozenUntil(schedule, 1.0 - self.until / total)
+
+    def _on_step(self) -> bool:
+        return True
