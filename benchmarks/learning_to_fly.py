@@ -10,6 +10,7 @@ script with its log beside it; a run whose final model exists is skipped, so the
     python benchmarks/learning_to_fly.py evaluate seeds   # python -m sb3_robust.benchmark on each model
     python benchmarks/learning_to_fly.py evaluate ablation
     python benchmarks/learning_to_fly.py list             # every run's command
+    python benchmarks/learning_to_fly.py report           # the docs' tables and figure from the above
 
 ``evaluate`` runs the paper's protocol (500 episodes per trajectory, +-0.2 N, and ``--studies nominal``)
 on each run's recipe model (``best_model.zip``) and writes ``<run>/benchmark/``.
@@ -23,14 +24,17 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "runs" / "learning_to_fly"
 ENV = "QuadTrack-v0"
 SEEDS = (1, 2, 3)
 
-#: ablation rows: name -> (algorithm, extra flags); each switches one part of the recipe off
+#: ablation rows: name -> (algorithm, extra flags); each switches one part of the recipe off (the recipe's
+#: own rows are the seed-1 runs of ``seeds``)
 ABLATION: dict[str, tuple[str, list[str]]] = {
-    "td3_recipe": ("td3", []),
     "td3_paper_reward": ("td3", ["-params", "env_wrapper:None"]),
     "td3_linear_reward": (
         "td3",
@@ -41,7 +45,10 @@ ABLATION: dict[str, tuple[str, list[str]]] = {
     "td3_constant_lr": ("td3", ["-params", "learning_rate:0.001"]),
     "td3_paper_noise": ("td3", ["-params", "noise_std:0.2"]),
     "td3_256_relu": ("td3", ["-params", "policy_kwargs:dict(net_arch=[256, 256])"]),
-    "rddpg_recipe": ("rddpg", []),
+    "td3_update_every_step": ("td3", ["-params", "train_freq:1", "learning_starts:15000"]),
+    "rddpg_paper_actor_lr": (
+        "rddpg", ["-params", "learning_rate:'lin_1e-4'", "adversary_learning_rate:'lin_1e-4'"]
+    ),
     "rddpg_no_freeze": (
         "rddpg",
         ["-params", "callback:[{'sb3_robust.evaluation.callbacks.PaperEvalCallback': "
@@ -69,8 +76,12 @@ def command(folder: str, algo: str, seed: int, flags: list[str]) -> list[str]:
     ]  # fmt: skip
 
 
-def train(group: str, parallel: int) -> None:
-    pending = [r for r in runs(group) if not (run_folder(r[0], r[1]) / f"{ENV}.zip").is_file()]
+def train(group: str, parallel: int, algos: list[str] | None = None) -> None:
+    pending = [
+        r
+        for r in runs(group)
+        if not (run_folder(r[0], r[1]) / f"{ENV}.zip").is_file() and (algos is None or r[1] in algos)
+    ]
     active: list[tuple[subprocess.Popen, str]] = []
     while pending or active:
         while pending and len(active) < parallel:
@@ -108,19 +119,129 @@ def evaluate(group: str, episodes: int) -> None:
         print(f"evaluated {folder}", flush=True)
 
 
+DOCS = ROOT / "docs" / "_static" / "learning_to_fly"
+CONDITIONS = (("protocol", "+-0.2 N"), ("nominal", "nominal"))
+
+
+def summary_row(run: Path) -> dict[str, float] | None:
+    """One run's mean cost and failure rate per condition and trajectory, from its benchmark output."""
+    row: dict[str, float] = {}
+    for folder, condition in CONDITIONS:
+        path = run / "benchmark" / folder / "summary.csv"
+        if not path.is_file():
+            return None
+        for record in pd.read_csv(path).to_dict("records"):
+            row[f"{condition} {record['trajectory']}"] = record["mean"]
+            row[f"{condition} {record['trajectory']} failures"] = record["failure_rate"]
+    curve = pd.read_csv(run / "evaluations.csv")
+    row["env steps"] = float(curve["steps"].max())
+    row["training min"] = float(curve["seconds"].max()) / 60
+    return row
+
+
+def controller_row() -> dict[str, float]:
+    out = OUT / "controller" / "benchmark"
+    if not (out / "nominal" / "summary.csv").is_file():
+        subprocess.run(
+            [sys.executable, "-m", "sb3_robust.benchmark", "controller", "--studies", "nominal",
+             "--out", str(out), "--no-progress"],
+            check=True, stdout=subprocess.DEVNULL,
+        )  # fmt: skip
+    row: dict[str, float] = {}
+    for folder, condition in CONDITIONS:
+        for record in pd.read_csv(out / folder / "summary.csv").to_dict("records"):
+            row[f"{condition} {record['trajectory']}"] = record["mean"]
+    return row
+
+
+def _run_line(name: str, row: dict[str, float], keys: list[str]) -> str:
+    worst = max(row[f"{k} failures"] for k in keys)
+    cells = " | ".join(_fmt(row[k]) for k in keys)
+    return f"| {name} | {cells} | {worst:.1%} | {row['env steps']:.0f} | {row['training min']:.1f} |\n"
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.1f}" if abs(value) < 1000 else f"{value:.0f}"
+
+
+def report() -> None:
+    """Write the seeds, comparison and ablation tables (Markdown) and the learning-curve figure."""
+    from scipy import stats as scipy_stats
+
+    from sb3_robust.evaluation.curves import load_curves, plot_learning_curves
+
+    DOCS.mkdir(parents=True, exist_ok=True)
+    controller = controller_row()
+    keys = [f"{c} {t}" for _, c in CONDITIONS for t in ("traj1", "traj2")]
+    header = "| run | " + " | ".join(keys) + " | failures (all four) | env steps | training min |\n"
+    header += "|---" * (len(keys) + 4) + "|\n"
+
+    rows = {folder: summary_row(run_folder(folder, algo)) for folder, algo, _s, _f in runs("seeds")}
+    table = header + "| controller | " + " | ".join(_fmt(controller[k]) for k in keys) + " | 0 % | | |\n"
+    per_algo: dict[str, list[dict[str, float]]] = {}
+    for folder, row in rows.items():
+        if row is None:
+            continue
+        per_algo.setdefault(folder.split("/")[1].rsplit("_", 1)[0], []).append(row)
+        table += _run_line(folder.split("/")[1], row, keys)
+    table += "\n**Median seed, as a multiple of the controller's cost:**\n\n"
+    table += "| algorithm | " + " | ".join(keys) + " |\n" + "|---" * (len(keys) + 1) + "|\n"
+    for algo, algo_rows in per_algo.items():
+        ratios = [np.median([r[k] for r in algo_rows]) / controller[k] for k in keys]
+        table += f"| {algo} ({len(algo_rows)} seeds) | " + " | ".join(f"{x:.2f}x" for x in ratios) + " |\n"
+    (DOCS / "seeds.md").write_text(table)
+
+    if {"td3", "rddpg"} <= set(per_algo):
+        rng = np.random.default_rng(0)
+        lines = "| condition | TD3, mean of seeds | RDDPG, mean of seeds | RDDPG - TD3 | "
+        lines += "95 % bootstrap CI over seeds | Welch p |\n"
+        lines += "|---|---|---|---|---|---|\n"
+        for k in keys:
+            td3 = np.array([r[k] for r in per_algo["td3"]])
+            rddpg = np.array([r[k] for r in per_algo["rddpg"]])
+            boot = [
+                rng.choice(rddpg, len(rddpg)).mean() - rng.choice(td3, len(td3)).mean() for _ in range(10000)
+            ]
+            low, high = np.percentile(boot, [2.5, 97.5])
+            p_value = scipy_stats.ttest_ind(rddpg, td3, equal_var=False).pvalue
+            lines += (
+                f"| {k} | {td3.mean():.1f} | {rddpg.mean():.1f} | {rddpg.mean() - td3.mean():+.1f} | "
+                f"[{low:+.1f}, {high:+.1f}] | {p_value:.3f} |\n"
+            )
+        (DOCS / "comparison.md").write_text(lines)
+
+    table = header
+    for folder, algo, _seed, _flags in [runs("seeds")[0], runs("seeds")[3], *runs("ablation")]:
+        row = summary_row(run_folder(folder, algo))
+        if row is None:
+            continue
+        table += _run_line(folder.split("/")[1], row, keys)
+    (DOCS / "ablation.md").write_text(table)
+
+    curves = load_curves([OUT / "seeds"])
+    references = {0.0: np.mean([controller["nominal traj1"], controller["nominal traj2"]]),
+                  0.2: np.mean([controller["+-0.2 N traj1"], controller["+-0.2 N traj2"]])}  # fmt: skip
+    for path in plot_learning_curves(curves, DOCS / "curves", references=references):
+        print(f"wrote {path}")
+    print(f"wrote {DOCS}/seeds.md, comparison.md, ablation.md")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("action", choices=("train", "evaluate", "list"))
+    parser.add_argument("action", choices=("train", "evaluate", "list", "report"))
     parser.add_argument("group", nargs="?", default="seeds", choices=("seeds", "ablation"))
     parser.add_argument("--parallel", type=int, default=2, help="runs at once (one per core)")
+    parser.add_argument("--algos", nargs="+", default=None, help="train only these algorithms' runs")
     parser.add_argument("--episodes", type=int, default=500, help="evaluation episodes per trajectory")
     args = parser.parse_args()
     if args.action == "train":
-        train(args.group, args.parallel)
+        train(args.group, args.parallel, args.algos)
     elif args.action == "evaluate":
         evaluate(args.group, args.episodes)
+    elif args.action == "report":
+        report()
     else:
         for folder, algo, seed, flags in runs(args.group):
             print(" ".join(command(folder, algo, seed, flags)[1:]).replace(str(ROOT) + "/", ""))

@@ -478,13 +478,11 @@ def test_sampler_builds_the_algorithm_and_converter_round_trips(algo: str) -> No
 PAPER = {"batch_size": 256, "gamma": 0.99}
 
 
-@pytest.mark.parametrize("algo", ["td3", *zoo.ALGORITHMS])
-def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(algo: str) -> None:
-    path = zoo.hyperparams_file(algo)
-    assert path is not None, f"hyperparams/{algo}.yml is missing"
-    config = yaml.safe_load(path.read_text())
-    assert {"QuadTrack-v0", "LinearGame-v0", "default"} <= set(config)
-    quad = config["QuadTrack-v0"]
+#: algorithms whose QuadTrack-v0 entry is the learning-to-fly recipe (the paper's table: hyperparams/paper/)
+RECIPE = ("td3", "rddpg")
+
+
+def _check_paper_table(algo: str, quad: dict) -> None:
     assert {k: quad[k] for k in PAPER} == PAPER
     noise = quad.get("action_noise", quad.get("noise_std"))
     assert noise == 0.2
@@ -497,6 +495,27 @@ def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(al
         assert quad["eta"] == 10.0
     if algo in ("prmdp", "nrmdp"):
         assert quad["alpha"] == 0.1
+
+
+@pytest.mark.parametrize("algo", ["td3", *zoo.ALGORITHMS])
+def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(algo: str) -> None:
+    path = zoo.hyperparams_file(algo)
+    assert path is not None, f"hyperparams/{algo}.yml is missing"
+    config = yaml.safe_load(path.read_text())
+    assert {"QuadTrack-v0", "LinearGame-v0", "default"} <= set(config)
+    quad = config["QuadTrack-v0"]
+    if algo in RECIPE:
+        # the recipe keeps the paper's batch, gamma and eta, and trains behind the named training options
+        assert {k: quad[k] for k in PAPER} == PAPER
+        assert quad.get("eta", 10.0) == 10.0
+        assert quad["env_kwargs"] == {"max_position_error": 1.0}
+        assert [next(iter(w)) for w in quad["env_wrapper"]] == ["gym_quad_adv.training.FlightReward"]
+        callbacks = [next(iter(c)) for c in quad["callback"]]
+        assert "sb3_robust.evaluation.callbacks.PaperEvalCallback" in callbacks
+        paper = yaml.safe_load((zoo.hyperparams_dir() / "paper" / f"{algo}.yml").read_text())
+        _check_paper_table(algo, paper["QuadTrack-v0"])
+    else:
+        _check_paper_table(algo, quad)
     if algo in REGISTERED or algo == "td3":
         for key, entry in config.items():
             zoo.validate_hyperparams(algo, entry, f"{path}, entry {key!r}")

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 __all__ = ["EtaSchedule", "FreezeAdversary", "FrozenUntil"]
@@ -103,11 +104,18 @@ class FreezeAdversary(BaseCallback):
     ``Q(x, u, w)`` on those forces, and the user and critics train as usual. Only the adversary's steps
     are held back, so its schedule (``adversary_learning_rate``) applies unchanged from ``until`` on.
 
+    With ``idle_start`` (the default) the adversary's output layer is zeroed when training starts from
+    step 0, in the online and the target network, so that ``mu(x) = 0`` exactly: until it learns, the
+    forces are its zero-mean exploration noise alone, not a fixed state-dependent push that the user
+    would learn to lean against (a freshly initialised network pushes with about a tenth of the bound).
+
     :param until: env steps with a frozen adversary.
+    :param idle_start: start the adversary at ``mu(x) = 0``.
     """
 
-    def __init__(self, until: int = 100_000) -> None:
+    def __init__(self, until: int = 100_000, idle_start: bool = True) -> None:
         super().__init__()
+        self.idle_start = bool(idle_start)
         if isinstance(until, bool) or int(until) != until or until < 0:
             raise ValueError(f"FreezeAdversary: until must be a number of steps >= 0, got {until!r}")
         self.until = int(until)
@@ -121,6 +129,12 @@ class FreezeAdversary(BaseCallback):
             )
         if isinstance(schedule, FrozenUntil):
             schedule = schedule.schedule  # a resumed run: wrap the original once
+        if self.idle_start and self.num_timesteps == 0:
+            for network in (self.model.adversary, self.model.adversary_target):
+                last = [m for m in network.modules() if isinstance(m, th.nn.Linear)][-1]
+                with th.no_grad():
+                    last.weight.zero_()
+                    last.bias.zero_()
         # SB3's schedules take the remaining progress, 1 - num_timesteps / total_timesteps
         total = max(1, int(self.model._total_timesteps))
         self.model.adversary_lr_schedule = FrozenUntil(schedule, 1.0 - self.until / total)

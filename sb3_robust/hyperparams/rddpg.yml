@@ -1,19 +1,46 @@
-# RDDPG (the paper's method). The paper's table, every value as given: user actor lr 1e-4
-# (learning_rate), adversary lr 1e-4, critic lr 1e-3, batch 256, gamma 0.99, sigma 0.2 for both
-# players' exploration (normalized units), eta 10.
+# RDDPG (the paper's method). QuadTrack-v0 holds the learning-to-fly recipe, the same as td3.yml's wherever
+# the two algorithms share a setting (docs/guide/learning_to_fly.md has its ablation); the paper's table as
+# printed is hyperparams/paper/rddpg.yml (--conf-file).
 QuadTrack-v0:
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  learning_rate: !!float 1e-4
-  adversary_learning_rate: !!float 1e-4
-  critic_learning_rate: !!float 1e-3
+  # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
+  env_kwargs:
+    max_position_error: 1.0
+  env_wrapper:
+    # r = 0.5 + exp(-c_user) while flying, 0 on the failing step; the buffer adds eta^2 |w|^2
+    - gym_quad_adv.training.FlightReward:
+        bonus: 0.5
+        cost_scale: 1.0
+        position_weight: 0.0
+        shape: exp
+  callback:
+    # RDDPG's own setting: the adversary starts at mu(x) = 0 and does not learn for the first 100 000
+    # steps, so that the user learns to fly before it is pushed (without it, training episodes last about
+    # 40 steps: the adversary learns to push the drone out of the training ball at once)
+    - sb3_robust.common.callbacks.FreezeAdversary:
+        until: 100000
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+  # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
+  learning_rate: lin_1e-3
+  adversary_learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
   eta: 10.0
+  # Deviation: TD3's clipped double Q (in reward terms); the paper's min_cost never flew
+  target_aggregation: 'max_cost'
   batch_size: 256
   gamma: 0.99
-  action_noise: 0.2
-  adversary_noise: 0.2
-  learning_starts: 10000
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  # Deviation: exploration 0.1 for both players instead of 0.2
+  action_noise: 0.1
+  adversary_noise: 0.1
+  learning_starts: 15000
+  # Deviation: 0.1 updates per env step, the actors every second one (as td3.yml)
+  train_freq: 10
+  gradient_steps: 1
+  policy_delay: 2
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
 
 LinearGame-v0:
   n_timesteps: !!float 2e4

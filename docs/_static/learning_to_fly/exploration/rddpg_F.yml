@@ -1,0 +1,32 @@
+QuadTrack-v0:
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  env_kwargs:
+    max_position_error: 1.0
+  env_wrapper:
+    - gym_quad_adv.training.FlightReward:
+        bonus: 4.0
+        cost_scale: 0.5
+        position_weight: 5.0
+        shape: linear
+    - gym_quad_adv.training.DisturbanceRamp:
+        start: 15000
+        length: 60000
+  callback:
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+  learning_rate: lin_1e-3
+  adversary_learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
+  eta: 7.07
+  target_aggregation: 'max_cost'
+  batch_size: 256
+  gamma: 0.99
+  action_noise: 0.1
+  adversary_noise: 0.1
+  learning_starts: 15000
+  train_freq: 10
+  gradient_steps: 1
+  policy_delay: 2
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"

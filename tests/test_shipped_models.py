@@ -1,0 +1,44 @@
+"""The shipped models (trained_agents/, rl-zoo3's layout) load and fly the paper's env."""
+
+from pathlib import Path
+
+import pytest
+
+import gym_quad_adv
+
+AGENTS = Path(__file__).resolve().parent.parent / "trained_agents"
+SHIPPED = sorted(AGENTS.glob("*/QuadTrack-v0_*/QuadTrack-v0.zip"))
+
+
+def test_every_recipe_algorithm_ships_three_seeds():
+    found = {(path.parent.parent.name, path.parent.name) for path in SHIPPED}
+    for algo in ("td3", "rddpg"):
+        assert {(algo, f"QuadTrack-v0_{seed}") for seed in (1, 2, 3)} <= found, f"{algo}: {sorted(found)}"
+    for path in SHIPPED:  # what enjoy reads beside each model
+        assert (path.parent / "QuadTrack-v0" / "config.yml").is_file()
+        assert (path.parent / "QuadTrack-v0" / "args.yml").is_file()
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
+def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
+    from sb3_robust import benchmark
+    from sb3_robust.evaluation import env_factory, evaluate
+
+    model = benchmark.load_policy(f"{path.parent.parent.name}:{path}", gym_quad_adv.make_quad_track())[0]
+    table, _ = evaluate(
+        {"shipped": [model]},
+        env_factory("QuadTrack-v0"),
+        trajectories=("traj1", "traj2"),
+        n_episodes=4,
+        disturbance="none",
+        bound=0.2,
+        seed=0,
+        record=(),
+        progress=False,
+        backend="batched",
+    )
+    assert len(table) == 8
+    assert not table["failed"].any(), table
+    assert (table["length"] == 480).all()
+    # far below a failing episode's 1000 (the penalty alone)
+    assert table["cost"].max() < 300
