@@ -1,0 +1,31 @@
+QuadTrack-v0:
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  env_kwargs:
+    max_position_error: 1.0
+  env_wrapper:
+    - gym_quad_adv.training.FlightReward:
+        bonus: 0.5
+        cost_scale: 1.0
+        position_weight: 0.0
+        shape: exp
+  callback:
+    - sb3_robust.common.callbacks.FreezeAdversary:
+        until: 100000
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+  learning_rate: lin_1e-3
+  adversary_learning_rate: lin_1e-4
+  critic_learning_rate: lin_1e-3
+  eta: 10.0
+  target_aggregation: 'max_cost'
+  batch_size: 256
+  gamma: 0.99
+  action_noise: 0.1
+  adversary_noise: 0.1
+  learning_starts: 15000
+  train_freq: 10
+  gradient_steps: 1
+  policy_delay: 2
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
