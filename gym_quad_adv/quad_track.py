@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import struct
 from typing import Any
 
@@ -211,6 +212,14 @@ class QuadTrackEnv(gym.Env):
     | ``params`` | ``CF2X`` | the simulated drone's parameters (a changed copy models a mismatch) |
     | ``backend`` | ``"pybullet"`` | physics backend |
     | ``frame_stack`` | 1 | observations stacked, oldest first (``gymnasium.make`` passes 4) |
+    | ``render_mode`` | None | ``"rgb_array"`` (frames for video), ``"human"`` (a window; needs a display) |
+    | ``render_size`` | (480, 360) | frame width and height in pixels |
+    | ``camera_distance`` | 1.0 | half-width of the view around the drone (m); the camera follows the drone |
+
+    ``render()`` draws the drone's arms and rotors in their true attitude (4x life size), its thrust axis,
+    the applied force, the target, the target's next 2 s and the flown path (:mod:`gym_quad_adv.rendering`,
+    matplotlib from the state, so on either backend and without a display). With ``render_mode=None``
+    nothing is kept or drawn per step.
 
     ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance`` (``"none"``, ``"uniform"``,
     ``"constant"``, ``"gusts"``, ``"sinusoid"``; default ``"none"``), ``disturbance_bound`` (N, default
@@ -222,7 +231,7 @@ class QuadTrackEnv(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": [], "render_fps": CONTROL_HZ}  # noqa: RUF012 - gymnasium's convention
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": CONTROL_HZ}  # noqa: RUF012
 
     #: number of components of the external force ``w`` (body-frame x, y, z, in N)
     disturbance_dim = 3
@@ -242,7 +251,16 @@ class QuadTrackEnv(gym.Env):
         params: CrazyflieParams = CF2X,
         backend: str = "pybullet",
         frame_stack: int = 1,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 360),
+        camera_distance: float = 1.0,
     ) -> None:
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
+        self.render_mode = render_mode
+        self._render_options = (render_size, camera_distance)
+        self._renderer: Any = None
+        self._flown: list[list[float]] | None = None  # positions since reset, kept only when rendering
         if not (isinstance(trajectory, Trajectory) or trajectory in TRAJECTORIES):
             raise ValueError(
                 f"unknown trajectory {trajectory!r}; choose one of {list(TRAJECTORIES)} or a Trajectory"
@@ -384,6 +402,9 @@ class QuadTrackEnv(gym.Env):
 
         self.backend.reset([*position, *velocity, *attitude, *rates])
         self._state = self.backend.state_list()
+        if self.render_mode is not None:
+            self._flown = [self._state[:3]]
+            self._last_force = _NO_FORCE
         self._step_index = 0
         self._w = _NO_FORCE
         self._needs_reset = False
@@ -422,13 +443,64 @@ class QuadTrackEnv(gym.Env):
         self._w = _NO_FORCE  # a set_disturbance() pending from before is superseded by this w
         self.backend.step(_rpms(action), w)
         self._state = self.backend.state_list()
+        if self._flown is not None:
+            self._flown.append(self._state[:3])
+            self._last_force = w
         self._step_index = k = self._step_index + 1
         observation, info = self._observe(w)
         info["time"] = k * self.dt
         return observation, -info["cost_user"], info["failure"], k >= self.episode_steps, info
 
+    def render(self) -> np.ndarray | None:
+        """The current frame: ``(H, W, 3)`` ``uint8`` for ``render_mode="rgb_array"``; a window for
+        ``"human"`` (needs a display). See :mod:`gym_quad_adv.rendering` for what it shows."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; make the env with render_mode='rgb_array'"
+            )
+            return None
+        if (
+            self.render_mode == "human"
+            and not os.environ.get("DISPLAY")
+            and not os.environ.get("WAYLAND_DISPLAY")
+        ):
+            raise RuntimeError(
+                "render_mode='human' needs a display, and none is set (DISPLAY is empty); use "
+                "render_mode='rgb_array' and save the frames (python -m sb3_robust.record_video: an mp4)"
+            )
+        if self._renderer is None:
+            from gym_quad_adv.rendering import QuadRenderer
+
+            (width, height), distance = self._render_options
+            self._renderer = QuadRenderer(width=width, height=height, camera_distance=distance)
+        assert self.current_trajectory is not None
+        k = self._step_index
+        ahead = self.current_trajectory.sample((k + np.arange(0, 97, 4)) * self.dt)[0]  # the next 2 s
+        frame = self._renderer.render(
+            np.asarray(self._state),
+            target=np.asarray(self._target(k)[:3]),
+            path_ahead=ahead,
+            flown=np.asarray(self._flown) if self._flown else None,
+            disturbance=np.asarray(getattr(self, "_last_force", _NO_FORCE)),
+            title=f"t = {k * self.dt:.2f} s",
+        )
+        if self.render_mode == "rgb_array":
+            return frame
+        import matplotlib.pyplot as plt
+
+        if getattr(self, "_window", None) is None:
+            self._window = plt.imshow(frame)
+            plt.axis("off")
+        else:
+            self._window.set_data(frame)
+        plt.pause(self.dt)
+        return None
+
     def close(self) -> None:
         self.backend.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     # -- internals ------------------------------------------------------------------------------------
     def _observe(self, w: list[float] | tuple[float, ...]) -> tuple[np.ndarray, dict[str, Any]]:
