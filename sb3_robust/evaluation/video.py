@@ -101,13 +101,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="episode length to fly (s)")
     parser.add_argument("--every", type=int, default=2, help="keep every n-th frame (48 control steps per s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--size", type=int, nargs=2, default=(480, 360), metavar=("W", "H"), help="per policy"
+    )
     parser.add_argument("--out", default="runs/video/fly.gif", help=".gif or .mp4")
     args = parser.parse_args(argv)
     probe = gym.make(args.env)
     policies = {label: models[0] for label, models in parse_policies(args.policies, probe).items()}
     probe.close()
     steps = round(args.seconds * 48)
-    frames = fly(policies, args.env, args.trajectory, args.bound, steps, args.seed, args.every)
+    env_kwargs = {"render_size": tuple(args.size)}
+    frames = fly(policies, args.env, args.trajectory, args.bound, steps, args.seed, args.every, env_kwargs)
     path = write_video(frames, args.out, fps=48 / args.every)
     print(f"wrote {path}: {len(frames)} frames of {frames[0].shape[1]}x{frames[0].shape[0]}")
 
