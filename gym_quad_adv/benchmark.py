@@ -100,6 +100,10 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--cpu-time", action="store_true", help="time with process CPU time, not wall clock")
     args = parser.parse_args(argv)
+    if args.steps < 1 or args.rounds < 1:
+        parser.error(
+            f"--steps and --rounds must be positive, got --steps {args.steps} --rounds {args.rounds}"
+        )
     global _clock
     _clock = time.process_time if args.cpu_time else time.perf_counter
 

@@ -277,6 +277,13 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"hover_probability must be in [0, 1], got {hover_probability!r}")
         if int(frame_stack) != frame_stack or frame_stack < 1:
             raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
+        if not isinstance(drag, (bool, np.bool_)):
+            raise ValueError(f"drag must be True or False, got {drag!r}")
+        if not isinstance(params, CrazyflieParams):
+            raise ValueError(
+                f"params must be a gym_quad_adv.crazyflie.CrazyflieParams (CF2X, or a changed copy of it), "
+                f"got {params!r}"
+            )
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
         self.episode_steps = int(episode_steps)
@@ -313,6 +320,7 @@ class QuadTrackEnv(gym.Env):
         # gymnasium.make's OrderEnforcing layer is switched off for QuadTrack-v0 (it costs a layer per
         # step); the environment enforces reset-before-step itself
         self._needs_reset = True
+        self._closed = False
         self.current_trajectory: Trajectory | None = None
         # the target, 6 floats [p, v] per control step from step _table_start on (Trajectory.table)
         self._table_start = 0
@@ -366,6 +374,16 @@ class QuadTrackEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise ValueError(f"reset(seed=...) must be a non-negative integer or None, got seed={seed!r}")
+        if self._closed:
+            raise RuntimeError("QuadTrackEnv: the env was closed; make a new one with gymnasium.make")
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(
+                f"reset(options=...) must be a dict such as {{'position': [0, 0, 1]}}, got {options!r}"
+            )
         super().reset(seed=seed)
         options = options or {}
         if options and not set(options) <= _RESET_OPTION_SET:
@@ -439,6 +457,8 @@ class QuadTrackEnv(gym.Env):
         and clipped both, so this path skips :meth:`set_disturbance` and the action checks.
         """
         if self._needs_reset:
+            if self._closed:
+                raise ResetNeeded("QuadTrackEnv: the env was closed; make a new one with gymnasium.make")
             raise ResetNeeded("QuadTrackEnv: call reset() before step()")
         self._w = _NO_FORCE  # a set_disturbance() pending from before is superseded by this w
         self.backend.step(_rpms(action), w)
@@ -498,6 +518,7 @@ class QuadTrackEnv(gym.Env):
 
     def close(self) -> None:
         self.backend.close()
+        self._closed = self._needs_reset = True
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -99,6 +99,12 @@ class DisturbanceChannel(gym.Wrapper):
         super().__init__(env)
         if not isinstance(env.action_space, spaces.Box):
             raise ValueError(f"the disturbance channel needs a Box action space, got {env.action_space}")
+        if isinstance(disturbance_bound, bool) or not isinstance(
+            disturbance_bound, (int, float, np.floating)
+        ):
+            raise ValueError(
+                f"disturbance_bound must be a number of newtons (such as 0.2), got {disturbance_bound!r}"
+            )
         if hook is None:
             hook = getattr(env.unwrapped, "set_disturbance", None)
         if not callable(hook):
@@ -136,24 +142,38 @@ class DisturbanceChannel(gym.Wrapper):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
+        # Every option is checked, and the wrapped env reset, before this wrapper changes any state: a
+        # failed reset leaves the channel as it was.
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset(options=...) must be a dict, got {options!r}")
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise ValueError(f"reset(seed=...) must be a non-negative integer or None, got seed={seed!r}")
         sequence = None
         if options and "disturbance_sequence" in options:
             options = dict(options)
             sequence = options.pop("disturbance_sequence")
+            if np.ndim(sequence) != 2:
+                raise ValueError(
+                    "disturbance_sequence must be an array of shape (steps, "
+                    f"{self._disturbance_dim}), one force per step; got shape {np.shape(sequence)}"
+                )
+        episode_model = self._model if sequence is None else Sequence(sequence, bound=self._model.bound)
+        if episode_model.dim != self._disturbance_dim:
+            raise ValueError(
+                f"disturbance_sequence has {episode_model.dim} components per step; "
+                f"the channel has {self._disturbance_dim}"
+            )
+        result = self.env.reset(seed=seed, options=options or None)
         if seed is not None:
             # Its own stream, derived from the seed: the env's draws at reset do not shift w's draws.
             self._rng = np.random.default_rng([int(seed), 0xD15])
-        self._episode_model = self._model if sequence is None else Sequence(sequence, bound=self._model.bound)
-        if self._episode_model.dim != self._disturbance_dim:
-            raise ValueError(
-                f"disturbance_sequence has {self._episode_model.dim} components per step; "
-                f"the channel has {self._disturbance_dim}"
-            )
+        self._episode_model = episode_model
         self._episode_model.reset(self._rng)
         # the float32 space's bound may round below the model's
-        model = self._episode_model
-        self._check_model = not (model.draws_inside_bound and model.bound <= self._bound)
-        return self.env.reset(seed=seed, options=options or None)
+        self._check_model = not (episode_model.draws_inside_bound and episode_model.bound <= self._bound)
+        return result
 
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         # Plain floats on the per-step path: numpy's per-call cost on 3- and 7-vectors (asarray, clip,

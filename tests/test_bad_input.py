@@ -88,3 +88,59 @@ def test_benchmark_opens_no_pickle_beside_a_model_outside_its_zoo_run(tmp_path, 
     policies = benchmark.parse_policies([f"td3:{tmp_path / 'model.zip'}"], env)
     assert not isinstance(policies["td3"][0], benchmark.NormalizedPolicy)
     assert not (tmp_path / "pwned.txt").exists()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"disturbance_bound": "0.2"}, "disturbance_bound must be a number of newtons"),
+        ({"params": "cf2x"}, "params must be a gym_quad_adv.crazyflie.CrazyflieParams"),
+        ({"drag": "no"}, "drag must be True or False"),
+    ],
+)
+def test_quadtrack_rejects_confused_argument_types(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("QuadTrack-v0", **kwargs)
+
+
+def test_quadtrack_reset_rejects_a_string_for_options_and_a_negative_seed():
+    env = gym.make("QuadTrack-v0")
+    with pytest.raises(ValueError, match="must be a dict"):
+        env.reset(options="position")
+    with pytest.raises(ValueError, match="seed=-1"):
+        env.reset(seed=-1)
+
+
+def test_a_failed_channel_reset_leaves_the_last_episode_intact():
+    import numpy as np
+
+    env = gym.make("QuadTrack-v0", disturbance="uniform", disturbance_bound=0.1)
+    env.reset(seed=0, options={"disturbance_sequence": np.full((5, 3), 0.05)})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(options={"disturbance_sequence": np.full((5, 3), -0.05), "no_such_key": 1})
+    with pytest.raises(ValueError, match=r"shape \(steps, 3\)"):
+        env.reset(options={"disturbance_sequence": np.zeros((5, 3, 2))})
+    # the episode before the failed resets goes on with its own forces
+    np.testing.assert_allclose(env.step(np.zeros(4))[4]["disturbance"], [0.05, 0.05, 0.05])
+
+
+def test_stepping_a_closed_env_says_so():
+    import numpy as np
+    from gymnasium.error import ResetNeeded
+
+    env = gym.make("QuadTrack-v0")
+    env.reset(seed=0)
+    env.close()
+    with pytest.raises(ResetNeeded, match="closed"):
+        env.step(np.zeros(4))
+    with pytest.raises(RuntimeError, match="closed"):
+        env.reset(seed=0)
+
+
+@pytest.mark.parametrize("flags", [["--steps", "0"], ["--steps", "-5"], ["--rounds", "0"]])
+def test_env_benchmark_rejects_non_positive_sizes(flags, capsys):
+    from gym_quad_adv import benchmark as env_benchmark
+
+    with pytest.raises(SystemExit):
+        env_benchmark.main(flags)
+    assert "--steps and --rounds must be positive" in capsys.readouterr().err
