@@ -76,11 +76,13 @@ def command(folder: str, algo: str, seed: int, flags: list[str]) -> list[str]:
     ]  # fmt: skip
 
 
-def train(group: str, parallel: int, algos: list[str] | None = None) -> None:
+def train(group: str, parallel: int, algos: list[str] | None = None, only: list[str] | None = None) -> None:
     pending = [
         r
         for r in runs(group)
-        if not (run_folder(r[0], r[1]) / f"{ENV}.zip").is_file() and (algos is None or r[1] in algos)
+        if not (run_folder(r[0], r[1]) / f"{ENV}.zip").is_file()
+        and (algos is None or r[1] in algos)
+        and (only is None or r[0].split("/")[1] in only)
     ]
     active: list[tuple[subprocess.Popen, str]] = []
     while pending or active:
@@ -105,8 +107,8 @@ def evaluate(group: str, episodes: int) -> None:
     for folder, algo, _seed, _flags in runs(group):
         run = run_folder(folder, algo)
         model = run / "best_model.zip"
-        if not model.is_file():
-            print(f"skip {folder}: no {model}")
+        if not (run / f"{ENV}.zip").is_file() or not model.is_file():
+            print(f"skip {folder}: not finished")
             continue
         out = run / "benchmark"
         if (out / "nominal" / "summary.csv").is_file():
@@ -234,10 +236,11 @@ def main() -> None:
     parser.add_argument("group", nargs="?", default="seeds", choices=("seeds", "ablation"))
     parser.add_argument("--parallel", type=int, default=2, help="runs at once (one per core)")
     parser.add_argument("--algos", nargs="+", default=None, help="train only these algorithms' runs")
+    parser.add_argument("--only", nargs="+", default=None, help="train only these runs (folder names)")
     parser.add_argument("--episodes", type=int, default=500, help="evaluation episodes per trajectory")
     args = parser.parse_args()
     if args.action == "train":
-        train(args.group, args.parallel, args.algos)
+        train(args.group, args.parallel, args.algos, args.only)
     elif args.action == "evaluate":
         evaluate(args.group, args.episodes)
     elif args.action == "report":
