@@ -139,6 +139,10 @@ class LinearGameEnv(gym.Env):
     :param u_max: bound of the user's action box.
     :param x0_scale: initial states are drawn from ``U(-x0_scale, x0_scale)^n``.
     :param state_limit: states are clipped to ``[-state_limit, state_limit]`` to keep values finite.
+
+    It does not render (``render_modes`` is empty): its state is a vector of numbers with no geometry to
+    draw, and its behaviour is read better from the gains and costs against the analytic saddle point
+    (``docs/guide/linear_game.md``) than from frames.
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012
