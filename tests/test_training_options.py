@@ -190,3 +190,23 @@ def test_freeze_adversary_holds_the_adversary_then_lets_it_learn(tmp_path):
     model.save(tmp_path / "frozen.zip")  # the wrapped schedule pickles with the model
     model.learn(40, callback=FreezeAdversary(until=0), reset_num_timesteps=False)
     assert not all(th.equal(a, b) for a, b in zip(start, model.adversary.parameters(), strict=True))
+
+
+def test_learning_curves_read_every_run_and_draw_one_band_per_algorithm(tmp_path):
+    from sb3_robust.evaluation.curves import load_curves, plot_learning_curves
+
+    for algo, seed, cost in (("td3", 1, 100.0), ("td3", 2, 300.0), ("rddpg", 1, 200.0)):
+        run = tmp_path / algo / f"QuadTrack-v0_{seed}"
+        run.mkdir(parents=True)
+        rows = ["steps,seconds,bound,trajectory,mean_cost,median_cost,failure_rate"]
+        for step in (1000, 2000):
+            for bound in (0.0, 0.2):
+                for trajectory in ("traj1", "traj2"):
+                    rows.append(f"{step},{step / 100},{bound},{trajectory},{cost * (1 + bound)},{cost},0.0")
+        (run / "evaluations.csv").write_text("\n".join(rows) + "\n")
+    curves = load_curves([tmp_path])
+    assert sorted(curves.groupby(["algo", "seed"]).groups) == [("rddpg", 1), ("td3", 1), ("td3", 2)]
+    (path,) = plot_learning_curves(curves, tmp_path / "curves", references={0.0: 10.0, 0.2: 100.0})
+    assert path.suffix == ".png" and path.stat().st_size > 10_000
+    with pytest.raises(ValueError, match=r"no evaluations\.csv"):
+        load_curves([tmp_path / "empty"])
