@@ -7,7 +7,9 @@
   :class:`~sb3_robust.evaluation.callbacks.PaperEvalCallback` on episodes seeded apart from the final
   evaluation's); the model of the last step is kept as ``last_model.zip``;
 * ``<env>/``: rl-zoo3's ``config.yml`` and ``args.yml`` (what ``enjoy`` reads to rebuild the env);
-* ``evaluations.csv`` (the learning curve) and ``0.monitor.csv`` (the training episodes).
+* ``evaluations.csv`` (the learning curve) and ``0.monitor.csv`` (the training episodes);
+* ``benchmark/<study>/summary.csv`` and ``episodes.csv``, where the run has been evaluated with
+  ``python -m sb3_robust.benchmark --out <run>/benchmark`` (the numbers of the docs' tables).
 
 Checkpoints, replay buffers and TensorBoard files stay behind. The run's seed is the one in
 ``args.yml`` (``--seed``), so the folder is named by the seed, whatever run number rl-zoo3 gave it.
@@ -53,6 +55,10 @@ def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0") -> P
     for name in _KEPT:
         if (run / name).is_file():
             shutil.copy2(run / name, dest / name)
+    for table in sorted(run.glob("benchmark/*/summary.csv")) + sorted(run.glob("benchmark/*/episodes.csv")):
+        target = dest / table.relative_to(run)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(table, target)
     return dest
 
 
