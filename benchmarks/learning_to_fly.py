@@ -138,6 +138,8 @@ def summary_row(run: Path) -> dict[str, float] | None:
     curve = pd.read_csv(run / "evaluations.csv")
     row["env steps"] = float(curve["steps"].max())
     row["training min"] = float(curve["seconds"].max()) / 60
+    monitor = pd.read_csv(run / "0.monitor.csv", skiprows=1)
+    row["wall min"] = float(monitor["t"].max()) / 60  # training and the in-training evaluations
     return row
 
 
@@ -159,7 +161,8 @@ def controller_row() -> dict[str, float]:
 def _run_line(name: str, row: dict[str, float], keys: list[str]) -> str:
     worst = max(row[f"{k} failures"] for k in keys)
     cells = " | ".join(_fmt(row[k]) for k in keys)
-    return f"| {name} | {cells} | {worst:.1%} | {row['env steps']:.0f} | {row['training min']:.1f} |\n"
+    times = f"{row['training min']:.1f} | {row['wall min']:.1f}"
+    return f"| {name} | {cells} | {worst:.1%} | {row['env steps']:.0f} | {times} |\n"
 
 
 def _fmt(value: float) -> str:
@@ -175,11 +178,13 @@ def report() -> None:
     DOCS.mkdir(parents=True, exist_ok=True)
     controller = controller_row()
     keys = [f"{c} {t}" for _, c in CONDITIONS for t in ("traj1", "traj2")]
-    header = "| run | " + " | ".join(keys) + " | failures (all four) | env steps | training min |\n"
-    header += "|---" * (len(keys) + 4) + "|\n"
+    header = (
+        "| run | " + " | ".join(keys) + " | failures (all four) | env steps | training min | wall min |\n"
+    )
+    header += "|---" * (len(keys) + 5) + "|\n"
 
     rows = {folder: summary_row(run_folder(folder, algo)) for folder, algo, _s, _f in runs("seeds")}
-    table = header + "| controller | " + " | ".join(_fmt(controller[k]) for k in keys) + " | 0 % | | |\n"
+    table = header + "| controller | " + " | ".join(_fmt(controller[k]) for k in keys) + " | 0 % | | | |\n"
     per_algo: dict[str, list[dict[str, float]]] = {}
     for folder, row in rows.items():
         if row is None:
@@ -220,7 +225,7 @@ def report() -> None:
         table += _run_line(folder.split("/")[1], row, keys)
     (DOCS / "ablation.md").write_text(table)
 
-    curves = load_curves([OUT / "seeds"])
+    curves = load_curves([ROOT / "trained_agents"])
     references = {0.0: np.mean([controller["nominal traj1"], controller["nominal traj2"]]),
                   0.2: np.mean([controller["+-0.2 N traj1"], controller["+-0.2 N traj2"]])}  # fmt: skip
     for path in plot_learning_curves(curves, DOCS / "curves", references=references):

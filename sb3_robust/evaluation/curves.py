@@ -14,21 +14,34 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
+import yaml
 
 from sb3_robust.evaluation.report import save_figure
 
 __all__ = ["load_curves", "main", "plot_learning_curves"]
 
 
+def _seed(run: Path) -> int:
+    """The run's ``--seed`` from rl-zoo3's ``args.yml``, else the number in its folder name."""
+    from sb3_robust.zoo.ship import read_run_args
+
+    for args_file in run.glob("*/args.yml"):
+        try:
+            return int(read_run_args(args_file)["seed"])
+        except (yaml.YAMLError, KeyError, TypeError, ValueError):
+            continue
+    suffix = run.name.rsplit("_", 1)[-1]
+    return int(suffix) if suffix.isdigit() else 0
+
+
 def load_curves(folders: Sequence[str | Path]) -> pd.DataFrame:
-    """Every ``evaluations.csv`` below ``folders``, with ``algo`` and ``seed`` columns from its path."""
+    """Every ``evaluations.csv`` below ``folders``, with ``algo`` (the folder above the run) and ``seed``."""
     frames = []
     for folder in folders:
         for path in sorted(Path(folder).glob("**/evaluations.csv")):
-            run = path.parent.name  # <env>_<seed>
             frame = pd.read_csv(path)
             frame["algo"] = path.parent.parent.name
-            frame["seed"] = int(run.rsplit("_", 1)[1]) if run.rsplit("_", 1)[-1].isdigit() else 0
+            frame["seed"] = _seed(path.parent)
             frames.append(frame)
     if not frames:
         raise ValueError(f"no evaluations.csv found below {[str(f) for f in folders]}")

@@ -24,17 +24,31 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["main", "ship_run"]
+__all__ = ["main", "read_run_args", "ship_run"]
 
 _KEPT = ("evaluations.csv", "0.monitor.csv")
+
+
+class _ArgsLoader(yaml.SafeLoader):
+    """A safe loader that also reads rl-zoo3's ``args.yml`` (an ``OrderedDict`` tag), and no other tag."""
+
+
+_ArgsLoader.add_constructor(
+    "tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+    lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True)),
+)
+
+
+def read_run_args(args_file: str | Path) -> dict:
+    """rl-zoo3's ``<run>/<env>/args.yml`` as a dict, without running any code from the file."""
+    return yaml.load(Path(args_file).read_text(), Loader=_ArgsLoader)  # a SafeLoader subclass
 
 
 def _seed(run: Path, env_id: str) -> int:
     args_file = run / env_id / "args.yml"
     if not args_file.is_file():
         raise FileNotFoundError(f"{args_file} is missing: {run} is not a finished rl-zoo3 run")
-    pairs = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)  # rl-zoo3 writes an OrderedDict
-    return int(dict(pairs)["seed"])
+    return int(read_run_args(args_file)["seed"])
 
 
 def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0") -> Path:
