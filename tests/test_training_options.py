@@ -184,12 +184,24 @@ def test_freeze_adversary_holds_the_adversary_then_lets_it_learn(tmp_path):
     model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), learning_starts=10, train_freq=1, seed=0)
     start = [p.detach().clone() for p in model.adversary.parameters()]
     user = [p.detach().clone() for p in model.actor.parameters()]
-    model.learn(30, callback=FreezeAdversary(until=40))
+    model.learn(30, callback=FreezeAdversary(until=40, idle_start=False))
     assert all(th.equal(a, b) for a, b in zip(start, model.adversary.parameters(), strict=True))
     assert not all(th.equal(a, b) for a, b in zip(user, model.actor.parameters(), strict=True))
     model.save(tmp_path / "frozen.zip")  # the wrapped schedule pickles with the model
     model.learn(40, callback=FreezeAdversary(until=0), reset_num_timesteps=False)
     assert not all(th.equal(a, b) for a, b in zip(start, model.adversary.parameters(), strict=True))
+
+
+def test_freeze_adversary_starts_the_adversary_idle():
+    from sb3_robust import RDDPG
+    from sb3_robust.common.callbacks import FreezeAdversary
+
+    env = gym.make("QuadTrack-v0")
+    model = RDDPG("MlpPolicy", env, learning_starts=10, train_freq=5, seed=0)
+    obs = np.stack([env.reset(seed=i)[0] for i in range(8)])
+    assert np.abs(model.predict_disturbance(obs)).max() > 1e-4  # a fresh network pushes
+    model.learn(20, callback=FreezeAdversary(until=100))
+    np.testing.assert_array_equal(model.predict_disturbance(obs), 0.0)  # mu(x) = 0 while frozen
 
 
 def test_learning_curves_read_every_run_and_draw_one_band_per_algorithm(tmp_path):
