@@ -22,6 +22,7 @@ each with its own table and figure in ``OUT/<study>/``. The across-seed statisti
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import pickle
 import sys
@@ -577,7 +578,9 @@ def build_parser() -> argparse.ArgumentParser:
     policies_help = "policy specs: path.zip, algo:path.zip, a zoo log folder, controller, zero; label=spec"
     parser.add_argument("policies", nargs="+", help=policies_help)
     parser.add_argument("--env", default="QuadTrack-v0", help="gymnasium id (default: QuadTrack-v0)")
-    parser.add_argument("--env-kwargs", type=json.loads, default={}, help="extra env kwargs as JSON")
+    parser.add_argument(
+        "--env-kwargs", type=_env_kwargs, default={}, help="extra env kwargs as a JSON object"
+    )
     parser.add_argument(
         "--trajectories",
         nargs="+",
@@ -626,15 +629,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _env_kwargs(text: str) -> dict[str, Any]:
+    """``--env-kwargs``: a JSON object (argparse reports anything else in one line)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"not valid JSON ({error.msg}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object such as '{{\"drag\": false}}', got {text!r}")
+    return value
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.env not in gym.registry:
+        close = difflib.get_close_matches(args.env, list(gym.registry), n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        print(f"error: --env {args.env!r} is not a registered environment.{hint}", file=sys.stderr)
+        return 2
     trajectories = [None if t.lower() == "none" else t for t in args.trajectories]
     chosen = list(STUDIES) if "all" in args.studies else args.studies
     probe_kwargs = {**args.env_kwargs, "disturbance": "none", "disturbance_bound": args.bound}
     if trajectories[0] is not None:
         probe_kwargs["trajectory"] = trajectories[0]
     try:
-        probe = gym.make(args.env, **probe_kwargs)
+        try:
+            probe = gym.make(args.env, **probe_kwargs)
+        except TypeError as error:  # an unknown keyword, as gymnasium reports it
+            raise ValueError(
+                f"--env-kwargs {args.env_kwargs}: {str(error).split(' was raised')[0]}"
+            ) from None
         policies = parse_policies(args.policies, probe)
         probe.close()
         few = args.study_episodes

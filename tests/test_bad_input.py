@@ -144,3 +144,31 @@ def test_env_benchmark_rejects_non_positive_sizes(flags, capsys):
     with pytest.raises(SystemExit):
         env_benchmark.main(flags)
     assert "--steps and --rounds must be positive" in capsys.readouterr().err
+
+
+def test_train_names_an_unknown_env_and_a_negative_eta(capsys):
+    with pytest.raises(SystemExit):
+        cli.prepare_argv(["--algo", "td3", "--env", "NoSuch-v0"], "train", "sb3-robust-train")
+    assert "--env 'NoSuch-v0' is not a registered environment" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.prepare_argv(["--algo", "rddpg", "--env", "QuadTrack-v0", "-params", "eta:-1"], "train", "t")
+    assert "eta=-1 must be a number > 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--env", "NoSuch-v0"], "--env 'NoSuch-v0' is not a registered environment"),
+        (["--env-kwargs", '{"foo": 1}'], "unexpected keyword argument 'foo'"),
+    ],
+)
+def test_benchmark_names_a_bad_env_in_one_line(flags, message, tmp_path, capsys):
+    assert benchmark.main(["controller", "--episodes", "2", "--out", str(tmp_path), *flags]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_benchmark_env_kwargs_must_be_a_json_object(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        benchmark.main(["controller", "--out", str(tmp_path), "--env-kwargs", "[1, 2]"])
+    assert "must be a JSON object" in capsys.readouterr().err

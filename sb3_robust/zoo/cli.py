@@ -135,6 +135,17 @@ def _check_algo(parser: argparse.ArgumentParser, algo: str) -> None:
     _fail(parser, f"unknown algorithm --algo {algo!r}.{hint} Choose one of: {', '.join(sorted(ALGOS))}")
 
 
+def _check_env(parser: argparse.ArgumentParser, env_id: str, argv: Sequence[str]) -> None:
+    """An unknown ``--env`` in one line (unless ``--gym-packages`` may register it later)."""
+    import gymnasium as gym
+
+    if env_id in gym.registry or any(a in ("--gym-packages", "--gym-package") for a in argv):
+        return
+    close = difflib.get_close_matches(env_id, list(gym.registry), n=1)
+    hint = f" Did you mean {close[0]!r}?" if close else ""
+    _fail(parser, f"--env {env_id!r} is not a registered environment.{hint}")
+
+
 def _check_video(parser: argparse.ArgumentParser, env_id: str) -> None:
     """record_video makes the env with ``render_mode="rgb_array"`` and encodes with moviepy: check both."""
     import gymnasium as gym
@@ -203,6 +214,9 @@ def check_hyperparam_values(hyperparams: dict[str, Any], where: str) -> None:
                 )
         if "train_freq" in hyperparams:
             check_train_freq(hyperparams["train_freq"])
+        eta = hyperparams.get("eta")
+        if eta is not None and not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and eta > 0):
+            raise ValueError(f"eta={eta!r} must be a number > 0 (the game cost is c_user - eta^2 |w|^2)")
     except ValueError as error:
         raise ValueError(f"{where}: {error}") from None
 
@@ -251,6 +265,7 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
     if known.help:
         return rest  # let rl-zoo3 print its help
     _check_algo(parser, known.algo)
+    _check_env(parser, known.env, rest)
     out = list(rest)
     if command != "train":
         if command == "record_video":
