@@ -42,3 +42,21 @@ def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
     assert (table["length"] == 480).all()
     # far below a failing episode's 1000 (the penalty alone)
     assert table["cost"].max() < 300
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
+def test_a_shipped_run_carries_what_its_evaluation_needs(path):
+    """The model acts on the plain env's own spaces (no training wrapper changes them), at full authority,
+    and its run records every training-side option it was trained with."""
+    from sb3_robust import benchmark
+    from sb3_robust.zoo.ship import read_run_args
+
+    plain = gym_quad_adv.make_quad_track()
+    model = benchmark.load_policy(f"{path.parent.parent.name}:{path}", plain)[0]
+    assert model.observation_space == plain.observation_space
+    assert model.action_space == plain.action_space  # [-1, 1]^4: the paper's full RPM range
+    config = read_run_args(path.parent / "QuadTrack-v0" / "config.yml")
+    assert config["env_kwargs"] == {"max_position_error": 1.0}
+    assert [next(iter(w)) for w in config["env_wrapper"]] == ["gym_quad_adv.training.FlightReward"]
+    assert "action_scale" not in str(config)  # trained at full authority: nothing to carry to deployment
+    assert read_run_args(path.parent / "QuadTrack-v0" / "args.yml")["seed"] == int(path.parent.name[-1])
