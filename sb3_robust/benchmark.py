@@ -254,6 +254,30 @@ def _mismatch_kwargs(mass: float, kf: float) -> dict[str, Any]:
     return {"params": CF2X.scaled(mass=mass, k_f=kf)}
 
 
+def _flight_videos(
+    out: Path,
+    policies: dict[str, list[PolicyLike]],
+    env_id: str,
+    trajectories: Sequence[str | None],
+    bound: float,
+    seed: int,
+    seconds: float,
+) -> None:
+    """``flight_<trajectory>.gif``: every policy's first model on one episode, side by side, the same
+    uniform forces for all (:mod:`sb3_robust.evaluation.video`)."""
+    from sb3_robust.evaluation.video import fly, write_video
+
+    first = {label: models[0] for label, models in policies.items()}
+    for trajectory in trajectories:
+        if trajectory is None:
+            continue
+        frames = fly(
+            first, env_id, trajectory, bound, max(1, round(seconds * 48)), seed, every=6,
+            env_kwargs={"render_size": (320, 240)},
+        )  # fmt: skip
+        write_video(frames, out / f"flight_{trajectory}.gif", fps=8)
+
+
 def run_benchmark(
     policies: dict[str, list[PolicyLike] | PolicyLike],
     out: str | Path = "runs/benchmark",
@@ -282,6 +306,7 @@ def run_benchmark(
     horizon: int | None = None,
     backend: str = "auto",
     progress: bool = True,
+    video_seconds: float = 0.0,
 ) -> dict[str, Any]:
     """Run the protocol (and the chosen studies), write every file under ``out``, return the tables.
 
@@ -312,6 +337,8 @@ def run_benchmark(
     )
     results["protocol"] = _write_study(out / "protocol", table, seed, group="trajectory")
     _trajectory_figures(out / "protocol", records, make_env, trajectories, bound)
+    if video_seconds > 0:
+        _flight_videos(out / "protocol", policy_set, env_id, trajectories, bound, seed, video_seconds)
 
     if "nominal" in studies_to_run:
         table, _ = studies.evaluate(
@@ -626,6 +653,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="rollout backend: batched, sequential, or auto (batched for QuadTrack-v0; the default)",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    parser.add_argument(
+        "--video",
+        type=float,
+        nargs="?",
+        const=10.0,
+        default=0.0,
+        metavar="SECONDS",
+        help="also write protocol/flight_<trajectory>.gif: the policies side by side (default 10 s)",
+    )
     return parser
 
 
@@ -687,6 +723,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             horizon=args.horizon,
             backend=args.backend,
             progress=not args.no_progress,
+            video_seconds=args.video,
         )
     except (ValueError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)

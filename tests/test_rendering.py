@@ -101,3 +101,15 @@ def test_video_of_two_policies_is_side_by_side(tmp_path):
     assert np.abs(left - right).mean() < 1.0
     path = write_video(frames, tmp_path / "fly.gif", fps=12)
     assert len(imageio.mimread(path)) == 3
+
+
+def test_benchmark_video_writes_the_flight_animation(tmp_path):
+    import imageio.v2 as imageio
+
+    from sb3_robust import benchmark
+
+    argv = ["controller", "zero", "--episodes", "2", "--trajectories", "traj1", "--out", str(tmp_path)]
+    assert benchmark.main([*argv, "--video", "0.5", "--no-progress"]) == 0
+    frames = imageio.mimread(tmp_path / "protocol" / "flight_traj1.gif")
+    assert len(frames) == 5  # the start and every 6th of 24 steps
+    assert frames[0].shape[1] == 640  # two policies side by side
