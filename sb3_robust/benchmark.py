@@ -332,11 +332,13 @@ def run_benchmark(
     common = {"seed": seed, "horizon": horizon, "progress": progress, "backend": backend}
     results: dict[str, Any] = {}
 
+    errors: dict[tuple[str, int, str | None], np.ndarray] = {}
     table, records = studies.evaluate(
-        policy_set, make_env, trajectories, episodes, disturbance, bound, **common
+        policy_set, make_env, trajectories, episodes, disturbance, bound, errors=errors, **common
     )
     results["protocol"] = _write_study(out / "protocol", table, seed, group="trajectory")
     _trajectory_figures(out / "protocol", records, make_env, trajectories, bound)
+    _error_bands(out / "protocol", errors, make_env, trajectories, bound, f"+-{bound:g} N {disturbance}")
     if video_seconds > 0:
         _flight_videos(out / "protocol", policy_set, env_id, trajectories, bound, seed, video_seconds)
 
@@ -497,6 +499,21 @@ def _trajectory_figures(folder: Path, records: dict, make_env, trajectories, bou
             title = f"{trajectory}: episode 0 (common to every policy)"
             dt = _dt(make_env, trajectory, bound)
             report.plot_trajectory(paths, folder / f"trajectory_{trajectory}", dt=dt, title=title)
+
+
+def _error_bands(folder: Path, errors: dict, make_env, trajectories, bound: float, condition: str) -> None:
+    """``error_<trajectory>.png``: each policy's position error over time, all its models' episodes."""
+    for trajectory in trajectories:
+        by_label: dict[str, list[np.ndarray]] = {}
+        for (label, _j, traj), error in errors.items():
+            if traj == trajectory:
+                by_label.setdefault(label, []).append(error)
+        if by_label:
+            pooled = {label: np.concatenate(parts) for label, parts in by_label.items()}
+            title = f"{trajectory}, {condition}: median and 10-90 % band over episodes"
+            report.plot_error_band(
+                pooled, folder / f"error_{trajectory}", _dt(make_env, trajectory, bound), title
+            )
 
 
 def _dt(make_env, trajectory, bound) -> float:

@@ -37,6 +37,13 @@ def test_batched_costs_equal_sequential_costs_on_the_numpy_backend(trajectory):
         np.testing.assert_allclose(
             batched.records[i].observations, sequential.records[i].observations, atol=1e-5
         )
+    # the position error per step: ||p_target - p|| from the sequential infos, sqrt(c_p / alpha) batched
+    assert batched.error.shape == sequential.error.shape == (6, 120)
+    np.testing.assert_array_equal(np.isnan(batched.error), np.isnan(sequential.error))
+    np.testing.assert_allclose(batched.error, sequential.error, rtol=1e-7, equal_nan=True)
+    for i in range(6):
+        assert np.isnan(batched.error[i, batched.length[i] :]).all()
+        assert not np.isnan(batched.error[i, : batched.length[i]]).any()
 
 
 def test_batched_splits_into_batches_with_the_same_result():

@@ -79,7 +79,11 @@ def batched_rollout(
 ) -> Rollouts:
     """The batched counterpart of the sequential backend (see the module docstring)."""
     n, horizon = len(scenarios), scenarios.horizon
-    result = Rollouts.empty(n)
+    result = Rollouts.empty(n, horizon)
+    weights = getattr(env.unwrapped, "cost_weights", None)  # vec_env_for names a non-QuadTrack env below
+    alpha = float(weights.alpha) if weights is not None else 0.0  # ||e_p||^2 = cost_position / alpha
+    if alpha <= 0:
+        result.error = None  # the position term is switched off: no error to report
     cost, failed, length, records = result.cost, result.failed, result.length, result.records
     keep = sorted(set(int(i) for i in record))
     starts = range(0, n, batch_size)
@@ -99,7 +103,7 @@ def batched_rollout(
         steps = np.zeros(len(index), dtype=np.int64)
         ended_failed = np.zeros(len(index), dtype=bool)
         traces: dict[str, list] = {"obs": [obs.copy()], "act": [], "w": [], "c": []}
-        for _ in range(horizon):
+        for t in range(horizon):
             # Ended episodes keep stepping with the batch. Their drones get a zero command (hover thrust)
             # and the policy sees zeros for them: a failed drone left to the policy can spin up until its
             # state overflows, and a NaN there would stop the whole batch. No active slot depends on them.
@@ -117,6 +121,9 @@ def batched_rollout(
             obs, _, dones, infos = venv.step(action)
             step_cost = venv.last_costs["cost_user"]  # float64, as the single env's reward
             total += np.where(active, step_cost, 0.0)
+            result.error[index, t] = np.where(
+                active, np.sqrt(venv.last_costs["cost_position"] / alpha), np.nan
+            )
             steps += active
             ended_failed |= active & venv.last_costs["failure"]
             if keep:

@@ -174,11 +174,15 @@ class Rollouts:
     failed: np.ndarray  # (n,) bool: terminated (the failure penalty)
     length: np.ndarray  # (n,) control steps
     records: dict[int, EpisodeRecord] = field(default_factory=dict)
+    #: (n, horizon) position error ||e_p|| (m) per step, NaN after the episode ends; None where the env
+    #: reports no positions
+    error: np.ndarray | None = None
 
     @classmethod
-    def empty(cls, n: int) -> Rollouts:
+    def empty(cls, n: int, horizon: int = 0) -> Rollouts:
         """Zero costs, no failures, zero lengths for ``n`` episodes: what a backend fills in."""
-        return cls(np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64))
+        error = np.full((n, horizon), np.nan) if horizon else None
+        return cls(np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int64), error=error)
 
 
 def _sequential(
@@ -191,7 +195,7 @@ def _sequential(
     progress: bool | str,
 ) -> Rollouts:
     n, horizon = len(scenarios), scenarios.horizon
-    result = Rollouts.empty(n)
+    result = Rollouts.empty(n, horizon)
     cost, failed, length, records = result.cost, result.failed, result.length, result.records
     keep = set(int(i) for i in record)
     desc = progress if isinstance(progress, str) else "episodes"
@@ -207,6 +211,8 @@ def _sequential(
             )
             obs, reward, terminated, truncated, info = env.step(action)
             total += -float(reward)
+            if "position" in info and "target_position" in info:
+                result.error[i, k] = np.linalg.norm(np.subtract(info["target_position"], info["position"]))
             k += 1
             if i in keep:
                 trace["obs"].append(obs)
@@ -227,6 +233,8 @@ def _sequential(
                 np.asarray(trace["c"]),
                 trace["info"],
             )
+    if np.isnan(result.error).all():
+        result.error = None  # the env reports no positions
     return result
 
 

@@ -25,6 +25,7 @@ __all__ = [
     "markdown_table",
     "plot_costs",
     "plot_curve",
+    "plot_error_band",
     "plot_trajectory",
     "save_figure",
     "write_json",
@@ -144,6 +145,32 @@ def plot_costs(
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].legend(loc="upper left", fontsize=7)
     fig.suptitle(title)
+    fig.tight_layout()
+    return save_figure(fig, stem)
+
+
+def plot_error_band(
+    errors: dict[str, np.ndarray], stem: str | Path, dt: float = 1.0, title: str = ""
+) -> list[Path]:
+    """The position error against time: per policy, the median over episodes and its 10-90 % band.
+
+    :param errors: ``{policy: (episodes, steps)}`` of ``||e_p||`` (m), NaN once an episode has ended;
+        each step's statistics use the episodes still flying.
+    """
+    fig, ax = plt.subplots(figsize=(7.0, 3.4))
+    for label, error in errors.items():
+        error = np.asarray(error, dtype=np.float64)
+        flying = ~np.isnan(error).all(axis=0)
+        t = np.arange(error.shape[1])[flying] * dt
+        with np.errstate(all="ignore"):
+            low, median, high = np.nanpercentile(error[:, flying], [10, 50, 90], axis=0)
+        (line,) = ax.plot(t, median, label=f"{label} ({error.shape[0]} episodes)")
+        ax.fill_between(t, low, high, color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("time (s)" if dt != 1.0 else "step")
+    ax.set_ylabel("position error ||e_p|| (m)")
+    ax.set_title(title or "median and 10-90 % band over episodes")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, stem)
 

@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
@@ -72,9 +73,13 @@ def evaluate(
     progress: bool = True,
     backend: str = "sequential",
     disturbance_kwargs: dict[str, Any] | None = None,
+    errors: dict[tuple[str, int, str | None], np.ndarray] | None = None,
 ) -> tuple[pd.DataFrame, dict[tuple[str, int, str | None], EpisodeRecord]]:
     """Evaluate every model of every policy on every trajectory, on common random numbers.
 
+    :param errors: when given, filled with ``{(label, model_index, trajectory): (episodes, steps)}``
+        arrays of the position error ``||e_p||`` per step (NaN after an episode ends), where the env
+        reports positions.
     :param adversaries: ``{(label, model_index, trajectory): attacker}``; the attacker's ``w`` replaces
         the replayed forces for that model (the worst-case study).
     :param columns: constant columns added to every row (the study's condition, e.g. ``{"bound": 0.1}``).
@@ -95,6 +100,8 @@ def evaluate(
             res = rollout(
                 model, env, scenarios, adversary=adversary, record=record, progress=desc, backend=backend
             )
+            if errors is not None and res.error is not None:
+                errors[(label, j, trajectory)] = res.error
             for i in range(len(scenarios)):
                 rows.append(
                     {
