@@ -81,8 +81,7 @@ def test_record_video_writes_an_mp4_with_the_expected_frames(tmp_path):
     video = run / "videos" / "td3-QuadTrack-v0-step-0-to-step-6.mp4"
     reader = imageio.get_reader(video)
     frames = [frame for frame in reader]
-    # the start and one per step, unless the untrained policy's episode ends first
-    assert 2 <= len(frames) <= 7
+    assert len(frames) == 7  # the start and one per step (0.125 s: too short for the policy to fail)
     assert frames[0].ndim == 3 and frames[0].shape[2] == 3
     assert record_video.main(["--algo", "td3", "-f", str(tmp_path / "nothing")]) == 2
 
