@@ -176,6 +176,9 @@ class LinearGameEnv(gym.Env):
         self.state = np.zeros(n)
 
     def _validate(self) -> None:
+        for name in ("A", "B", "D", "Q", "R"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError(f"LinearGame: matrix {name} contains NaN or infinite values")
         n = self.A.shape[0]
         checks = {
             "A": self.A.shape == (n, n),
@@ -195,10 +198,24 @@ class LinearGameEnv(gym.Env):
         self._w = np.asarray(w, dtype=np.float64).reshape(self.disturbance_dim)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset(options=...) must be a dict such as {{'state': [0.5]}}, got {options!r}")
         options = options or {}
+        if set(options) - {"state"}:
+            raise ValueError(
+                f"unknown reset option(s) {sorted(set(options) - {'state'})}; LinearGame accepts ['state']"
+            )
+        state = None
         if "state" in options:
-            self.state = np.asarray(options["state"], dtype=np.float64).reshape(self.A.shape[0])
+            state = np.asarray(options["state"], dtype=np.float64)
+            if state.size != self.A.shape[0] or not np.all(np.isfinite(state)):
+                raise ValueError(
+                    f"reset option 'state' must be a finite vector of {self.A.shape[0]} values, "
+                    f"got {options['state']!r}"
+                )
+        super().reset(seed=seed)
+        if state is not None:
+            self.state = state.reshape(self.A.shape[0])
         else:
             self.state = self.np_random.uniform(-self.x0_scale, self.x0_scale, size=self.A.shape[0])
         self._w = np.zeros(self.disturbance_dim)

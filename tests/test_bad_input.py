@@ -172,3 +172,15 @@ def test_benchmark_env_kwargs_must_be_a_json_object(tmp_path, capsys):
     with pytest.raises(SystemExit):
         benchmark.main(["controller", "--out", str(tmp_path), "--env-kwargs", "[1, 2]"])
     assert "must be a JSON object" in capsys.readouterr().err
+
+
+def test_linear_game_rejects_nan_matrices_states_and_unknown_reset_keys():
+    import numpy as np
+
+    with pytest.raises(ValueError, match="matrix A contains NaN"):
+        gym.make("LinearGame-v0", A=[[np.nan]])
+    env = gym.make("LinearGame-v0")
+    with pytest.raises(ValueError, match="reset option 'state' must be a finite vector"):
+        env.reset(options={"state": [np.nan]})
+    with pytest.raises(ValueError, match=r"unknown reset option\(s\) \['stat'\]"):
+        env.reset(options={"stat": [0.5]})
