@@ -58,11 +58,21 @@ def _non_finite_error(action: Any) -> ValueError:
     return ValueError(f"action contains NaN or infinite values: {action}; check the policy's output")
 
 
+def _real_array(action: Any) -> np.ndarray:
+    """``action`` as float64, or a ``ValueError`` that says what it was (complex, objects, a dict...)."""
+    if isinstance(action, np.ndarray) and action.dtype.kind not in "biuf":
+        raise ValueError(f"action must be an array of real numbers, got dtype {action.dtype}: {action!r}")
+    try:
+        return np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be an array of real numbers, got {action!r}") from None
+
+
 def split_joint_action(
     action: np.ndarray, user_dim: int, disturbance_dim: int
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Split ``[u]`` or ``[u, w]`` into ``(u, w or None)``; raise ``ValueError`` on anything else."""
-    array = np.asarray(action, dtype=np.float64)
+    array = _real_array(action)
     if array.shape not in ((user_dim,), (user_dim + disturbance_dim,)):
         raise _joint_shape_error(array.shape, user_dim, disturbance_dim)
     if not all_finite(array.tolist()):
@@ -178,7 +188,7 @@ class DisturbanceChannel(gym.Wrapper):
     def step(self, action: np.ndarray) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         # Plain floats on the per-step path: numpy's per-call cost on 3- and 7-vectors (asarray, clip,
         # isfinite) is larger than the arithmetic, and this wrapper must not cost as much as the physics.
-        if type(action) is not np.ndarray or action.ndim != 1:  # lists, tuples, 0-d or 2-d arrays
+        if type(action) is not np.ndarray or action.ndim != 1 or action.dtype.kind not in "biuf":
             user, adversary = split_joint_action(action, self._user_dim, self._disturbance_dim)
             action = user if adversary is None else np.concatenate([user, adversary])
         values = action.tolist()

@@ -184,3 +184,25 @@ def test_linear_game_rejects_nan_matrices_states_and_unknown_reset_keys():
         env.reset(options={"state": [np.nan]})
     with pytest.raises(ValueError, match=r"unknown reset option\(s\) \['stat'\]"):
         env.reset(options={"stat": [0.5]})
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        pytest.param("complex", id="complex"),
+        pytest.param("object", id="object"),
+        pytest.param("dict", id="dict"),
+    ],
+)
+def test_the_channel_rejects_actions_that_are_not_real_numbers(action):
+    import numpy as np
+
+    actions = {
+        "complex": np.array([1j, 0, 0, 0]),
+        "object": np.array([{}, 0, 0, 0], dtype=object),
+        "dict": {"u": 1},
+    }
+    env = gym.make("QuadTrack-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be an array of real numbers"):
+        env.step(actions[action])
