@@ -695,6 +695,15 @@ def _env_kwargs(text: str) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    flags = {"disturbance": "--disturbance", "disturbance_bound": "--bound", "trajectory": "--trajectories"}
+    clash = sorted(set(args.env_kwargs) & set(flags))
+    if clash:
+        print(
+            f"error: --env-kwargs sets {clash}, which the benchmark takes from "
+            f"{', '.join(flags[k] for k in clash)}: give them there",
+            file=sys.stderr,
+        )
+        return 2
     if args.env not in gym.registry:
         close = difflib.get_close_matches(args.env, list(gym.registry), n=1)
         hint = f" Did you mean {close[0]!r}?" if close else ""

@@ -206,3 +206,9 @@ def test_the_channel_rejects_actions_that_are_not_real_numbers(action):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be an array of real numbers"):
         env.step(actions[action])
+
+
+def test_benchmark_rejects_env_kwargs_that_its_flags_set(tmp_path, capsys):
+    argv = ["controller", "--out", str(tmp_path), "--env-kwargs", '{"disturbance_bound": 0.5}']
+    assert benchmark.main(argv) == 2
+    assert "which the benchmark takes from --bound" in capsys.readouterr().err
