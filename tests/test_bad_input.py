@@ -212,3 +212,20 @@ def test_benchmark_rejects_env_kwargs_that_its_flags_set(tmp_path, capsys):
     argv = ["controller", "--out", str(tmp_path), "--env-kwargs", '{"disturbance_bound": 0.5}']
     assert benchmark.main(argv) == 2
     assert "which the benchmark takes from --bound" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--env", "Pendulum-v1"], "does not offer the disturbance channel"),
+        (["--env", "QuadTrack-v0", "--env-kwargs", "disturbance_bound:-1"], "disturbance bound must be"),
+    ],
+)
+def test_a_failed_train_start_is_one_line_and_leaves_no_run_folder(flags, message, tmp_path, capsys):
+    from sb3_robust import train
+
+    with pytest.raises(SystemExit) as exit_info:
+        train.main(["--algo", "rddpg", "-n", "100", "-f", str(tmp_path), *flags])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not any((tmp_path / "rddpg").iterdir())  # the next run is still number 1

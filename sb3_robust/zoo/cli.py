@@ -24,6 +24,7 @@ import argparse
 import difflib
 import inspect
 import os
+import shutil
 import sys
 from collections.abc import Sequence
 from importlib import resources
@@ -338,8 +339,28 @@ def _study_args(parser: argparse.ArgumentParser, known: argparse.Namespace) -> l
 
 
 def run(command: str, main: Any, argv: Sequence[str] | None = None) -> None:
-    """Prepare ``argv`` (default: ``sys.argv[1:]``) for ``command`` and call rl-zoo3's ``main()``."""
+    """Prepare ``argv`` (default: ``sys.argv[1:]``) for ``command`` and call rl-zoo3's ``main()``.
+
+    For ``train``, a ``ValueError`` raised while rl-zoo3 sets the run up (a robust algorithm on an env
+    without the disturbance channel, a bad env argument...) ends in one line and exit status 2, and the run
+    folder it had already created is removed when it holds no model, so that it does not take the next
+    run number.
+    """
     prog = f"sb3-robust-{command.replace('_', '-')}"
     args = prepare_argv(sys.argv[1:] if argv is None else argv, command, prog)
     sys.argv = [prog, *args]
-    main()
+    if command != "train":
+        main()
+        return
+    known, _ = _peek_parser(prog, "train").parse_known_args(args)
+    folder = Path(known.log_folder) / known.algo
+    before = set(folder.iterdir()) if folder.is_dir() else set()
+    try:
+        main()
+    except ValueError as error:
+        if folder.is_dir():
+            for new in set(folder.iterdir()) - before:
+                if new.is_dir() and not any(new.rglob("*.zip")):
+                    shutil.rmtree(new)
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
