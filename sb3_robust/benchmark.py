@@ -156,12 +156,31 @@ def load_policy(spec: str, env: gym.Env) -> list[PolicyLike]:
             f"model file or log folder {path} does not exist (from the policy spec {spec!r})"
         )
     if path.is_dir():
+        for line in _unfinished_runs(path, env.spec.id if env.spec else ""):
+            print(line, file=sys.stderr)
         # rl-zoo3 names the algorithm by the folder: logs/<algo>/<env_id>_<run>/<env_id>.zip
         return [
             _load_model(algo or _zoo_algo_name(model_path), model_path, env)
             for model_path in _zoo_models(path, env)
         ]
     return [_load_model(algo or None, path, env)]
+
+
+def _unfinished_runs(folder: Path, env_id: str) -> list[str]:
+    """A line for each run folder below ``folder`` without its final model (a killed run)."""
+    lines = []
+    candidates = [folder] if folder.name.startswith(f"{env_id}_") else sorted(folder.rglob(f"{env_id}_*"))
+    for run in candidates:
+        if not run.is_dir() or (run / f"{env_id}.zip").is_file():
+            continue
+        checkpoints = sorted(run.glob("rl_model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[2]))
+        offer = (
+            f"; its last checkpoint is {checkpoints[-1]}: pass it as algo:path to evaluate it"
+            if checkpoints
+            else ""
+        )
+        lines.append(f"skipping {run}: no {env_id}.zip (the run did not finish){offer}")
+    return lines
 
 
 def _zoo_models(folder: Path, env: gym.Env) -> list[Path]:

@@ -229,3 +229,20 @@ def test_a_failed_train_start_is_one_line_and_leaves_no_run_folder(flags, messag
     assert exit_info.value.code == 2
     assert message in capsys.readouterr().err
     assert not any((tmp_path / "rddpg").iterdir())  # the next run is still number 1
+
+
+def test_a_log_folder_benchmark_names_a_killed_run_and_its_last_checkpoint(tmp_path, capsys):
+    from stable_baselines3 import TD3
+
+    env = gym.make("LinearGame-v0")
+    done, killed = tmp_path / "td3" / "LinearGame-v0_1", tmp_path / "td3" / "LinearGame-v0_2"
+    done.mkdir(parents=True)
+    killed.mkdir()
+    TD3("MlpPolicy", env, seed=0).save(done / "LinearGame-v0.zip")
+    for steps in (500, 1000):
+        TD3("MlpPolicy", env, seed=0).save(killed / f"rl_model_{steps}_steps.zip")
+    policies = benchmark.parse_policies([str(tmp_path)], env)
+    assert len(policies["td3"]) == 1
+    err = capsys.readouterr().err
+    assert f"skipping {killed}: no LinearGame-v0.zip (the run did not finish)" in err
+    assert "rl_model_1000_steps.zip: pass it as algo:path" in err
