@@ -113,9 +113,11 @@ class DisturbanceRamp(gym.Wrapper):
     ``info["disturbance"]``, and the robust algorithms store that one, so their critics learn on the
     forces that really acted.
 
-    Why: against a fresh critic the adversary runs to its bound at once, pushes the drone out of the
-    training ball within a second, and the user never sees a long flight. Ramped, the user first learns
-    to fly, and the game's full bound holds for the rest of training.
+    Why one would: against a fresh critic the adversary runs to its bound at once, pushes the drone out
+    of the training ball within a second, and the user never sees a long flight. The catch: the critics
+    only see the scaled forces, while the adversary's own update asks them about the unscaled ``mu(x)``,
+    where they have no data. In the learning-to-fly exploration (docs/guide/learning_to_fly.md, runs F
+    and H to J) it did worse than no schedule at all; it is kept as a named option, not in the recipe.
 
     :param env: an env that offers the disturbance channel.
     :param start: steps with no adversarial force at all.
