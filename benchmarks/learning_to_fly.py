@@ -49,18 +49,12 @@ ABLATION: dict[str, tuple[str, list[str]]] = {
     "rddpg_paper_actor_lr": (
         "rddpg", ["-params", "learning_rate:'lin_1e-4'", "adversary_learning_rate:'lin_1e-4'"]
     ),
-    "rddpg_freeze": (
+    "rddpg_no_freeze": (
         "rddpg",
-        ["-params", "callback:[{'sb3_robust.common.callbacks.FreezeAdversary': {'until': 100000}}, "
-         "{'sb3_robust.evaluation.callbacks.PaperEvalCallback': {'eval_freq': 25000, 'n_episodes': 50}}]"],
+        ["-params", "callback:[{'sb3_robust.evaluation.callbacks.PaperEvalCallback': "
+         "{'eval_freq': 25000, 'n_episodes': 50}}]"],
     ),
-    # min_cost on top of the freeze (the recipe had the freeze when this row ran)
-    "rddpg_min_cost": (
-        "rddpg",
-        ["-params", "target_aggregation:'min_cost'",
-         "callback:[{'sb3_robust.common.callbacks.FreezeAdversary': {'until': 100000}}, "
-         "{'sb3_robust.evaluation.callbacks.PaperEvalCallback': {'eval_freq': 25000, 'n_episodes': 50}}]"],
-    ),
+    "rddpg_min_cost": ("rddpg", ["-params", "target_aggregation:'min_cost'"]),
 }  # fmt: skip
 
 

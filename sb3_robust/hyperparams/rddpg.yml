@@ -15,8 +15,11 @@ QuadTrack-v0:
         position_weight: 0.0
         shape: exp
   callback:
-    # No RDDPG-specific schedule: the ablation found that freezing the adversary for the first 100 000
-    # steps (sb3_robust.common.callbacks.FreezeAdversary, the option) did not help (docs/guide/learning_to_fly.md)
+    # RDDPG's own setting: the adversary starts at mu(x) = 0 and does not learn for the first 100 000
+    # steps, so that the user learns to fly before it is pushed (without it, training episodes last about
+    # 40 steps: the adversary learns to push the drone out of the training ball at once)
+    - sb3_robust.common.callbacks.FreezeAdversary:
+        until: 100000
     - sb3_robust.evaluation.callbacks.PaperEvalCallback:
         eval_freq: 25000
         n_episodes: 50
