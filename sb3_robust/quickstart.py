@@ -45,7 +45,7 @@ def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") ->
         ratio = mean / row.loc[reference, "mean"]
         if failures > 0:
             lines.append(
-                f"{trajectory}: {label} does NOT fly yet: {failures:.0%} of its episodes fail "
+                f"{trajectory}: {label} does NOT fly every episode yet: {failures:.0%} of its episodes fail "
                 f"(cost {mean:.0f}, {ratio:.1f}x the {reference}'s)."
             )
         else:
