@@ -246,3 +246,19 @@ def test_a_log_folder_benchmark_names_a_killed_run_and_its_last_checkpoint(tmp_p
     err = capsys.readouterr().err
     assert f"skipping {killed}: no LinearGame-v0.zip (the run did not finish)" in err
     assert "rl_model_1000_steps.zip: pass it as algo:path" in err
+
+
+def test_a_nan_loss_stops_learning_with_an_error_naming_it():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from sb3_robust import RDDPG
+
+    class Diverge(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 12:
+                self.logger.record("train/critic_loss", float("nan"))  # as a diverged train() leaves it
+            return True
+
+    model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), learning_starts=10, train_freq=5, seed=0)
+    with pytest.raises(ValueError, match=r"train/critic_loss is nan after 12 steps: training diverged"):
+        model.learn(30, callback=Diverge())

@@ -18,6 +18,7 @@ adversary that acts on the user's own action channel, which any Box env has.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -136,12 +137,28 @@ class TwoPlayerMixin:
         dones: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
+        self._check_losses()
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)  # type: ignore[misc]
         if self.adversary_noise is not None:
             for i, done in enumerate(dones):
                 if done:
                     vectorized = isinstance(self.adversary_noise, VectorizedActionNoise)
                     self.adversary_noise.reset(**({"indices": [i]} if vectorized else {}))
+
+    _LOSSES = ("train/critic_loss", "train/actor_loss", "train/adversary_loss")
+
+    def _check_losses(self) -> None:
+        """Stop learning with an error naming the loss when the last ``train()`` logged a NaN or inf one
+        (a model that never trained must not be saved as if it had)."""
+        logger = getattr(self, "_logger", None)  # set by learn()
+        recorded = logger.name_to_value if logger is not None else {}
+        for key in self._LOSSES:
+            value = recorded.get(key)
+            if value is not None and not math.isfinite(value):
+                raise ValueError(
+                    f"{key} is {value} after {self.num_timesteps} steps: training diverged, so it stops "  # type: ignore[attr-defined]
+                    "here and no final model is saved; lower the learning rates or check the rewards"
+                )
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "adversary", "adversary_target"]  # type: ignore[misc]
