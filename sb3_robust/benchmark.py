@@ -44,6 +44,35 @@ __all__ = ["algorithms", "load_policy", "main", "parse_policies", "run_benchmark
 STUDIES = ("sweep", "nominal", "attack", "l2", "mismatch")
 
 
+class PartialEpisodes:
+    """Appends each rollout's episode rows to a CSV as they are measured, flushed to disk at once.
+
+    An interrupted evaluation keeps every episode it finished in ``episodes.partial.csv``; a finished one
+    writes its full tables and removes the partial file (:meth:`done`).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path.unlink(missing_ok=True)
+
+    def __call__(self, rows: list[dict[str, Any]]) -> None:
+        import csv
+        import os
+
+        new = not self.path.exists()
+        with self.path.open("a", newline="") as handle:
+            writer = csv.DictWriter(handle, list(rows[0]))
+            if new:
+                writer.writeheader()
+            writer.writerows(rows)
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    def done(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
 def check_writable(out: Path) -> Path:
     """Create ``out`` and check that a file can be written there, before any episode runs."""
     try:
@@ -352,10 +381,13 @@ def run_benchmark(
     results: dict[str, Any] = {}
 
     errors: dict[tuple[str, int, str | None], np.ndarray] = {}
+    partial = PartialEpisodes(out / "protocol" / "episodes.partial.csv")
     table, records = studies.evaluate(
-        policy_set, make_env, trajectories, episodes, disturbance, bound, errors=errors, **common
-    )
+        policy_set, make_env, trajectories, episodes, disturbance, bound, errors=errors, on_rows=partial,
+        **common,
+    )  # fmt: skip
     results["protocol"] = _write_study(out / "protocol", table, seed, group="trajectory")
+    partial.done()
     _trajectory_figures(out / "protocol", records, make_env, trajectories, bound)
     _error_bands(out / "protocol", errors, make_env, trajectories, bound, f"+-{bound:g} N {disturbance}")
     if video_seconds > 0:

@@ -262,3 +262,37 @@ def test_a_nan_loss_stops_learning_with_an_error_naming_it():
     model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), learning_starts=10, train_freq=5, seed=0)
     with pytest.raises(ValueError, match=r"train/critic_loss is nan after 12 steps: training diverged"):
         model.learn(30, callback=Diverge())
+
+
+def test_an_interrupted_benchmark_keeps_the_episodes_it_measured(tmp_path, monkeypatch):
+    import numpy as np
+    import pandas as pd
+
+    import sb3_robust.evaluation.studies as studies_module
+    from gym_quad_adv.controllers import CascadedController
+
+    class BreaksOnTraj2(CascadedController):
+        """The controller, until the evaluation reaches Traj (2): then the run is interrupted."""
+
+        trajectory_seen = "traj1"
+
+        def predict(self, observation, deterministic=True, **kwargs):
+            if self.trajectory_seen == "traj2":
+                raise KeyboardInterrupt
+            return super().predict(observation, deterministic=deterministic, **kwargs)
+
+    original = studies_module.rollout
+
+    def rollout(model, env, scenarios, **kwargs):
+        model.trajectory_seen = env.unwrapped.trajectory  # each env is made for one trajectory
+        return original(model, env, scenarios, **kwargs)
+
+    monkeypatch.setattr(studies_module, "rollout", rollout)
+    with pytest.raises(KeyboardInterrupt):
+        benchmark.run_benchmark({"controller": [BreaksOnTraj2()]}, out=tmp_path, episodes=3, progress=False)
+    kept = pd.read_csv(tmp_path / "protocol" / "episodes.partial.csv")
+    assert list(kept["trajectory"]) == ["traj1"] * 3 and np.all(kept["cost"] > 0)
+    # a finished benchmark leaves its full tables and no partial file
+    benchmark.run_benchmark({"controller": [CascadedController()]}, out=tmp_path, episodes=2, progress=False)
+    assert not (tmp_path / "protocol" / "episodes.partial.csv").exists()
+    assert (tmp_path / "protocol" / "episodes.csv").is_file()

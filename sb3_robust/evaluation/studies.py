@@ -74,12 +74,15 @@ def evaluate(
     backend: str = "sequential",
     disturbance_kwargs: dict[str, Any] | None = None,
     errors: dict[tuple[str, int, str | None], np.ndarray] | None = None,
+    on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> tuple[pd.DataFrame, dict[tuple[str, int, str | None], EpisodeRecord]]:
     """Evaluate every model of every policy on every trajectory, on common random numbers.
 
     :param errors: when given, filled with ``{(label, model_index, trajectory): (episodes, steps)}``
         arrays of the position error ``||e_p||`` per step (NaN after an episode ends), where the env
         reports positions.
+    :param on_rows: called with each (policy, model, trajectory)'s episode rows as soon as they are
+        measured (the benchmark appends them to a file, so that an interrupted evaluation keeps them).
     :param adversaries: ``{(label, model_index, trajectory): attacker}``; the attacker's ``w`` replaces
         the replayed forces for that model (the worst-case study).
     :param columns: constant columns added to every row (the study's condition, e.g. ``{"bound": 0.1}``).
@@ -102,6 +105,7 @@ def evaluate(
             )
             if errors is not None and res.error is not None:
                 errors[(label, j, trajectory)] = res.error
+            start = len(rows)
             for i in range(len(scenarios)):
                 rows.append(
                     {
@@ -116,6 +120,8 @@ def evaluate(
                         "length": int(res.length[i]),
                     }
                 )
+            if on_rows is not None:
+                on_rows(rows[start:])
             recorded = res.records.get(record[0]) if record else None
             if record and backend != "sequential" and (recorded is None or not recorded.infos):
                 # Batched backends keep no infos (positions): replay the recorded episode sequentially.
