@@ -225,6 +225,9 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> PolicyLike:
     name = (algo or _infer_algorithm(path)).lower()
     if name not in algos:
         raise ValueError(f"unknown algorithm {name!r} for {path}; choose one of {sorted(algos)}")
+    from sb3_robust.common.saved_zip import check_zip_algorithm
+
+    check_zip_algorithm(path, algos[name].__name__)
     model = algos[name].load(path, device="cpu")
     _check_spaces(model, env, f"the model {path}")
     # rl-zoo3 keeps the statistics at <run>/<env_id>/vecnormalize.pkl, beside its config.yml. Only that

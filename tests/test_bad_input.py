@@ -296,3 +296,21 @@ def test_an_interrupted_benchmark_keeps_the_episodes_it_measured(tmp_path, monke
     benchmark.run_benchmark({"controller": [CascadedController()]}, out=tmp_path, episodes=2, progress=False)
     assert not (tmp_path / "protocol" / "episodes.partial.csv").exists()
     assert (tmp_path / "protocol" / "episodes.csv").is_file()
+
+
+def test_loading_another_algorithms_zip_names_the_algorithm_it_holds(tmp_path):
+    from stable_baselines3 import TD3
+
+    import gym_quad_adv as quad
+    from sb3_robust import PRMDP, RDDPG
+
+    env = gym.make("LinearGame-v0")
+    RDDPG("MlpPolicy", env, seed=0).save(tmp_path / "rddpg.zip")
+    TD3("MlpPolicy", env, seed=0).save(tmp_path / "td3.zip")
+    with pytest.raises(ValueError, match="holds a RDDPG or RDPG model, not a PRMDP one"):
+        PRMDP.load(tmp_path / "rddpg.zip")
+    with pytest.raises(ValueError, match="holds a TD3 model, not a RDDPG one"):
+        RDDPG.load(tmp_path / "td3.zip")
+    with pytest.raises(ValueError, match=r"not a TD3 one: load it with RDDPG\.load"):
+        benchmark.load_policy(f"td3:{tmp_path / 'rddpg.zip'}", quad.make_linear_game())
+    assert RDDPG.load(tmp_path / "rddpg.zip").eta == 10.0  # the right one still loads

@@ -19,6 +19,7 @@ adversary that acts on the user's own action channel, which any Box env has.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -144,6 +145,15 @@ class TwoPlayerMixin:
                 if done:
                     vectorized = isinstance(self.adversary_noise, VectorizedActionNoise)
                     self.adversary_noise.reset(**({"indices": [i]} if vectorized else {}))
+
+    @classmethod
+    def load(cls, path: Any, *args: Any, **kwargs: Any) -> Any:
+        """SB3's ``load``, after checking that the zip holds this algorithm's model (else it names it)."""
+        from sb3_robust.common.saved_zip import check_zip_algorithm
+
+        if isinstance(path, (str, Path)):
+            check_zip_algorithm(path, cls.__name__)
+        return super().load(path, *args, **kwargs)  # type: ignore[misc]
 
     _LOSSES = ("train/critic_loss", "train/actor_loss", "train/adversary_loss")
 
