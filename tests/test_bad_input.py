@@ -314,3 +314,21 @@ def test_loading_another_algorithms_zip_names_the_algorithm_it_holds(tmp_path):
     with pytest.raises(ValueError, match=r"not a TD3 one: load it with RDDPG\.load"):
         benchmark.load_policy(f"td3:{tmp_path / 'rddpg.zip'}", quad.make_linear_game())
     assert RDDPG.load(tmp_path / "rddpg.zip").eta == 10.0  # the right one still loads
+
+
+def test_an_unreachable_postgres_storage_is_one_line(capsys):
+    # port 1 on the loopback: nothing listens there, so the connection is refused at once
+    argv = [
+        "--algo",
+        "td3",
+        "--env",
+        "LinearGame-v0",
+        "-optimize",
+        "--storage",
+        "postgresql://u:p@127.0.0.1:1/db",
+    ]
+    with pytest.raises(SystemExit) as exit_info:
+        cli.prepare_argv(argv, "train", "sb3-robust-train")
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "cannot reach --storage" in err and "Connection refused" in err and "Traceback" not in err

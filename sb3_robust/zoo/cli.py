@@ -334,7 +334,13 @@ def _study_args(parser: argparse.ArgumentParser, known: argparse.Namespace) -> l
         assert storage is not None
         if storage.endswith(".log"):
             os.makedirs(os.path.dirname(storage) or ".", exist_ok=True)
-        study.recover_study(storage, known.study_name or f"{known.algo}_{known.env}")
+        try:
+            study.recover_study(storage, known.study_name or f"{known.algo}_{known.env}")
+        except Exception as error:  # SQLAlchemy's OperationalError and friends: one line, not 100
+            if type(error).__module__.split(".")[0] not in ("sqlalchemy", "psycopg2", "psycopg"):
+                raise
+            reason = str(getattr(error, "orig", None) or error).strip().splitlines()[0]
+            _fail(parser, f"cannot reach --storage {storage!r}: {reason}")
     return out
 
 
