@@ -332,3 +332,20 @@ def test_an_unreachable_postgres_storage_is_one_line(capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert "cannot reach --storage" in err and "Connection refused" in err and "Traceback" not in err
+
+
+def test_enjoy_on_a_killed_run_offers_its_last_checkpoint(tmp_path, capsys):
+    from stable_baselines3 import TD3
+
+    from sb3_robust import enjoy
+
+    run = tmp_path / "td3" / "LinearGame-v0_1"
+    run.mkdir(parents=True)
+    TD3("MlpPolicy", gym.make("LinearGame-v0"), seed=0).save(run / "rl_model_500_steps.zip")
+    with pytest.raises(SystemExit) as exit_info:
+        enjoy.main(
+            ["--algo", "td3", "--env", "LinearGame-v0", "-f", str(tmp_path), "--exp-id", "1", "--no-render"]
+        )
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "its last checkpoint is rl_model_500_steps.zip: pass --load-last-checkpoint" in err

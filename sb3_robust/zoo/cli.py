@@ -344,10 +344,25 @@ def _study_args(parser: argparse.ArgumentParser, known: argparse.Namespace) -> l
     return out
 
 
+def _checkpoint_hint(message: str) -> str:
+    """For rl-zoo3's "No model found ... path: <run>/<env>.zip": the run's last checkpoint, if any."""
+    if "No model found" not in message or "path: " not in message:
+        return ""
+    run = Path(message.rsplit("path: ", 1)[1].strip()).parent
+    checkpoints = sorted(run.glob("rl_model_*_steps.zip"), key=lambda p: int(p.stem.split("_")[2]))
+    if not checkpoints:
+        return ""
+    return (
+        f". The run did not finish; its last checkpoint is {checkpoints[-1].name}: "
+        "pass --load-last-checkpoint to replay it"
+    )
+
+
 def run(command: str, main: Any, argv: Sequence[str] | None = None) -> None:
     """Prepare ``argv`` (default: ``sys.argv[1:]``) for ``command`` and call rl-zoo3's ``main()``.
 
-    For ``train``, a ``ValueError`` raised while rl-zoo3 sets the run up (a robust algorithm on an env
+    For ``enjoy``, a missing model ends in one line that offers the run's last checkpoint. For ``train``,
+    a ``ValueError`` raised while rl-zoo3 sets the run up (a robust algorithm on an env
     without the disturbance channel, a bad env argument...) ends in one line and exit status 2, and the run
     folder it had already created is removed when it holds no model, so that it does not take the next
     run number.
@@ -356,7 +371,11 @@ def run(command: str, main: Any, argv: Sequence[str] | None = None) -> None:
     args = prepare_argv(sys.argv[1:] if argv is None else argv, command, prog)
     sys.argv = [prog, *args]
     if command != "train":
-        main()
+        try:
+            main()
+        except ValueError as error:
+            print(f"{prog}: error: {error}{_checkpoint_hint(str(error))}", file=sys.stderr)
+            raise SystemExit(2) from None
         return
     known, _ = _peek_parser(prog, "train").parse_known_args(args)
     folder = Path(known.log_folder) / known.algo
