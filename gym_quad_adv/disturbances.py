@@ -53,6 +53,8 @@ class DisturbanceModel:
     draws_inside_bound = False
 
     def __init__(self, dim: int = 3, bound: float = 0.1) -> None:
+        if isinstance(bound, bool) or not isinstance(bound, (int, float, np.integer, np.floating)):
+            raise ValueError(f"disturbance_bound must be a number of newtons (such as 0.2), got {bound!r}")
         if not np.isfinite(bound) or bound < 0:
             raise ValueError(f"disturbance bound must be a finite number >= 0, got {bound!r}")
         if int(dim) < 1:

@@ -43,6 +43,8 @@ import numpy as np
 import scipy.linalg
 from gymnasium import spaces
 
+from gym_quad_adv.checks import check_options
+
 __all__ = ["DEFAULT_ETA", "LinearGameEnv", "SaddlePoint", "linear_policy_value", "riccati_fixed_point"]
 
 # Defaults: a slightly unstable scalar plant where the adversary matters. At eta = 1.5 and gamma = 0.99
@@ -198,8 +200,7 @@ class LinearGameEnv(gym.Env):
         self._w = np.asarray(w, dtype=np.float64).reshape(self.disturbance_dim)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"reset(options=...) must be a dict such as {{'state': [0.5]}}, got {options!r}")
+        check_options(options, example="{'state': [0.5]}")
         options = options or {}
         if set(options) - {"state"}:
             raise ValueError(

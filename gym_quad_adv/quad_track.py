@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from gym_quad_adv.checks import all_finite
+from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.cost import PAPER_COST, CostWeights
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
@@ -260,7 +260,9 @@ class QuadTrackEnv(gym.Env):
         self.render_mode = render_mode
         self._render_options = (render_size, camera_distance)
         self._renderer: Any = None
+        self._window: Any = None  # the matplotlib image of render_mode="human"
         self._flown: list[list[float]] | None = None  # positions since reset, kept only when rendering
+        self._last_force: list[float] | tuple[float, ...] = _NO_FORCE  # w of the last step
         if not (isinstance(trajectory, Trajectory) or trajectory in TRAJECTORIES):
             raise ValueError(
                 f"unknown trajectory {trajectory!r}; choose one of {list(TRAJECTORIES)} or a Trajectory"
@@ -374,16 +376,10 @@ class QuadTrackEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        if seed is not None and (
-            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
-        ):
-            raise ValueError(f"reset(seed=...) must be a non-negative integer or None, got seed={seed!r}")
+        check_seed(seed)
         if self._closed:
             raise RuntimeError("QuadTrackEnv: the env was closed; make a new one with gymnasium.make")
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(
-                f"reset(options=...) must be a dict such as {{'position': [0, 0, 1]}}, got {options!r}"
-            )
+        check_options(options, example="{'position': [0, 0, 1]}")
         super().reset(seed=seed)
         options = options or {}
         if options and not set(options) <= _RESET_OPTION_SET:
@@ -501,14 +497,14 @@ class QuadTrackEnv(gym.Env):
             target=np.asarray(self._target(k)[:3]),
             path_ahead=ahead,
             flown=np.asarray(self._flown) if self._flown else None,
-            disturbance=np.asarray(getattr(self, "_last_force", _NO_FORCE)),
+            disturbance=np.asarray(self._last_force),
             title=f"t = {k * self.dt:.2f} s",
         )
         if self.render_mode == "rgb_array":
             return frame
         import matplotlib.pyplot as plt
 
-        if getattr(self, "_window", None) is None:
+        if self._window is None:
             self._window = plt.imshow(frame)
             plt.axis("off")
         else:

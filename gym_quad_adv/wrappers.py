@@ -41,7 +41,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gym_quad_adv.checks import all_finite
+from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 
 __all__ = ["DisturbanceChannel", "split_joint_action"]
@@ -109,12 +109,6 @@ class DisturbanceChannel(gym.Wrapper):
         super().__init__(env)
         if not isinstance(env.action_space, spaces.Box):
             raise ValueError(f"the disturbance channel needs a Box action space, got {env.action_space}")
-        if isinstance(disturbance_bound, bool) or not isinstance(
-            disturbance_bound, (int, float, np.floating)
-        ):
-            raise ValueError(
-                f"disturbance_bound must be a number of newtons (such as 0.2), got {disturbance_bound!r}"
-            )
         if hook is None:
             hook = getattr(env.unwrapped, "set_disturbance", None)
         if not callable(hook):
@@ -154,12 +148,8 @@ class DisturbanceChannel(gym.Wrapper):
     ) -> tuple[Any, dict[str, Any]]:
         # Every option is checked, and the wrapped env reset, before this wrapper changes any state: a
         # failed reset leaves the channel as it was.
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"reset(options=...) must be a dict, got {options!r}")
-        if seed is not None and (
-            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
-        ):
-            raise ValueError(f"reset(seed=...) must be a non-negative integer or None, got seed={seed!r}")
+        check_options(options)
+        check_seed(seed)
         sequence = None
         if options and "disturbance_sequence" in options:
             options = dict(options)

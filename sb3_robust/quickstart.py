@@ -29,13 +29,6 @@ __all__ = ["SHIPPED_RDDPG", "main", "verdict"]
 SHIPPED_RDDPG = Path(__file__).resolve().parent.parent / "trained_agents" / "rddpg" / "QuadTrack-v0_1"
 
 
-def _newest_run(folder: Path) -> Path:
-    runs = sorted(folder.glob("QuadTrack-v0_*"), key=lambda p: int(p.name.rsplit("_", 1)[1]))
-    if not runs:
-        raise FileNotFoundError(f"training wrote no run folder under {folder}")
-    return runs[-1]
-
-
 def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") -> str:
     """One plain sentence per trajectory: does ``label`` fly, and its cost against ``reference``'s."""
     lines = []
@@ -70,6 +63,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         parser.error("--timesteps and --episodes must be positive")
 
     from sb3_robust import benchmark, train
+    from sb3_robust.zoo.ship import newest_run
 
     logs = args.out / "logs"
     print(
@@ -83,7 +77,7 @@ def main(argv: Sequence[str] | None = None) -> None:
             "--progress",
         ]
     )  # fmt: skip
-    run = _newest_run(logs / "rddpg")
+    run = newest_run(logs / "rddpg")
     model = run / "best_model.zip"
     if not model.is_file():
         model = run / "QuadTrack-v0.zip"

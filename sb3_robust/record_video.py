@@ -20,18 +20,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
-def _run_folder(folder: Path, algo: str, env_id: str, exp_id: int) -> Path:
-    if exp_id > 0:
-        return folder / algo / f"{env_id}_{exp_id}"
-    runs = sorted(
-        (folder / algo).glob(f"{env_id}_*"),
-        key=lambda p: int(p.name.rsplit("_", 1)[1]) if p.name.rsplit("_", 1)[1].isdigit() else -1,
-    )
-    if not runs:
-        raise FileNotFoundError(f"no run {folder / algo / (env_id + '_<n>')}")
-    return runs[-1]
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Record one episode of a saved agent (see the module docstring); exit status 2 on bad input."""
     import gymnasium as gym
@@ -39,6 +27,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
     from sb3_robust.benchmark import load_policy
     from sb3_robust.evaluation.video import fly, write_video
+    from sb3_robust.zoo.cli import rgb_array_problem
+    from sb3_robust.zoo.ship import newest_run
 
     parser = argparse.ArgumentParser(prog="sb3-robust-record-video", description=__doc__.split("\n\n")[0])
     parser.add_argument("--algo", required=True)
@@ -55,10 +45,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.n_timesteps < 1:
             raise ValueError(f"-n/--n-timesteps must be a positive number of steps, got {args.n_timesteps}")
+        problem = rgb_array_problem(args.env)
+        if problem:
+            raise ValueError(problem)
         probe = gym.make(args.env)
-        if "rgb_array" not in probe.metadata.get("render_modes", []):
-            raise ValueError(f"{args.env} renders no rgb_array frames: it cannot be recorded")
-        run = _run_folder(Path(args.folder), args.algo, args.env, args.exp_id)
+        folder = Path(args.folder) / args.algo
+        run = folder / f"{args.env}_{args.exp_id}" if args.exp_id > 0 else newest_run(folder, args.env)
         model_path = run / ("best_model.zip" if args.load_best else f"{args.env}.zip")
         if not model_path.is_file():
             raise FileNotFoundError(f"{model_path} does not exist")

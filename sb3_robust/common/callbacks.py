@@ -23,6 +23,8 @@ from collections.abc import Callable
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_robust.common.two_player import check_count
+
 __all__ = ["EtaSchedule", "FreezeAdversary", "FrozenUntil"]
 
 
@@ -48,11 +50,9 @@ class EtaSchedule(BaseCallback):
                 isinstance(value, (int, float)) and math.isfinite(value) and value > 0
             ):
                 raise ValueError(f"EtaSchedule: {name} must be a finite eta > 0, got {value!r}")
-        for name, value in (("start", start), ("length", length)):
-            if isinstance(value, bool) or int(value) != value or value < 0:
-                raise ValueError(f"EtaSchedule: {name} must be a number of steps >= 0, got {value!r}")
         self.initial, self.final = float(initial), final
-        self.start, self.length = int(start), int(length)
+        self.start = check_count(start, "EtaSchedule: start")
+        self.length = check_count(length, "EtaSchedule: length")
 
     def value(self, step: int) -> float:
         """:math:`\eta` at env step ``step``."""
@@ -116,9 +116,7 @@ class FreezeAdversary(BaseCallback):
     def __init__(self, until: int = 100_000, idle_start: bool = True) -> None:
         super().__init__()
         self.idle_start = bool(idle_start)
-        if isinstance(until, bool) or int(until) != until or until < 0:
-            raise ValueError(f"FreezeAdversary: until must be a number of steps >= 0, got {until!r}")
-        self.until = int(until)
+        self.until = check_count(until, "FreezeAdversary: until")
 
     def _init_callback(self) -> None:
         schedule = getattr(self.model, "adversary_lr_schedule", None)

@@ -27,7 +27,14 @@ from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 
-__all__ = ["TwoPlayerMixin", "check_int", "check_learning_rate", "check_train_freq", "check_training_sizes"]
+__all__ = [
+    "TwoPlayerMixin",
+    "check_count",
+    "check_int",
+    "check_learning_rate",
+    "check_train_freq",
+    "check_training_sizes",
+]
 
 
 def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
@@ -57,6 +64,14 @@ def check_training_sizes(batch_size: Any, buffer_size: Any, learning_starts: Any
     check_int(buffer_size, "buffer_size", 1)
     check_int(learning_starts, "learning_starts", 0)
     check_train_freq(train_freq)
+
+
+def check_count(value: Any, name: str, minimum: int = 0) -> int:
+    """A whole number ``>= minimum``, such as env steps (``1e5`` from a yml counts; a bool does not)."""
+    numeric = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
+    if not numeric or not math.isfinite(value) or int(value) != value or value < minimum:
+        raise ValueError(f"{name} must be a whole number >= {minimum}, got {value!r}")
+    return int(value)
 
 
 def check_int(value: Any, name: str, minimum: int) -> int:

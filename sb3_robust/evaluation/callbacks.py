@@ -17,6 +17,8 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_robust.common.two_player import check_count
+
 __all__ = ["CURVE_COLUMNS", "PaperEvalCallback", "selection_score"]
 
 #: the columns of ``evaluations.csv``
@@ -71,11 +73,8 @@ class PaperEvalCallback(BaseCallback):
         verbose: int = 1,
     ) -> None:
         super().__init__(verbose)
-        if isinstance(eval_freq, bool) or int(eval_freq) != eval_freq or eval_freq < 1:
-            raise ValueError(f"eval_freq must be a positive number of steps, got {eval_freq!r}")
-        if isinstance(n_episodes, bool) or int(n_episodes) != n_episodes or n_episodes < 1:
-            raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
-        self.eval_freq, self.n_episodes = int(eval_freq), int(n_episodes)
+        self.eval_freq = check_count(eval_freq, "eval_freq", minimum=1)
+        self.n_episodes = check_count(n_episodes, "n_episodes", minimum=1)
         self.bounds, self.trajectories = tuple(float(b) for b in bounds), tuple(trajectories)
         self.env_id, self.log_path, self.seed = env_id, log_path, int(seed)
         self.path: Path | None = None

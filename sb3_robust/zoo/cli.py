@@ -147,22 +147,25 @@ def _check_env(parser: argparse.ArgumentParser, env_id: str, argv: Sequence[str]
     _fail(parser, f"--env {env_id!r} is not a registered environment.{hint}")
 
 
-def _check_video(parser: argparse.ArgumentParser, env_id: str) -> None:
-    """record_video makes the env with ``render_mode="rgb_array"`` and encodes with moviepy: check both."""
+def rgb_array_problem(env_id: str) -> str | None:
+    """Why ``env_id`` cannot be recorded (it renders no ``rgb_array`` frames), or ``None``."""
     import gymnasium as gym
 
-    if env_id in gym.registry:
-        env = gym.make(env_id)
-        modes = env.metadata.get("render_modes", [])
-        env.close()
-        if "rgb_array" not in modes:
-            _fail(
-                parser, f"{env_id} renders no rgb_array frames (render_modes={modes}): it cannot be recorded"
-            )
-    try:
-        import moviepy  # noqa: F401
-    except ImportError:
-        _fail(parser, "record_video encodes with moviepy: pip install moviepy (it needs pillow < 12)")
+    if env_id not in gym.registry:
+        return None  # reported where the env is made
+    env = gym.make(env_id)
+    modes = env.metadata.get("render_modes", [])
+    env.close()
+    if "rgb_array" not in modes:
+        return f"{env_id} renders no rgb_array frames (render_modes={modes}): it cannot be recorded"
+    return None
+
+
+def _check_video(parser: argparse.ArgumentParser, env_id: str) -> None:
+    """record_video makes the env with ``render_mode="rgb_array"``: check that it renders."""
+    problem = rgb_array_problem(env_id)
+    if problem:
+        _fail(parser, problem)
 
 
 def _entry(config: dict[str, Any], env_id: str) -> tuple[str, dict[str, Any]] | None:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["main", "read_run_args", "ship_run"]
+__all__ = ["main", "newest_run", "read_run_args", "ship_run"]
 
 _KEPT = ("evaluations.csv", "0.monitor.csv")
 
@@ -42,6 +42,14 @@ _ArgsLoader.add_constructor(
 def read_run_args(args_file: str | Path) -> dict:
     """rl-zoo3's ``<run>/<env>/args.yml`` as a dict, without running any code from the file."""
     return yaml.load(Path(args_file).read_text(), Loader=_ArgsLoader)  # a SafeLoader subclass
+
+
+def newest_run(folder: str | Path, env_id: str = "QuadTrack-v0") -> Path:
+    """The highest-numbered run ``<folder>/<env_id>_<n>``, rl-zoo3's newest (``FileNotFoundError``: none)."""
+    numbered = [p for p in Path(folder).glob(f"{env_id}_*") if p.name.rsplit("_", 1)[1].isdigit()]
+    if not numbered:
+        raise FileNotFoundError(f"no run {Path(folder) / (env_id + '_<n>')}")
+    return max(numbered, key=lambda p: int(p.name.rsplit("_", 1)[1]))
 
 
 def _seed(run: Path, env_id: str) -> int:
