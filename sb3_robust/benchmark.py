@@ -226,8 +226,10 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> PolicyLike:
     if name not in algos:
         raise ValueError(f"unknown algorithm {name!r} for {path}; choose one of {sorted(algos)}")
     from sb3_robust.common.saved_zip import check_zip_algorithm
+    from sb3_robust.common.two_player import TwoPlayerMixin
 
-    check_zip_algorithm(path, algos[name].__name__)
+    if not issubclass(algos[name], TwoPlayerMixin):  # the two-player classes check in their own load
+        check_zip_algorithm(path, algos[name].__name__)
     model = algos[name].load(path, device="cpu")
     _check_spaces(model, env, f"the model {path}")
     # rl-zoo3 keeps the statistics at <run>/<env_id>/vecnormalize.pkl, beside its config.yml. Only that
@@ -316,17 +318,17 @@ def _flight_videos(
 ) -> None:
     """``flight_<trajectory>.gif``: every policy's first model on one episode, side by side, the same
     uniform forces for all (:mod:`sb3_robust.evaluation.video`)."""
-    from sb3_robust.evaluation.video import fly, write_video
+    from sb3_robust.evaluation.video import CONTROL_HZ, fly, write_video
 
     first = {label: models[0] for label, models in policies.items()}
     for trajectory in trajectories:
         if trajectory is None:
             continue
         frames = fly(
-            first, env_id, trajectory, bound, max(1, round(seconds * 48)), seed, every=6,
+            first, env_id, trajectory, bound, max(1, round(seconds * CONTROL_HZ)), seed, every=6,
             env_kwargs={"render_size": (320, 240)},
         )  # fmt: skip
-        write_video(frames, out / f"flight_{trajectory}.gif", fps=8)
+        write_video(frames, out / f"flight_{trajectory}.gif", fps=CONTROL_HZ / 6)
 
 
 def run_benchmark(

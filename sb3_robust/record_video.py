@@ -26,7 +26,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
     from sb3_robust.benchmark import load_policy
-    from sb3_robust.evaluation.video import fly, write_video
+    from sb3_robust.evaluation.video import CONTROL_HZ, fly, write_video
     from sb3_robust.zoo.cli import rgb_array_problem
     from sb3_robust.zoo.ship import newest_run
 
@@ -60,7 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         frames = fly(
             {args.algo.upper(): policy}, args.env, args.trajectory, args.bound, args.n_timesteps, args.seed
         )
-        path = write_video(frames, out / f"{args.algo}-{args.env}-step-0-to-step-{args.n_timesteps}.mp4", 48)
+        name = f"{args.algo}-{args.env}-step-0-to-step-{args.n_timesteps}.mp4"
+        path = write_video(frames, out / name, CONTROL_HZ)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

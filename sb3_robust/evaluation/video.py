@@ -18,7 +18,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["fly", "main", "write_video"]
+from gym_quad_adv.physics import CONTROL_HZ
+
+__all__ = ["CONTROL_HZ", "fly", "main", "write_video"]
 
 
 def fly(
@@ -99,7 +101,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--trajectory", default="traj1")
     parser.add_argument("--bound", type=float, default=0.2, help="uniform force bound in N (0: nominal)")
     parser.add_argument("--seconds", type=float, default=10.0, help="episode length to fly (s)")
-    parser.add_argument("--every", type=int, default=2, help="keep every n-th frame (48 control steps per s)")
+    parser.add_argument(
+        "--every", type=int, default=2, help=f"keep every n-th frame ({CONTROL_HZ} control steps per s)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--size", type=int, nargs=2, default=(480, 360), metavar=("W", "H"), help="per policy"
@@ -109,10 +113,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     probe = gym.make(args.env)
     policies = {label: models[0] for label, models in parse_policies(args.policies, probe).items()}
     probe.close()
-    steps = round(args.seconds * 48)
+    steps = round(args.seconds * CONTROL_HZ)
     env_kwargs = {"render_size": tuple(args.size)}
     frames = fly(policies, args.env, args.trajectory, args.bound, steps, args.seed, args.every, env_kwargs)
-    path = write_video(frames, args.out, fps=48 / args.every)
+    path = write_video(frames, args.out, fps=CONTROL_HZ / args.every)
     print(f"wrote {path}: {len(frames)} frames of {frames[0].shape[1]}x{frames[0].shape[0]}")
 
 
