@@ -58,10 +58,35 @@ ABLATION: dict[str, tuple[str, list[str]]] = {
 }  # fmt: skip
 
 
+def _reward(**kwargs: float) -> list[str]:
+    """``-params`` flags that set the recipe's ``FlightReward`` arguments (the others at their recipe value)."""
+    arguments = {"bonus": 0.5, "cost_scale": 1.0, "position_weight": 0.0, "shape": "exp", **kwargs}
+    return ["-params", f"env_wrapper:[{{'gym_quad_adv.training.FlightReward': {arguments!r}}}]"]
+
+
+#: candidate changes to the recipe, each tried on the given seeds: name -> (algorithm, seeds, extra flags)
+EXPLORE: dict[str, tuple[str, tuple[int, ...], list[str]]] = {
+    "td3_cost2": ("td3", (2, 1, 3), _reward(cost_scale=2.0)),
+    "td3_cost4": ("td3", (2,), _reward(cost_scale=4.0)),
+    "td3_start2.5": ("td3", (2,), ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5"]),
+    "td3_start2.5_cost2": (
+        "td3", (2,), ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5", *_reward(cost_scale=2.0)]
+    ),
+    "rddpg_cost2": ("rddpg", (2,), _reward(cost_scale=2.0)),
+    "rddpg_cost2_eta20": ("rddpg", (2,), [*_reward(cost_scale=2.0), "eta:20.0"]),
+}  # fmt: skip
+
+
 def runs(group: str) -> list[tuple[str, str, int, list[str]]]:
-    """``(folder, algo, seed, flags)`` of every run in ``seeds`` or ``ablation``."""
+    """``(folder, algo, seed, flags)`` of every run in ``seeds``, ``ablation`` or ``explore``."""
     if group == "seeds":
         return [(f"seeds/{algo}_{seed}", algo, seed, []) for algo in ("td3", "rddpg") for seed in SEEDS]
+    if group == "explore":
+        return [
+            (f"explore/{name}_s{seed}", algo, seed, flags)
+            for name, (algo, seeds, flags) in EXPLORE.items()
+            for seed in seeds
+        ]
     return [(f"ablation/{name}", algo, 1, flags) for name, (algo, flags) in ABLATION.items()]
 
 
@@ -238,7 +263,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("action", choices=("train", "evaluate", "list", "report"))
-    parser.add_argument("group", nargs="?", default="seeds", choices=("seeds", "ablation"))
+    parser.add_argument("group", nargs="?", default="seeds", choices=("seeds", "ablation", "explore"))
     parser.add_argument("--parallel", type=int, default=2, help="runs at once (one per core)")
     parser.add_argument("--algos", nargs="+", default=None, help="train only these algorithms' runs")
     parser.add_argument("--only", nargs="+", default=None, help="train only these runs (folder names)")
