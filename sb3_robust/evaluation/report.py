@@ -26,6 +26,8 @@ __all__ = [
     "plot_costs",
     "plot_curve",
     "plot_error_band",
+    "plot_gain",
+    "plot_mismatch",
     "plot_trajectory",
     "save_figure",
     "write_json",
@@ -206,6 +208,53 @@ def plot_curve(
         for ax in axes[:, j]:
             ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, stem)
+
+
+def plot_mismatch(summary: pd.DataFrame, stem: str | Path) -> list[Path]:
+    """Mean cost over the (mass scale, K_F scale) grid: one heat map per policy, for one trajectory."""
+    policies = list(dict.fromkeys(summary["policy"]))
+    masses, kfs = sorted(summary["mass_scale"].unique()), sorted(summary["kf_scale"].unique())
+    fig, axes = plt.subplots(1, len(policies), figsize=(3.4 * len(policies), 3.0), squeeze=False)
+    for ax, policy in zip(axes[0], policies, strict=True):
+        s = summary[summary["policy"] == policy].pivot(index="mass_scale", columns="kf_scale", values="mean")
+        image = ax.imshow(s.loc[masses, kfs].to_numpy(), origin="lower", cmap="viridis", aspect="auto")
+        ax.set_xticks(range(len(kfs)), [f"{k:g}" for k in kfs])
+        ax.set_yticks(range(len(masses)), [f"{m:g}" for m in masses])
+        ax.set_xlabel("thrust-coefficient scale")
+        ax.set_ylabel("mass scale")
+        ax.set_title(policy)
+        fig.colorbar(image, ax=ax, label="mean total c_user")
+    fig.tight_layout()
+    return save_figure(fig, stem)
+
+
+def plot_gain(
+    sweep: pd.DataFrame,
+    stem: str | Path,
+    frequencies: Sequence[float],
+    dt: float = 1.0,
+    eta: float | None = None,
+) -> list[Path]:
+    """The empirical L2 gain against frequency, one line per policy (the mean over its models).
+
+    :param frequencies: the swept frequencies; the smallest positive one sets the linear part of the
+        symmetric-log axis, so that 0 Hz is drawn.
+    :param eta: drawn as a horizontal line, the bound an H-infinity design promises.
+    """
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    for policy in dict.fromkeys(sweep["policy"]):
+        s = sweep[sweep["policy"] == policy].groupby("frequency")["gain"].mean()
+        ax.plot(s.index, s.to_numpy(), marker="o", ms=3, label=str(policy))
+    if eta is not None:
+        ax.axhline(eta, color="k", ls="--", lw=1, label=f"eta = {eta:g}")
+    ax.set_xlabel("frequency (Hz)" if dt != 1.0 else "frequency (cycles per step)")
+    ax.set_ylabel("empirical L2 gain")
+    ax.set_yscale("log")
+    ax.set_xscale("symlog", linthresh=max(min((f for f in frequencies if f > 0), default=1.0), 1e-9))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, stem)
 
