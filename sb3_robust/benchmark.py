@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     add("--mismatch-scales", type=float, nargs="+", default=[0.7, 0.85, 1.0, 1.15, 1.3])
     add("--l2-frequencies", type=float, nargs="+", default=[0.0, 0.25, 0.5, 1, 2, 4, 8, 16, 24])
     add("--l2-amplitude", type=float, default=None, help="sinusoid amplitude (default: --bound)")
-    add("--l2-env-kwargs", type=json.loads, default={}, help="env kwargs of the equilibrium env")
+    add("--l2-env-kwargs", type=json.loads, default=None, help="env kwargs of the equilibrium env")
     add("--l2-reset-options", type=json.loads, default=None, help="reset options: the equilibrium")
     add("--eta", type=float, default=None, help="draw eta on the gain figure")
     add(

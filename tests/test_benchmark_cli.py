@@ -68,6 +68,11 @@ def test_labels_default_to_the_builtin_or_the_algorithm_and_group_seeds(tmp_path
         benchmark.parse_policies(["=zero"], env)
 
 
+def test_every_cli_default_is_the_api_default():
+    args = benchmark.build_parser().parse_args(["controller"])
+    assert benchmark.config_from_args(args) == BenchmarkConfig()
+
+
 def test_every_flag_reaches_its_config_field():
     argv = [
         "controller", "--env", "LinearGame-v0", "--env-kwargs", '{"u_max": 3}', "--trajectories", "none",
