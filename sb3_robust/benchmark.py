@@ -1,15 +1,9 @@
 """``python -m sb3_robust.benchmark``: the paper's experiment, and the robustness studies, as one command.
 
-Policies are given as
-
-* ``path/to/model.zip`` (the algorithm is read from the zip) or ``algo:path/to/model.zip``;
-* an rl-zoo3 log folder (``logs/`` or ``logs/rddpg`` or ``logs/rddpg/QuadTrack-v0_1``): every run
-  found is one training seed of its algorithm. The ``vecnormalize.pkl`` of a model's own rl-zoo3 run
-  (``<run>/<env_id>/vecnormalize.pkl``, beside its ``config.yml``) is applied, and the output says so;
-  no other file is opened. Model zips and statistics are pickles: load them only from trusted sources;
-* ``controller`` (the classical cascaded controller of :mod:`gym_quad_adv.controllers`) or ``zero``
-  (the zero action: hover thrust on ``QuadTrack-v0``);
-* ``label=spec`` to name any of the above; several specs with one label are seeds of one algorithm.
+Policies are given as specs (:mod:`sb3_robust.evaluation.policy_specs`): ``path/to/model.zip`` or
+``algo:path/to/model.zip``, an rl-zoo3 log folder (every run in it is one training seed of its
+algorithm), ``controller`` (the classical cascaded controller) or ``zero`` (the zero action), each
+optionally named as ``label=spec``; several specs with one label are seeds of one algorithm.
 
 The Python API, :func:`run_benchmark`, also takes any object with ``predict(obs)``.
 

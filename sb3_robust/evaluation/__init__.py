@@ -6,7 +6,9 @@ The core is generic over any env that offers the disturbance channel (:mod:`gym_
 
 from sb3_robust.evaluation import batched  # noqa: F401  (registers the "batched" rollout backend)
 from sb3_robust.evaluation.attacks import FrozenPolicyAttackEnv, train_attacker
+from sb3_robust.evaluation.benchmark_config import STUDIES, BenchmarkConfig
 from sb3_robust.evaluation.l2_gain import hinf_norm, l2_gain, measure_l2_gain, sinusoid_sweep
+from sb3_robust.evaluation.policy_specs import PolicySpec, load_policy, parse_policies, parse_spec
 from sb3_robust.evaluation.protocol import (
     ROLLOUT_BACKENDS,
     EpisodeRecord,
@@ -28,11 +30,16 @@ from sb3_robust.evaluation.studies import (
     worst_case_study,
     worst_of,
 )
+from sb3_robust.evaluation.study_table import STUDY_TABLE, run_studies
 
 __all__ = [
     "ROLLOUT_BACKENDS",
+    "STUDIES",
+    "STUDY_TABLE",
+    "BenchmarkConfig",
     "EpisodeRecord",
     "FrozenPolicyAttackEnv",
+    "PolicySpec",
     "Rollouts",
     "Scenarios",
     "bootstrap_ci",
@@ -43,16 +50,20 @@ __all__ = [
     "hinf_norm",
     "l2_gain",
     "l2_gain_study",
+    "load_policy",
     "magnitude_sweep",
     "markdown_table",
     "measure_l2_gain",
     "mismatch_study",
+    "parse_policies",
+    "parse_spec",
     "plot_costs",
     "plot_curve",
     "plot_trajectory",
     "policy_action",
     "register_backend",
     "rollout",
+    "run_studies",
     "seed_summary",
     "sinusoid_sweep",
     "summarize",

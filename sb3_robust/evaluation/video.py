@@ -93,7 +93,7 @@ def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: float) -> P
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    from sb3_robust.benchmark import parse_policies
+    from sb3_robust.evaluation.policy_specs import parse_policies
 
     parser = argparse.ArgumentParser(prog="python -m sb3_robust.evaluation.video", description=__doc__)
     parser.add_argument("policies", nargs="+", help="policy specs, as for python -m sb3_robust.benchmark")
