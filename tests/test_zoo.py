@@ -479,7 +479,7 @@ PAPER = {"batch_size": 256, "gamma": 0.99}
 
 
 #: algorithms whose QuadTrack-v0 entry is the learning-to-fly recipe (the paper's table: hyperparams/paper/)
-RECIPE = ("td3", "rddpg")
+RECIPE = ("td3", "td3_dr", "rddpg", "rdpg", "rarl", "prmdp", "nrmdp")
 
 
 def _check_paper_table(algo: str, quad: dict) -> None:
@@ -508,10 +508,17 @@ def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(al
         # the recipe keeps the paper's batch, gamma and eta, and trains behind the named training options
         assert {k: quad[k] for k in PAPER} == PAPER
         assert quad.get("eta", 10.0) == 10.0
-        assert quad["env_kwargs"] == {"max_position_error": 1.0}
+        # TD3-DR's one own setting is its training disturbance
+        own = {"disturbance": "uniform"} if algo == "td3_dr" else {}
+        assert quad["env_kwargs"] == {"max_position_error": 1.0, **own}
         assert [next(iter(w)) for w in quad["env_wrapper"]] == ["gym_quad_adv.training.FlightReward"]
-        callbacks = [next(iter(c)) for c in quad["callback"]]
+        callbacks = {next(iter(c)): next(iter(c.values())) for c in quad["callback"]}
         assert "sb3_robust.evaluation.callbacks.PaperEvalCallback" in callbacks
+        learned_adversary = algo not in ("td3", "td3_dr")
+        freeze = callbacks.get("sb3_robust.common.callbacks.FreezeAdversary")
+        assert freeze == ({"until": 100000} if learned_adversary else None)
+        assert (quad["batch_size"], quad["learning_starts"], quad["train_freq"]) == (256, 15000, 10)
+        assert quad["n_timesteps"] == 3e5 and quad.get("target_aggregation", "max_cost") == "max_cost"
         paper = yaml.safe_load((zoo.hyperparams_dir() / "paper" / f"{algo}.yml").read_text())
         _check_paper_table(algo, paper["QuadTrack-v0"])
     else:

@@ -1,18 +1,48 @@
 # RDPG: RDDPG's deterministic-policy-gradient form (one critic, no delay, no target smoothing).
-# The same values as rddpg.yml, from the paper's table.
+# QuadTrack-v0 holds the learning-to-fly recipe, the same as td3.yml's and rddpg.yml's wherever the
+# algorithms share a setting (docs/guide/learning_to_fly.md has its ablation); the paper's table as printed is
+# hyperparams/paper/rdpg.yml (--conf-file).
 QuadTrack-v0:
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  learning_rate: !!float 1e-4
-  adversary_learning_rate: !!float 1e-4
-  critic_learning_rate: !!float 1e-3
+  # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
+  env_kwargs:
+    max_position_error: 1.0
+  env_wrapper:
+    # r = 0.5 + exp(-c_user) while flying, 0 on the failing step: flying always beats crashing;
+    # the buffer adds eta^2 |w|^2
+    - gym_quad_adv.training.FlightReward:
+        bonus: 0.5
+        cost_scale: 1.0
+        position_weight: 0.0
+        shape: exp
+  callback:
+    # as rddpg.yml: the adversary starts at mu(x) = 0 and does not learn for the first 100 000 steps, so that
+    # the user learns to fly before it is pushed
+    - sb3_robust.common.callbacks.FreezeAdversary:
+        until: 100000
+    # the paper's cost on Traj (1) and (2), nominal and +-0.2 N, every 25 000 steps: evaluations.csv and
+    # best_model.zip in the run folder (its episodes are seeded apart from the final evaluation's)
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+  # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
+  learning_rate: lin_1e-3
+  adversary_learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
   eta: 10.0
+  # RDPG's own setting: one critic, so no target_aggregation, and no policy_delay (both actors step at
+  # every critic update, 0.1 actor updates per env step where rddpg.yml's delay gives 0.05).
   batch_size: 256
   gamma: 0.99
-  action_noise: 0.2
-  adversary_noise: 0.2
-  learning_starts: 10000
-  policy_kwargs: "dict(net_arch=[256, 256])"
+  # Deviation: exploration 0.1 for both players instead of 0.2
+  action_noise: 0.1
+  adversary_noise: 0.1
+  learning_starts: 15000
+  # Deviation: 0.1 updates per env step (as td3.yml)
+  train_freq: 10
+  gradient_steps: 1
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
 
 LinearGame-v0:
   n_timesteps: !!float 2e4

@@ -1,22 +1,47 @@
 # TD3 with domain randomisation: stock TD3 trained under random forces, a stronger non-adversarial
 # baseline. It is a configuration, not a class (`--algo td3_dr` is TD3 with this file): the training
-# env draws w uniformly in the env's own disturbance bound, the same box RDDPG's adversary acts in
-# (`disturbance_bound` is left at the env's default on purpose). Needs an env with the disturbance
-# channel. As in rl-zoo3, these env_kwargs apply to training only: the evaluation env is nominal unless
-# `--eval-env-kwargs` says otherwise (pass the evaluation disturbance there, see docs/guide/zoo.md).
-# Otherwise identical to td3.yml (the paper's table; same deviation on the single learning rate).
+# env draws w uniformly in the env's own disturbance bound, the same box RDDPG's adversary acts in.
+# Needs an env with the disturbance channel. As in rl-zoo3, these env_kwargs apply to training only: the
+# evaluation env is nominal unless `--eval-env-kwargs` says otherwise (see docs/guide/zoo.md).
+# QuadTrack-v0 holds the learning-to-fly recipe, the same as td3.yml's and rddpg.yml's wherever the
+# algorithms share a setting (docs/guide/learning_to_fly.md has its ablation); the paper's table as printed is
+# hyperparams/paper/td3_dr.yml (--conf-file).
 QuadTrack-v0:
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  learning_rate: !!float 1e-3
+  # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
+  env_kwargs:
+    max_position_error: 1.0
+    # TD3-DR's own setting, its training disturbance: w uniform in the env's own bound (0.1 N per axis,
+    # the box RDDPG's adversary acts in; disturbance_bound is left at the env's default on purpose)
+    disturbance: 'uniform'
+  env_wrapper:
+    # r = 0.5 + exp(-c_user) while flying, 0 on the failing step: flying always beats crashing
+    - gym_quad_adv.training.FlightReward:
+        bonus: 0.5
+        cost_scale: 1.0
+        position_weight: 0.0
+        shape: exp
+  callback:
+    # the paper's cost on Traj (1) and (2), nominal and +-0.2 N, every 25 000 steps: evaluations.csv and
+    # best_model.zip in the run folder (its episodes are seeded apart from the final evaluation's)
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+  # Deviation: SB3's TD3 has one learning rate for its actor and its critics: the paper's critic rate,
+  # decayed linearly to 0 (as td3.yml)
+  learning_rate: lin_1e-3
   batch_size: 256
   gamma: 0.99
   noise_type: 'normal'
-  noise_std: 0.2
-  learning_starts: 10000
-  policy_kwargs: "dict(net_arch=[256, 256])"
-  env_kwargs:
-    disturbance: 'uniform'
+  # Deviation: exploration 0.1 instead of 0.2 (as td3.yml)
+  noise_std: 0.1
+  learning_starts: 15000
+  # Deviation: 0.1 updates per env step, the actor every second one (as td3.yml)
+  train_freq: 10
+  gradient_steps: 1
+  policy_delay: 2
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
 
 LinearGame-v0:
   n_timesteps: !!float 2e4

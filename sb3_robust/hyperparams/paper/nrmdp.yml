@@ -1,0 +1,21 @@
+# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
+# ../nrmdp.yml: python -m sb3_robust.train --algo nrmdp --env QuadTrack-v0 --conf-file <this file>.
+# docs/guide/learning_to_fly.md compares the two.
+# NR-MDP (Tessler, Efroni and Mannor 2019): the executed action is (1 - alpha) u + alpha u_adv. The
+# paper's table (same values for every algorithm) and its alpha = 0.1.
+QuadTrack-v0:
+  n_timesteps: !!float 5e5
+  policy: 'MlpPolicy'
+  learning_rate: !!float 1e-4
+  adversary_learning_rate: !!float 1e-4
+  critic_learning_rate: !!float 1e-3
+  batch_size: 256
+  gamma: 0.99
+  action_noise: 0.2
+  adversary_noise: 0.2
+  learning_starts: 10000
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  alpha: 0.1
+  # The reference code's schedule: 10 actor updates to 1 adversary update.
+  n_actor_updates: 10
+  n_adversary_updates: 1

@@ -1,0 +1,18 @@
+# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
+# ../rdpg.yml: python -m sb3_robust.train --algo rdpg --env QuadTrack-v0 --conf-file <this file>.
+# docs/guide/learning_to_fly.md compares the two.
+# RDPG: RDDPG's deterministic-policy-gradient form (one critic, no delay, no target smoothing).
+# The same values as rddpg.yml, from the paper's table.
+QuadTrack-v0:
+  n_timesteps: !!float 5e5
+  policy: 'MlpPolicy'
+  learning_rate: !!float 1e-4
+  adversary_learning_rate: !!float 1e-4
+  critic_learning_rate: !!float 1e-3
+  eta: 10.0
+  batch_size: 256
+  gamma: 0.99
+  action_noise: 0.2
+  adversary_noise: 0.2
+  learning_starts: 10000
+  policy_kwargs: "dict(net_arch=[256, 256])"
