@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 
-.PHONY: quickstart test pytest lint format docs bench clean
+.PHONY: quickstart test pytest lint format docs bench reproduce results clean
 
 $(STAMP): requirements.txt constraints.txt setup.cfg
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -38,6 +38,18 @@ docs: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m gym_quad_adv.benchmark
+
+# The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 as one resumable Optuna study.
+# make reproduce WORKERS=2; more options (--storage postgresql://..., a tiny grid) through REPRODUCE_ARGS.
+WORKERS ?= 1
+REPRODUCE_ARGS ?=
+reproduce: $(STAMP)
+	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(REPRODUCE_ARGS)
+
+# Regenerates docs/guide/results.md and its figures from the stored study and the shipped models.
+RESULTS_ARGS ?=
+results: $(STAMP)
+	$(PY) -m sb3_robust.results $(RESULTS_ARGS)
 
 clean:
 	rm -rf docs/_build .pytest_cache .ruff_cache

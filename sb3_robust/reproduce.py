@@ -1,0 +1,369 @@
+"""``python -m sb3_robust.reproduce`` (``make reproduce``): the paper's comparison as one Optuna study.
+
+The grid is every (algorithm, seed) pair, searched by Optuna's :class:`~optuna.samplers.GridSampler`. Each
+trial runs two commands, the same a user would type:
+
+1. ``python -m sb3_robust.train --algo A --env QuadTrack-v0 --seed S -f <out>/A_S`` (the yml's recipe);
+2. ``python -m sb3_robust.benchmark A:<run>/best_model.zip --episodes 500 --studies nominal ...`` (the
+   paper's protocol: Traj (1) and (2), under uniform +-0.2 N and nominal, on common random numbers),
+
+and stores its numbers (per condition and trajectory: mean, std, median and failure rate of the episode
+cost), the training and evaluation wall times and its run folder as the trial's user attributes. Its
+value is the mean episode cost under +-0.2 N over both trajectories.
+
+The study lives in ``--storage``: by default the Optuna journal file ``runs/reproduce/study.log``
+(git-ignored); ``postgresql://user:password@host:5432/db`` lets workers on several machines share the
+grid. A worker killed mid-trial is handled by :mod:`sb3_robust.zoo.study`: the next worker to start fails
+its trial and queues it again, so finished trials are kept and the rest is completed. A grid point whose
+trial raised is queued again at the next start, once per start.
+
+    python -m sb3_robust.reproduce                       # the whole grid, one worker
+    python -m sb3_robust.reproduce --workers 2           # two local worker processes
+    python -m sb3_robust.reproduce --algos td3 rddpg --seeds 1 --n-timesteps 300 --episodes 2 \\
+        --eval-freq 200 --eval-episodes 1 --train-params learning_starts:100    # a tiny grid (CI)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import optuna
+import pandas as pd
+import yaml
+from optuna.trial import TrialState
+
+from sb3_robust.zoo import study as zoo_study
+
+__all__ = ["ALGORITHMS", "SEEDS", "grid_trials", "main", "run_trial"]
+
+ENV = "QuadTrack-v0"
+#: the paper's comparison: its baselines, TD3 with domain randomisation, and its two methods
+ALGORITHMS = ("td3", "td3_dr", "rarl", "prmdp", "nrmdp", "rddpg", "rdpg")
+SEEDS = (1, 2, 3, 4, 5)
+DEFAULT_OUT = Path("runs/reproduce")
+STUDY_NAME = "reproduce"
+#: the benchmark's output folders: the protocol (uniform +-0.2 N) and ``--studies nominal``
+CONDITIONS = {"protocol": "uniform 0.2 N", "nominal": "nominal"}
+PAPER_EVAL = "sb3_robust.evaluation.callbacks.PaperEvalCallback"
+
+
+def _threads_env() -> dict[str, str]:
+    return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+
+
+def run_folder(out: Path, algo: str, seed: int) -> Path:
+    """The rl-zoo3 run folder of one trial: ``<out>/<algo>_<seed>/<algo>/QuadTrack-v0_1``."""
+    return out / f"{algo}_{seed}" / algo / f"{ENV}_1"
+
+
+def _callbacks(algo: str, eval_freq: int | None, eval_episodes: int | None) -> list[dict[str, Any]] | None:
+    """The yml's callback list with the in-training evaluation's frequency and episodes replaced."""
+    if eval_freq is None and eval_episodes is None:
+        return None
+    from sb3_robust.zoo.cli import hyperparams_file
+
+    path = hyperparams_file(algo)
+    entry = yaml.safe_load(path.read_text())[ENV] if path is not None else {}
+    callbacks = []
+    for item in entry.get("callback", []):
+        name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
+        kwargs = dict(kwargs or {})
+        if name == PAPER_EVAL:
+            kwargs.update({k: v for k, v in (("eval_freq", eval_freq), ("n_episodes", eval_episodes)) if v})
+        callbacks.append({name: kwargs})
+    return callbacks
+
+
+def train_command(algo: str, seed: int, folder: Path, args: argparse.Namespace) -> list[str]:
+    """``python -m sb3_robust.train`` for one grid point, with the tiny-grid overrides if any."""
+    command = [
+        sys.executable, "-m", "sb3_robust.train", "--algo", algo, "--env", ENV, "--seed", str(seed),
+        "-f", str(folder), "--num-threads", "1",
+    ]  # fmt: skip
+    if args.n_timesteps is not None:
+        command += ["-n", str(args.n_timesteps)]
+    params = list(args.train_params or [])
+    callbacks = _callbacks(algo, args.eval_freq, args.eval_episodes)
+    if callbacks is not None:
+        params.append(f"callback:{callbacks!r}")
+    if params:
+        command += ["-params", *params]
+    return command
+
+
+def benchmark_command(algo: str, model: Path, out: Path, args: argparse.Namespace) -> list[str]:
+    """``python -m sb3_robust.benchmark`` on one trained model: the protocol plus ``--studies``."""
+    command = [
+        sys.executable, "-m", "sb3_robust.benchmark", f"{algo}:{model}", "--episodes", str(args.episodes),
+        "--studies", *args.studies, "--out", str(out), "--no-progress",
+    ]  # fmt: skip
+    if args.study_episodes is not None:
+        command += ["--study-episodes", str(args.study_episodes)]
+    return command
+
+
+def _run(command: list[str], log: Path) -> None:
+    with log.open("w") as stream:
+        stream.write(" ".join(command) + "\n")
+        stream.flush()
+        result = subprocess.run(command, stdout=stream, stderr=subprocess.STDOUT, env=_threads_env())
+    if result.returncode != 0:
+        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
+        raise RuntimeError(f"exit {result.returncode} of: {' '.join(command[1:])}\n(from {log})\n{tail}")
+
+
+def summary_records(benchmark_out: Path) -> list[dict[str, Any]]:
+    """Per condition and trajectory, the benchmark's mean, std, median, failure rate and episodes."""
+    records = []
+    for folder, condition in CONDITIONS.items():
+        path = benchmark_out / folder / "summary.csv"
+        if not path.is_file():
+            raise RuntimeError(f"the benchmark wrote no {path}")
+        for row in pd.read_csv(path).to_dict("records"):
+            records.append(
+                {
+                    "condition": condition,
+                    "trajectory": str(row["trajectory"]),
+                    **{k: float(row[k]) for k in ("mean", "std", "median", "failure_rate")},
+                    "n_episodes": int(row["n_episodes"]),
+                }
+            )
+    return records
+
+
+def run_trial(algo: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
+    """Train and evaluate one grid point; return the trial's user attributes."""
+    out = Path(args.out).resolve()
+    folder = out / f"{algo}_{seed}"
+    if folder.exists():  # an interrupted earlier try: start it again from scratch
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    start = time.monotonic()
+    _run(train_command(algo, seed, folder, args), folder / "train.log")
+    train_seconds = time.monotonic() - start
+    run = run_folder(out, algo, seed)
+    model = run / "best_model.zip" if (run / "best_model.zip").is_file() else run / f"{ENV}.zip"
+    start = time.monotonic()
+    _run(benchmark_command(algo, model, run / "benchmark", args), folder / "benchmark.log")
+    return {
+        "run": str(run),
+        "model": model.name,
+        "train_wall_s": round(train_seconds, 1),
+        "eval_wall_s": round(time.monotonic() - start, 1),
+        "n_timesteps": args.n_timesteps,
+        "episodes": args.episodes,
+        "summary": summary_records(run / "benchmark"),
+    }
+
+
+def _params(trial: optuna.trial.FrozenTrial) -> tuple[str, int] | None:
+    if "algo" not in trial.params or "seed" not in trial.params:
+        return None
+    return str(trial.params["algo"]), int(trial.params["seed"])
+
+
+def _open_study(args: argparse.Namespace) -> optuna.Study:
+    grid = {"algo": list(args.algos), "seed": list(args.seeds)}
+    return optuna.create_study(
+        study_name=args.study_name,
+        storage=zoo_study.make_storage(args.storage),
+        sampler=optuna.samplers.GridSampler(grid),
+        direction="minimize",
+        load_if_exists=True,
+    )
+
+
+def _requeue_failed(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str, int]]:
+    """Queue once each grid point with a failed trial and no complete, running or queued one."""
+    trials = study.get_trials(deepcopy=False)
+    live = (TrialState.COMPLETE, TrialState.RUNNING, TrialState.WAITING)
+    covered = {_params(t) for t in trials if t.state in live}
+    failed = {_params(t) for t in trials if t.state == TrialState.FAIL} - covered - {None}
+    grid = {(a, s) for a in args.algos for s in args.seeds}
+    requeued = sorted(p for p in failed if p in grid)
+    for algo, seed in requeued:
+        study.enqueue_trial({"algo": algo, "seed": seed})
+    if requeued:
+        print(f"sb3_robust.reproduce: queued again the failed grid points {requeued}")
+    return requeued
+
+
+# ``track_workers`` tags a trial with its worker (host:pid) and keeps its heartbeat on SQL storages; it
+# wraps an rl-zoo3 sampler, so it is given one that samples nothing.
+_track = zoo_study.track_workers(lambda trial, n_actions, n_envs, additional_args: {})
+
+
+def _claim_grid_point(trial: optuna.Trial) -> None:
+    """Give a queued trial (a retry, or a failed point queued again) the grid id of its parameters.
+
+    GridSampler assigns grid ids only to the trials it samples, and its stopping rule reads the grid id of
+    every finished trial: without one, a retry that ends while one grid point is left raises ``KeyError``.
+    """
+    sampler = trial.study.sampler
+    system_attrs = trial.storage.get_trial_system_attrs(trial._trial_id)
+    fixed = system_attrs.get("fixed_params")
+    if "grid_id" in system_attrs or not fixed or not isinstance(sampler, optuna.samplers.GridSampler):
+        return
+    point = tuple(fixed[name] for name in sampler._param_names)  # Optuna 4's GridSampler internals
+    if point in sampler._all_grids:
+        trial.storage.set_trial_system_attr(trial._trial_id, "search_space", sampler._search_space)
+        trial.storage.set_trial_system_attr(trial._trial_id, "grid_id", sampler._all_grids.index(point))
+
+
+def objective(args: argparse.Namespace):
+    def run(trial: optuna.Trial) -> float:
+        _track(trial, 0, 0, {})
+        _claim_grid_point(trial)
+        algo = trial.suggest_categorical("algo", list(args.algos))
+        seed = trial.suggest_categorical("seed", list(args.seeds))
+        for other in trial.study.get_trials(deepcopy=False):
+            same = other.number != trial.number and _params(other) == (algo, seed)
+            if same and (
+                other.state == TrialState.COMPLETE
+                or (other.state == TrialState.RUNNING and other.number < trial.number)
+            ):  # the grid's last points, drawn again by a second worker: nothing to do
+                raise optuna.TrialPruned(f"{algo} seed {seed} is trial {other.number} ({other.state.name})")
+        print(f"sb3_robust.reproduce: trial {trial.number}: {algo} seed {seed}", flush=True)
+        attrs = run_trial(algo, seed, args)
+        for key, value in attrs.items():
+            trial.set_user_attr(key, value)
+        under_forces = [r["mean"] for r in attrs["summary"] if r["condition"] == CONDITIONS["protocol"]]
+        return float(sum(under_forces) / len(under_forces))
+
+    return run
+
+
+def grid_trials(storage: str, study_name: str = STUDY_NAME) -> pd.DataFrame:
+    """One row per trial: number, state, algo, seed, value, wall times and run folder."""
+    study = optuna.load_study(study_name=study_name, storage=zoo_study.make_storage(storage))
+    rows = []
+    for t in study.get_trials(deepcopy=False):
+        params = _params(t)
+        rows.append(
+            {
+                "trial": t.number,
+                "state": t.state.name,
+                "algo": params[0] if params else None,
+                "seed": params[1] if params else None,
+                "value": t.value,
+                "train_wall_s": t.user_attrs.get("train_wall_s"),
+                "eval_wall_s": t.user_attrs.get("eval_wall_s"),
+                "run": t.user_attrs.get("run"),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _uncovered(study: optuna.Study, args: argparse.Namespace) -> bool:
+    """Whether a queued trial waits, or a grid point has no complete, running or failed trial yet."""
+    trials = study.get_trials(deepcopy=False)
+    if any(t.state == TrialState.WAITING for t in trials):
+        return True
+    tried = {
+        _params(t) for t in trials if t.state in (TrialState.COMPLETE, TrialState.RUNNING, TrialState.FAIL)
+    }
+    return any((a, s) not in tried for a in args.algos for s in args.seeds)
+
+
+def work(args: argparse.Namespace) -> int:
+    """One worker: recover dead workers' trials, then run grid points until none is left."""
+    zoo_study.set_heartbeat_interval(args.heartbeat_interval)
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    zoo_study.recover_study(args.storage, args.study_name)
+    study = _open_study(args)
+    _requeue_failed(study, args)
+    failures = []
+
+    def note_failure(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        if trial.state == TrialState.FAIL:
+            failures.append(trial.number)
+
+    # GridSampler stops the study once every grid point has been tried, which may leave a queued retry
+    # behind: optimize again while one is left (bounded, in case another worker keeps queueing)
+    for _ in range(len(args.algos) * len(args.seeds) + 1):
+        if not _uncovered(study, args):
+            break
+        study.optimize(objective(args), n_trials=None, catch=(RuntimeError,), callbacks=[note_failure])
+    print(grid_trials(args.storage, args.study_name).to_string(index=False))
+    if failures:
+        print(f"sb3_robust.reproduce: trials {failures} failed; the next start queues them again")
+    return 1 if failures else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_robust.reproduce",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--algos", nargs="+", default=list(ALGORITHMS), help="algorithms of the grid")
+    parser.add_argument("--seeds", nargs="+", type=int, default=list(SEEDS), help="training seeds")
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help="run folders (default: runs/reproduce)")
+    parser.add_argument(
+        "--storage",
+        default=None,
+        help="Optuna storage: a journal file (*.log, default <out>/study.log), sqlite:///..., or "
+        "postgresql://user:password@host:5432/db shared by workers on several machines",
+    )
+    parser.add_argument("--study-name", default=STUDY_NAME)
+    parser.add_argument("--workers", type=int, default=1, help="local worker processes")
+    parser.add_argument("--heartbeat-interval", type=float, default=zoo_study.DEFAULT_HEARTBEAT_INTERVAL)
+    tiny = parser.add_argument_group("budgets (defaults: the yml's recipe and the paper's protocol)")
+    tiny.add_argument("--n-timesteps", type=int, default=None, help="training steps (default: the yml's)")
+    tiny.add_argument("--episodes", type=int, default=500, help="evaluation episodes per trajectory")
+    tiny.add_argument("--eval-freq", type=int, default=None, help="in-training evaluation every N steps")
+    tiny.add_argument("--eval-episodes", type=int, default=None, help="in-training evaluation episodes")
+    tiny.add_argument("--train-params", nargs="+", default=None, help="more -params for the training")
+    tiny.add_argument(
+        "--studies", nargs="+", default=["nominal"], help="benchmark --studies (nominal is always kept)"
+    )
+    tiny.add_argument("--study-episodes", type=int, default=None, help="benchmark --study-episodes")
+    return parser
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.algos) - set(ALGORITHMS))
+    if unknown:
+        parser.error(f"--algos: unknown {unknown}; choose from {list(ALGORITHMS)}")
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
+    if "nominal" not in args.studies:
+        args.studies = ["nominal", *args.studies]
+    if args.storage is None:
+        args.storage = str(Path(args.out) / "study.log")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parse_args(argv)
+    if args.workers == 1:
+        return work(args)
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    one = [*argv, "--workers", "1"]  # the last --workers wins
+    workers = []
+    for k in range(args.workers):
+        log = (Path(args.out) / f"worker_{k}.log").open("w")
+        workers.append(subprocess.Popen([sys.executable, "-m", "sb3_robust.reproduce", *one], stdout=log,
+                                        stderr=subprocess.STDOUT, env=_threads_env()))  # fmt: skip
+        print(f"sb3_robust.reproduce: worker {k} (pid {workers[-1].pid}) logs to {log.name}", flush=True)
+        time.sleep(2)  # the first creates the study
+    codes = [w.wait() for w in workers]
+    print(grid_trials(args.storage, args.study_name).to_string(index=False))
+    print(json.dumps({"worker_exit_codes": codes}))
+    return max(codes)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
