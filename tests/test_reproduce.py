@@ -1,0 +1,383 @@
+"""``make reproduce`` and ``make results``: a tiny grid, a killed worker, the results page's numbers.
+
+The grid runs as a user runs it (``python -m sb3_robust.reproduce`` in a subprocess), through the same code
+as the full runs, on 2 algorithms x 1 seed at 300 steps with 2 evaluation episodes. Its first worker is
+killed (with its training subprocess) in the middle of the second trial and restarted.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pandas as pd
+import pytest
+import scipy.stats
+from optuna.trial import TrialState
+
+from sb3_robust import reproduce, results
+from sb3_robust.zoo import study as zoo_study
+
+REPO = Path(__file__).resolve().parents[1]
+TINY = [
+    "--algos", "td3", "rddpg", "--seeds", "1", "--n-timesteps", "300", "--episodes", "2",
+    "--eval-freq", "200", "--eval-episodes", "1", "--train-params", "learning_starts:100",
+]  # fmt: skip
+
+
+def _env() -> dict[str, str]:
+    path = os.environ.get("PYTHONPATH", "")
+    return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg",
+            "PYTHONPATH": f"{REPO}{os.pathsep}{path}" if path else str(REPO)}  # fmt: skip
+
+
+def _worker(out: Path) -> subprocess.Popen:
+    # its own process group, so that the kill takes its training subprocess too (a lost node)
+    return subprocess.Popen(
+        [sys.executable, "-m", "sb3_robust.reproduce", *TINY, "--out", str(out)],
+        cwd=out.parent, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+
+
+def _trials(out: Path) -> list[optuna.trial.FrozenTrial]:
+    storage = zoo_study.make_storage(str(out / "study.log"))
+    return optuna.load_study(study_name=reproduce.STUDY_NAME, storage=storage).get_trials()
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The tiny grid: its first worker SIGKILLed mid-trial, then restarted to the end."""
+    out = tmp_path_factory.mktemp("reproduce") / "grid"
+    victim = _worker(out)
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline:  # one finished trial and one in flight, then kill
+            time.sleep(0.3)
+            if not (out / "study.log").is_file():
+                continue
+            try:
+                trials = _trials(out)
+            except KeyError:
+                continue
+            if any(t.state == TrialState.COMPLETE for t in trials) and (
+                trials[-1].state == TrialState.RUNNING and trials[-1].params
+            ):
+                os.killpg(victim.pid, signal.SIGKILL)
+                break
+            if victim.poll() is not None:
+                pytest.fail(f"the worker ended before it could be killed:\n{victim.communicate()[0][-3000:]}")
+        else:
+            pytest.fail("the worker finished no trial in time")
+    finally:
+        if victim.poll() is None:
+            os.killpg(victim.pid, signal.SIGKILL)
+        victim.communicate()  # reaped: its pid no longer exists
+    before = _trials(out)
+    restarted = _worker(out)
+    output, _ = restarted.communicate(timeout=240)
+    assert restarted.returncode == 0, output[-3000:]
+    again = _worker(out)  # a third start, with nothing left to do
+    output_again, _ = again.communicate(timeout=120)
+    assert again.returncode == 0, output_again[-3000:]
+    return {"out": out, "before": before, "after": _trials(out), "output": output, "victim": victim}
+
+
+def test_killed_reproduction_keeps_its_finished_trials_and_completes_the_rest(grid: dict) -> None:
+    assert grid["victim"].returncode == -signal.SIGKILL
+    before, after = grid["before"], grid["after"]
+    kept = {t.number: (t.params, t.value) for t in before if t.state == TrialState.COMPLETE}
+    zombie = next(t for t in before if t.state == TrialState.RUNNING)
+    assert len(kept) == 1
+    assert f"failed the trials [{zombie.number}] of dead workers" in grid["output"]
+    assert {t.number: (t.params, t.value) for t in after if t.number in kept} == kept  # kept, unchanged
+    assert after[zombie.number].state == TrialState.FAIL
+    retry = [t for t in after if t.system_attrs.get("failed_trial") == zombie.number]
+    assert len(retry) == 1 and retry[0].state == TrialState.COMPLETE
+    assert retry[0].params == zombie.params  # the interrupted grid point is rerun
+    # every grid point is complete once, and the third start added nothing
+    complete = sorted((t.params["algo"], t.params["seed"]) for t in after if t.state == TrialState.COMPLETE)
+    assert complete == [("rddpg", 1), ("td3", 1)]
+    assert len(after) == 3
+
+
+def test_each_trial_stores_its_numbers_and_run_folder(grid: dict) -> None:
+    for t in (t for t in grid["after"] if t.state == TrialState.COMPLETE):
+        attrs = t.user_attrs
+        run = Path(attrs["run"])
+        assert run == grid["out"].resolve() / f"{t.params['algo']}_1" / t.params["algo"] / "QuadTrack-v0_1"
+        assert (run / "best_model.zip").is_file() and attrs["model"] == "best_model.zip"
+        assert (run / "evaluations.csv").is_file()  # the in-training evaluation ran at --eval-freq
+        summary = pd.DataFrame(attrs["summary"])
+        assert sorted(zip(summary["condition"], summary["trajectory"], strict=True)) == [
+            ("nominal", "traj1"),
+            ("nominal", "traj2"),
+            ("uniform 0.2 N", "traj1"),
+            ("uniform 0.2 N", "traj2"),
+        ]
+        assert (summary["n_episodes"] == 2).all()
+        forces = summary[summary["condition"] == "uniform 0.2 N"]["mean"]
+        assert t.value == pytest.approx(forces.mean())
+        stored = pd.read_csv(run / "benchmark" / "protocol" / "summary.csv")
+        assert sorted(stored["mean"]) == pytest.approx(sorted(forces))
+        assert attrs["train_wall_s"] > 0 and attrs["eval_wall_s"] > 0
+        assert attrs["n_timesteps"] == 300 and attrs["episodes"] == 2
+        assert attrs[zoo_study.WORKER_ATTR].rpartition(":")[2].isdigit()
+
+
+def test_the_tiny_trials_are_listed_but_not_used_by_the_results_page(grid: dict, tmp_path: Path) -> None:
+    page = tmp_path / "guide" / "results.md"
+    page.parent.mkdir()
+    code = results.main(
+        [
+            "--storage",
+            str(grid["out"] / "study.log"),
+            "--shipped",
+            str(tmp_path / "none"),
+            "--page",
+            str(page),
+            "--figures",
+            str(tmp_path / "_static" / "results"),
+            "--no-controller",
+        ]
+    )
+    assert code == 0
+    text = page.read_text()
+    assert "**The full grid has not been run.**" in text
+    assert "2 complete study trial(s) at a reduced budget" in text
+    assert "No evaluated model was found" in text
+
+
+def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() -> None:
+    args = reproduce.parse_args(TINY)
+    command = reproduce.train_command("rddpg", 1, Path("/x"), args)
+    params = command[command.index("-params") + 1 :]
+    assert params[0] == "learning_starts:100"
+    callbacks = eval(params[1].partition(":")[2])
+    assert callbacks == [
+        {"sb3_robust.common.callbacks.FreezeAdversary": {"until": 100000}},
+        {"sb3_robust.evaluation.callbacks.PaperEvalCallback": {"eval_freq": 200, "n_episodes": 1}},
+    ]
+    full = reproduce.parse_args([])
+    assert full.algos == list(reproduce.ALGORITHMS) and full.seeds == [1, 2, 3, 4, 5]
+    assert full.storage == str(Path("runs/reproduce/study.log")) and full.episodes == 500
+    assert "-params" not in reproduce.train_command("td3", 3, Path("/x"), full)  # the yml as it is
+
+
+# ---------------------------------------------------------------------------------------------------
+# The results page on synthetic stored results
+# ---------------------------------------------------------------------------------------------------
+
+#: per-seed mean episode cost under +-0.2 N (both trajectories alike); RDDPG lowest, clearly
+MEANS = {
+    "rddpg": [100.0, 102.0, 104.0],
+    "td3": [200.0, 210.0, 220.0],
+    "rarl": [150.0, 160.0, 170.0],
+    "prmdp": [300.0, 310.0, 290.0],
+    "nrmdp": [250.0, 260.0, 240.0],
+}
+STDS = {"rddpg": 10.0, "td3": 30.0, "rarl": 20.0, "prmdp": 40.0, "nrmdp": 35.0, "td3_dr": 25.0, "rdpg": 15.0}
+
+
+def _per_seed(means: dict[str, list[float]], stds: dict[str, float]) -> pd.DataFrame:
+    rows = []
+    for algo, values in means.items():
+        for seed, mean in enumerate(values, start=1):
+            for condition in ("uniform 0.2 N", "nominal"):
+                for trajectory in ("traj1", "traj2"):
+                    rows.append(
+                        {
+                            "algo": algo,
+                            "seed": seed,
+                            "condition": condition,
+                            "trajectory": trajectory,
+                            "mean": mean,
+                            "std": stds[algo] + seed,
+                            "median": mean,
+                            "failure_rate": 0.0,
+                            "n_episodes": 500,
+                            "source": "study",
+                            "run": f"/nonexistent/{algo}_{seed}",
+                            "train_wall_s": 240.0,
+                        }
+                    )
+    return pd.DataFrame(rows)
+
+
+def test_across_seeds_and_the_difference_over_seeds() -> None:
+    per_seed = _per_seed(MEANS, STDS)
+    summary = results.across_seeds(per_seed)
+    row = summary[(summary["algo"] == "rddpg") & (summary["condition"] == "uniform 0.2 N")].iloc[0]
+    assert row["mean_over_seeds"] == pytest.approx(102.0) and row["std_over_seeds"] == pytest.approx(2.0)
+    assert 100.0 <= row["ci_low"] < 102.0 < row["ci_high"] <= 104.0  # a bootstrap over the 3 seeds' means
+
+    diffs = results.differences(per_seed)
+    td3 = diffs[(diffs["baseline"] == "td3") & (diffs["condition"] == "uniform 0.2 N")].iloc[0]
+    assert td3["difference"] == pytest.approx(102.0 - 210.0)
+    # every resample's difference lies between the extremes of the seeds: 100 - 220 and 104 - 200
+    assert -120.0 <= td3["ci_low"] < td3["difference"] < td3["ci_high"] <= -96.0
+    expected = scipy.stats.ttest_ind(MEANS["rddpg"], MEANS["td3"], equal_var=False).pvalue
+    assert td3["welch_p"] == pytest.approx(expected) and td3["welch_p"] < 0.01
+    assert set(diffs["baseline"]) == {"td3", "rarl", "prmdp", "nrmdp"}
+
+
+def test_pooled_mean_and_std_are_those_of_all_episodes() -> None:
+    rng = np.random.default_rng(0)
+    episodes = [rng.normal(m, s, n) for m, s, n in ((100, 10, 500), (130, 25, 500), (90, 5, 400))]
+    per_seed = pd.DataFrame(
+        [
+            {
+                "algo": "td3",
+                "seed": k,
+                "condition": "nominal",
+                "trajectory": "traj1",
+                "mean": e.mean(),
+                "std": e.std(ddof=1),
+                "n_episodes": len(e),
+                "failure_rate": f,
+            }
+            for k, (e, f) in enumerate(zip(episodes, (0.0, 0.1, 0.5), strict=True))
+        ]
+    )
+    row = results.pooled(per_seed).iloc[0]
+    everything = np.concatenate(episodes)
+    assert row["mean"] == pytest.approx(everything.mean())
+    assert row["std"] == pytest.approx(everything.std(ddof=1))
+    assert row["failure_rate"] == pytest.approx((50 + 200) / 1400)
+    assert (row["seeds"], row["episodes"]) == (3, 1400)
+
+
+def test_claims_reproduced_not_reproduced_and_inconclusive() -> None:
+    reproduced = results.claim_verdict(results.differences(_per_seed(MEANS, STDS), "mean"))
+    assert reproduced[0] == "reproduced"
+    assert "traj1: RDDPG 102.0 vs TD3 210.0, difference -108.0" in reproduced[1]
+    assert results.claim_verdict(results.differences(_per_seed(MEANS, STDS), "std"))[0] == "reproduced"
+
+    # one baseline clearly lower than RDDPG: refuted, whatever the others do
+    lower = {**MEANS, "rarl": [60.0, 62.0, 64.0]}
+    verdict, numbers = results.claim_verdict(results.differences(_per_seed(lower, STDS), "mean"))
+    assert verdict == "not reproduced" and "vs RARL 62.0, difference +40.0" in numbers
+    # overlapping seeds: the interval contains zero
+    overlap = {**MEANS, "td3": [95.0, 105.0, 112.0]}
+    assert results.claim_verdict(results.differences(_per_seed(overlap, STDS), "mean"))[0] == "inconclusive"
+    # a paper baseline missing: not a confirmation
+    missing = {k: v for k, v in MEANS.items() if k != "nrmdp"}
+    verdict, numbers = results.claim_verdict(results.differences(_per_seed(missing, STDS), "mean"))
+    assert verdict == "inconclusive" and numbers.endswith("missing: NR-MDP")
+    # one seed each: no interval, no verdict
+    single = {k: v[:1] for k, v in MEANS.items()}
+    assert results.claim_verdict(results.differences(_per_seed(single, STDS), "mean"))[0] == "inconclusive"
+    # extra algorithms (TD3-DR, RDPG) are compared but do not decide the paper's claims
+    extra = {**MEANS, "td3_dr": [50.0, 51.0, 52.0]}
+    assert results.claim_verdict(results.differences(_per_seed(extra, STDS), "mean"))[0] == "reproduced"
+
+
+def _stored_study(folder: Path, means: dict[str, list[float]]) -> str:
+    """A journal study as ``make reproduce`` leaves it, with run folders holding the benchmark's files."""
+    folder.mkdir(parents=True)
+    path = str(folder / "study.log")
+    stored = optuna.create_study(study_name=reproduce.STUDY_NAME, storage=zoo_study.make_storage(path))
+    rng = np.random.default_rng(1)
+    for algo, values in means.items():
+        for seed, mean in enumerate(values, start=1):
+            run = folder / f"{algo}_{seed}" / algo / "QuadTrack-v0_1"
+            summary = []
+            for sub, condition in reproduce.CONDITIONS.items():
+                (run / "benchmark" / sub).mkdir(parents=True)
+                episodes = []
+                for trajectory in ("traj1", "traj2"):
+                    cost = rng.normal(mean if sub == "protocol" else mean / 5, STDS[algo], 20)
+                    episodes.append(pd.DataFrame({"trajectory": trajectory, "cost": cost}))
+                    summary.append(
+                        {
+                            "condition": condition,
+                            "trajectory": trajectory,
+                            "mean": float(cost.mean()),
+                            "std": float(cost.std(ddof=1)),
+                            "median": float(np.median(cost)),
+                            "failure_rate": 0.0,
+                            "n_episodes": 500,
+                        }
+                    )
+                pd.concat(episodes).to_csv(run / "benchmark" / sub / "episodes.csv", index=False)
+            curve = [
+                {
+                    "steps": s,
+                    "seconds": s / 1000,
+                    "bound": b,
+                    "trajectory": tr,
+                    "mean_cost": mean * 3e5 / s,
+                    "median_cost": mean,
+                    "failure_rate": 0.0,
+                }
+                for s in (1e5, 2e5, 3e5)
+                for b in (0.0, 0.2)
+                for tr in ("traj1", "traj2")
+            ]
+            pd.DataFrame(curve).to_csv(run / "evaluations.csv", index=False)
+            trial = optuna.trial.create_trial(
+                params={"algo": algo, "seed": seed},
+                distributions={
+                    "algo": optuna.distributions.CategoricalDistribution(list(reproduce.ALGORITHMS)),
+                    "seed": optuna.distributions.CategoricalDistribution(list(reproduce.SEEDS)),
+                },
+                value=mean,
+                user_attrs={
+                    "run": str(run),
+                    "summary": summary,
+                    "n_timesteps": None,
+                    "episodes": 500,
+                    "train_wall_s": 240.0,
+                    "eval_wall_s": 60.0,
+                    "model": "best_model.zip",
+                },
+            )
+            stored.add_trial(trial)
+    return path
+
+
+def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
+    storage = _stored_study(tmp_path / "runs", MEANS)
+    page, figures = tmp_path / "docs" / "guide" / "results.md", tmp_path / "docs" / "_static" / "results"
+    page.parent.mkdir(parents=True)
+    argv = [
+        "--storage",
+        storage,
+        "--shipped",
+        str(tmp_path / "none"),
+        "--page",
+        str(page),
+        "--figures",
+        str(figures),
+        "--no-controller",
+    ]
+    assert results.main(argv) == 0
+    text = page.read_text()
+    # 5 of 7 algorithms, 3 of 5 seeds: the page says so plainly
+    assert "**The full grid has not been run.**" in text and "TD3-DR: none" in text
+    assert "RDDPG: study seeds 1, 2, 3" in text
+    claims = {
+        line.split("|")[1].strip(): line.split("|")[2].strip()
+        for line in text.splitlines()
+        if line.startswith("| lowest") or line.startswith("| smallest")
+    }
+    assert claims == {
+        "lowest mean episode cost on both trajectories": "**reproduced**",
+        "smallest std of the episode cost on both trajectories": "**reproduced**",
+    }
+    for name in ("costs.png", "seeds.png", "curves.png"):
+        assert (figures / name).is_file() and f"(../_static/results/{name})" in text
+    assert "Not run yet: no run has `benchmark/sweep/`" in text  # a study without output: said, not hidden
+    assert "| TD3 | 3 | 5.0 |" in text  # time to a policy: 300 000 steps at 1000 per second
+
+    # the full grid: the warning goes
+    full = {algo: [100.0 + 10 * k + s for s in range(5)] for k, algo in enumerate(reproduce.ALGORITHMS)}
+    storage = _stored_study(tmp_path / "full", full)
+    assert results.main([*argv[:1], storage, *argv[2:]]) == 0
+    assert "has not been run" not in page.read_text()
