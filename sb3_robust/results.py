@@ -448,8 +448,9 @@ def _ci(low: float, high: float, sign: str = "") -> str:
     return "n/a (fewer than 2 seeds)" if np.isnan(low) else f"[{low:{sign}.1f}, {high:{sign}.1f}]"
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+def _table(header: str, rows: Sequence[Sequence[Any]]) -> str:
+    """A Markdown table; ``header`` is its column names joined by ``" | "``."""
+    lines = [f"| {header} |", "|" + "---|" * len(header.split(" | "))]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
@@ -538,16 +539,7 @@ def write_page(
         )
     out.append(
         _table(
-            [
-                "condition",
-                "trajectory",
-                "algorithm",
-                "seeds",
-                "episodes",
-                "mean ± std",
-                "failures",
-                "controller",
-            ],
+            "condition | trajectory | algorithm | seeds | episodes | mean ± std | failures | controller",
             rows,
         )
     )
@@ -566,15 +558,8 @@ def write_page(
     s = across_seeds(per_seed)
     out.append(
         _table(
-            [
-                "condition",
-                "trajectory",
-                "algorithm",
-                "seeds",
-                "mean of seed means",
-                "std over seeds",
-                "95 % CI over seeds",
-            ],
+            "condition | trajectory | algorithm | seeds | mean of seed means | std over seeds | "
+            "95 % CI over seeds",
             [
                 [
                     r.condition,
@@ -607,16 +592,8 @@ def write_page(
         )
         out.append(
             _table(
-                [
-                    "condition",
-                    "trajectory",
-                    "baseline",
-                    _name(REFERENCE),
-                    "baseline's",
-                    "difference",
-                    "95 % CI",
-                    "Welch p",
-                ],
+                f"condition | trajectory | baseline | {_name(REFERENCE)} | baseline's | difference | "
+                "95 % CI | Welch p",
                 [
                     [
                         r.condition,
@@ -648,7 +625,7 @@ def write_page(
     ]
     out.append(
         _table(
-            ["claim", "verdict", "numbers (difference, 95 % CI over seeds)"],
+            "claim | verdict | numbers (difference, 95 % CI over seeds)",
             [[c, f"**{v}**", n] for c, (v, n) in [(c, claim_verdict(d)) for c, d in claims]],
         )
     )
@@ -667,14 +644,8 @@ def write_page(
         )
         out.append(
             _table(
-                [
-                    "algorithm",
-                    "seeds",
-                    "training min",
-                    "best cost under +-0.2 N",
-                    "reached after (min)",
-                    "reached after (env steps)",
-                ],
+                "algorithm | seeds | training min | best cost under +-0.2 N | reached after (min) | "
+                "reached after (env steps)",
                 [
                     [
                         _name(a),
@@ -729,7 +700,7 @@ def write_page(
     if len(trials):
         out.append(
             _table(
-                ["trial", "state", "algorithm", "seed", "full budget", "training min"],
+                "trial | state | algorithm | seed | full budget | training min",
                 [
                     [
                         r.trial,
