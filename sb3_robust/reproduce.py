@@ -278,8 +278,8 @@ def work(args: argparse.Namespace) -> int:
     """One worker: recover dead workers' trials, then run grid points until none is left."""
     zoo_study.set_heartbeat_interval(args.heartbeat_interval)
     Path(args.out).mkdir(parents=True, exist_ok=True)
-    zoo_study.recover_study(args.storage, args.study_name)
     study = _open_study(args)
+    zoo_study.recover_study(args.storage, args.study_name)
     _requeue_failed(study, args)
     failures = []
 
@@ -288,11 +288,13 @@ def work(args: argparse.Namespace) -> int:
             failures.append(trial.number)
 
     # GridSampler stops the study once every grid point has been tried, which may leave a queued retry
-    # behind: optimize again while one is left (bounded, in case another worker keeps queueing)
+    # behind, or a point of a worker that died meanwhile: recover and optimize again while one is left
+    # (bounded, in case other workers keep dying)
     for _ in range(len(args.algos) * len(args.seeds) + 1):
         if not _uncovered(study, args):
             break
         study.optimize(objective(args), n_trials=None, catch=(RuntimeError,), callbacks=[note_failure])
+        zoo_study.recover_study(args.storage, args.study_name)
     print(grid_trials(args.storage, args.study_name).to_string(index=False))
     if failures:
         print(f"sb3_robust.reproduce: trials {failures} failed; the next start queues them again")
