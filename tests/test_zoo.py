@@ -591,3 +591,19 @@ def test_wheel_ships_the_hyperparameters_and_console_scripts(tmp_path: Path) -> 
         capture_output=True, text=True, check=True, timeout=120,
     ).stdout.strip()  # fmt: skip
     assert out == str(site / "sb3_robust" / "hyperparams" / "rddpg.yml") and Path(out).is_file()
+
+
+def test_paper_eval_recipe_turns_rl_zoo3_eval_callback_off(capsys):
+    """Only one callback may write best_model.zip: the recipe's PaperEvalCallback (the paper's cost)."""
+    from sb3_robust.zoo import cli
+
+    argv = cli.prepare_argv(["--algo", "td3", "--env", "QuadTrack-v0"], "train", "t")
+    assert argv[-2:] == ["--eval-freq", "-1"]
+    assert "PaperEvalCallback keeps best_model.zip" in capsys.readouterr().out
+    # a callback override without PaperEvalCallback leaves rl-zoo3's EvalCallback as the user set it
+    no_paper = ["--algo", "td3", "--env", "QuadTrack-v0", "-params", "callback:[]"]
+    assert "--eval-freq" not in cli.prepare_argv(no_paper, "train", "t")
+    with pytest.raises(SystemExit) as error:
+        cli.prepare_argv(["--algo", "rddpg", "--env", "QuadTrack-v0", "--eval-freq", "1000"], "train", "t")
+    assert error.value.code == 2
+    assert "both write best_model.zip" in capsys.readouterr().err

@@ -113,6 +113,7 @@ def _peek_parser(prog: str, command: str) -> argparse.ArgumentParser:
         parser.add_argument("--trial-id", type=int, default=None)
         parser.add_argument("-params", "--hyperparams", nargs="+", default=None)
         parser.add_argument("-n", "--n-timesteps", type=int, default=None)
+        parser.add_argument("--eval-freq", type=int, default=None)
     else:
         parser.add_argument("-f", "--folder", default=None)
     return parser
@@ -288,8 +289,48 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
             out += ["--conf-file", config]
     if config is not None:
         _validate_config(parser, known, config)
+    out += _paper_eval_args(parser, known, config)
 
     return out + _study_args(parser, known)
+
+
+PAPER_EVAL = "PaperEvalCallback"
+
+
+def _uses_paper_eval(known: argparse.Namespace, config: str | None) -> bool:
+    """Whether the run's callbacks (its yml entry, or a ``-params callback:...``) hold PaperEvalCallback."""
+    overrides = [item for item in known.hyperparams or [] if item.startswith("callback:")]
+    if overrides:
+        return PAPER_EVAL in overrides[-1]
+    if config is None or not config.endswith((".yml", ".yaml")) or not os.path.isfile(config):
+        return False
+    with open(config) as f:
+        found = _entry(yaml.safe_load(f) or {}, known.env)
+    return found is not None and PAPER_EVAL in str(found[1].get("callback", ""))
+
+
+def _paper_eval_args(parser: argparse.ArgumentParser, known: argparse.Namespace, config: str | None) -> list[str]:
+    """Turn rl-zoo3's own EvalCallback off where PaperEvalCallback selects the model.
+
+    Both write ``best_model.zip`` in the run's folder: rl-zoo3's on the shaped training reward over 5
+    episodes, PaperEvalCallback on the paper's cost. With both on, whichever improved last would win.
+    """
+    if known.optimize_hyperparameters or not _uses_paper_eval(known, config):
+        return []
+    if known.eval_freq is None:
+        print(
+            "PaperEvalCallback keeps best_model.zip on the paper's cost: rl-zoo3's own EvalCallback "
+            "(the shaped training reward) is off (--eval-freq -1)"
+        )
+        return ["--eval-freq", "-1"]
+    if known.eval_freq > 0:
+        _fail(
+            parser,
+            f"--eval-freq {known.eval_freq} would run rl-zoo3's EvalCallback beside PaperEvalCallback, and "
+            "both write best_model.zip; leave --eval-freq out (PaperEvalCallback selects the model) or "
+            "remove PaperEvalCallback from the callbacks",
+        )
+    return []
 
 
 def _trial_zero_params(parser: argparse.ArgumentParser, known: argparse.Namespace, storage: str) -> list[str]:
