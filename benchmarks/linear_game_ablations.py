@@ -57,7 +57,7 @@ def fqi_q_ww(learning_starts: int, steps: int = 3000) -> float:
         return np.c_[x * x, u * u, w * w, x * u, x * w, u * w, x, u, w, np.ones_like(x)]
 
     now, nxt = features(x, a[:, 0] * u_max, a[:, 1] * w_max), features(x_next, u_next, w_next)
-    cost, done = batch.costs.numpy()[:, 0], batch.dones.numpy()[:, 0]
+    cost, done = -batch.rewards.numpy()[:, 0], batch.dones.numpy()[:, 0]
     theta = np.zeros(now.shape[1])
     for _ in range(300):
         theta = np.linalg.lstsq(now, cost + bench.GAMMA * (1 - done) * (nxt @ theta), rcond=None)[0]

@@ -226,9 +226,9 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> PolicyLike:
     if name not in algos:
         raise ValueError(f"unknown algorithm {name!r} for {path}; choose one of {sorted(algos)}")
     from sb3_robust.common.saved_zip import check_zip_algorithm
-    from sb3_robust.common.two_player import TwoPlayerMixin
+    from sb3_robust.common.two_player import TwoPlayerTD3
 
-    if not issubclass(algos[name], TwoPlayerMixin):  # the two-player classes check in their own load
+    if not issubclass(algos[name], TwoPlayerTD3):  # the two-player classes check in their own load
         check_zip_algorithm(path, algos[name].__name__)
     model = algos[name].load(path, device="cpu")
     _check_spaces(model, env, f"the model {path}")

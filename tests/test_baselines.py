@@ -163,7 +163,7 @@ def frozen_players(cls: type, alpha: float, steps: int) -> tuple[Any, RecordActi
     ).learn(steps)
     obs = model.replay_buffer.observations[:steps, 0]
     pi = model.policy.scale_action(model.predict(obs, deterministic=True)[0])
-    mu = model.policy.scale_action(model.predict_adversary(obs))
+    mu = model.policy.scale_action(model.predict_disturbance(obs))
     assert not np.allclose(pi, mu, atol=1e-3)  # the two players are distinguishable
     return model, env, pi, mu
 
@@ -186,7 +186,7 @@ def test_nr_mdp_executes_the_mixture() -> None:
     np.testing.assert_allclose(model.replay_buffer.actions[:steps, 0], mixture, atol=1e-6)
     # In the env's units (Pendulum: [-2, 2]) it is the same mixture of the players' physical actions
     physical = (1 - alpha) * model.predict(model.replay_buffer.observations[:steps, 0], True)[0]
-    physical += alpha * model.predict_adversary(model.replay_buffer.observations[:steps, 0])
+    physical += alpha * model.predict_disturbance(model.replay_buffer.observations[:steps, 0])
     np.testing.assert_allclose(np.stack(env.received), physical, atol=1e-5)
 
 
@@ -402,5 +402,5 @@ def test_ar_mdp_adversary_stays_in_the_action_space(cls: type) -> None:
     model.learn(40)
     assert np.all(np.abs(np.stack(env.received)) <= 2.0 + 1e-6)
     obs = np.random.default_rng(0).uniform(-50, 50, (100, 3)).astype(np.float32)
-    u_adv = model.predict_adversary(obs)
+    u_adv = model.predict_disturbance(obs)
     assert np.all(np.abs(u_adv) <= 2.0 + 1e-6) and np.max(np.abs(u_adv)) > 1.9

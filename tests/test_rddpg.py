@@ -220,11 +220,11 @@ def test_game_cost_in_physical_units_under_vecnormalize() -> None:
         [{"disturbance": w[0]}],
     )
     assert np.allclose(buffer.actions[0, 0, 1:], w[0] / 2.0)
-    physical = buffer.sample(4).costs.numpy()
+    physical = -buffer.sample(4).rewards.numpy()  # the game cost c
     assert np.allclose(physical, 3.0 - 1.5**2 * 1.25)
     venv = VecNormalize(DummyVecEnv([make_env]), norm_obs=False, norm_reward=True, clip_reward=100.0)
     venv.ret_rms.var = np.array(4.0)
-    scaled = buffer.sample(4, env=venv).costs.numpy()
+    scaled = -buffer.sample(4, env=venv).rewards.numpy()
     assert np.allclose(scaled, (3.0 - 1.5**2 * 1.25) / np.sqrt(4.0 + venv.epsilon), rtol=1e-5)
 
 

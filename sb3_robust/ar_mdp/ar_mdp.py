@@ -16,7 +16,7 @@ adversary updates in turn (the reference: 10 to 1), followed by the soft update 
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -24,30 +24,18 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import get_parameters_by_name
-from stable_baselines3.td3 import TD3
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import polyak_update
+from torch.nn import functional as F
 
 from sb3_robust.ar_mdp.policies import ActionRobustPolicy, MlpPolicy
-from sb3_robust.common.fast import (
-    adam_step,
-    clear_grads,
-    frozen,
-    min_over_heads,
-    mse_over_heads,
-    noisy_action,
-    polyak_update_all,
-    predict_players,
-)
-from sb3_robust.common.noise import check_noise_scales, make_noise, smooth_target_action
-from sb3_robust.common.two_player import TwoPlayerMixin, check_int
+from sb3_robust.common.noise import make_noise, smooth_target_action
+from sb3_robust.common.two_player import TwoPlayerTD3, check_int
 
 __all__ = ["NRMDP", "PRMDP", "ActionRobustTD3"]
 
-SelfActionRobustTD3 = TypeVar("SelfActionRobustTD3", bound="ActionRobustTD3")
 
-
-class ActionRobustTD3(TwoPlayerMixin, TD3):
+class ActionRobustTD3(TwoPlayerTD3):
     """The part PR-MDP and NR-MDP share: acting, the update schedule, setup and saving.
 
     Subclasses give the executed action (:meth:`_execute`), the critic target's next value
@@ -95,8 +83,10 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
     ) -> None:
         super().__init__(
             policy,
-            env,  # type: ignore[arg-type]
+            env,
             learning_rate=learning_rate,
+            adversary_learning_rate=adversary_learning_rate,
+            critic_learning_rate=critic_learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
             batch_size=batch_size,
@@ -104,14 +94,16 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
             gamma=gamma,
             train_freq=train_freq,
             gradient_steps=gradient_steps,
-            action_noise=action_noise,  # type: ignore[arg-type]  # made an ActionNoise in _setup_model
+            action_noise=action_noise,
+            adversary_noise=adversary_noise,
             replay_buffer_class=replay_buffer_class,
             replay_buffer_kwargs=replay_buffer_kwargs,
             optimize_memory_usage=optimize_memory_usage,
-            n_steps=1,
             policy_delay=policy_delay,
             target_policy_noise=target_policy_noise,
             target_noise_clip=target_noise_clip,
+            adversary_target_noise=adversary_target_noise,
+            adversary_target_noise_clip=adversary_target_noise_clip,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
@@ -129,15 +121,6 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
         self.alpha = float(alpha)
         self.n_actor_updates = check_int(n_actor_updates, "n_actor_updates", 1)
         self.n_adversary_updates = check_int(n_adversary_updates, "n_adversary_updates", 0)
-        check_int(policy_delay, "policy_delay", 1)
-        check_noise_scales(
-            target_policy_noise=target_policy_noise,
-            target_noise_clip=target_noise_clip,
-            adversary_target_noise=adversary_target_noise,
-            adversary_target_noise_clip=adversary_target_noise_clip,
-        )
-        if not 0 < gamma <= 1 or not 0 < tau <= 1:
-            raise ValueError(f"need 0 < gamma <= 1 and 0 < tau <= 1, got gamma={gamma}, tau={tau}")
         if self.env is not None:
             space = self.env.action_space
             if not (
@@ -151,23 +134,14 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
                     f"space, got {space}; flatten or bound the action space (e.g. RescaleAction)"
                 )
             make_noise(adversary_noise, space.shape[0], "adversary_noise")  # fail early
-        self.adversary_target_noise = adversary_target_noise
-        self.adversary_target_noise_clip = adversary_target_noise_clip
         self._n_policy_updates = 0  # delayed updates so far: they cycle actor, ..., adversary, ...
         self._mix_stats = np.zeros(2)  # adversary-executed steps (PR-MDP), steps
-        self._init_players(adversary_noise, adversary_learning_rate, critic_learning_rate)
         if _init_setup_model:
             self._setup_model()
 
-    # --- setup --------------------------------------------------------------------------------------
     def _setup_model(self) -> None:
-        dim = int(np.prod(self.action_space.shape))
-        self.action_noise = make_noise(self.action_noise, dim, "action_noise")
-        self.adversary_noise = make_noise(self.adversary_noise, dim, "adversary_noise")
+        self.disturbance_space = self.action_space  # the adversary acts on the action channel
         super()._setup_model()
-        self.adversary_batch_norm_stats = get_parameters_by_name(self.adversary, ["running_"])
-        self.adversary_batch_norm_stats_target = get_parameters_by_name(self.adversary_target, ["running_"])
-        self._update_learning_rates(log=False)
 
     # --- acting -------------------------------------------------------------------------------------
     def _execute(self, u: np.ndarray, u_adv: np.ndarray) -> np.ndarray:
@@ -181,26 +155,9 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
 
         :return: the executed action in the env's units, and normalized for the replay buffer.
         """
-        warm_up = self.num_timesteps < learning_starts
-        if self.fast and not warm_up:
-            # One observation conversion and one no-grad block for both players (the same numbers)
-            user, adversary = predict_players(self.policy, self._last_obs)
-            _, u = noisy_action(self.policy, user, action_noise)
-        else:
-            _, u = super()._sample_action(learning_starts, action_noise, n_envs)  # normalized, noisy u
-            adversary = None if warm_up else self.policy.predict_disturbance(self._last_obs)
-        if adversary is None:
-            u_adv = np.random.uniform(-1.0, 1.0, size=u.shape)
-        else:
-            u_adv = self.policy.scale_action(adversary)
-            if self.adversary_noise is not None:
-                u_adv = np.clip(u_adv + self.adversary_noise(), -1.0, 1.0)
-        executed = self._execute(u.reshape(n_envs, -1), u_adv.reshape(n_envs, -1)).astype(np.float32)
+        u, u_adv = self._sample_players(learning_starts, action_noise, self.adversary_noise, n_envs)
+        executed = self._execute(u, u_adv).astype(np.float32)
         return self.policy.unscale_action(executed), executed
-
-    def predict_adversary(self, observation: np.ndarray) -> np.ndarray:
-        """The adversary's ``u_adv = mu(x)`` in the env's action units (no exploration noise)."""
-        return self.policy.predict_disturbance(observation)
 
     # --- training -----------------------------------------------------------------------------------
     def _target_actions(self, next_obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
@@ -215,7 +172,8 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
 
     def _min_target_q(self, next_obs: th.Tensor, next_action: th.Tensor) -> th.Tensor:
         """TD3's clipped double Q: ``min_i Q'_i(x', a')``."""
-        return min_over_heads(self.critic_target(next_obs, next_action))
+        next_q, _ = th.min(th.cat(self.critic_target(next_obs, next_action), dim=1), dim=1, keepdim=True)
+        return next_q
 
     def _next_value(self, next_obs: th.Tensor) -> th.Tensor:
         """The bootstrapped value of ``x'`` in the critic target ``y = r + gamma * value``."""
@@ -250,41 +208,32 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
                 target_q = batch.rewards + (1 - batch.dones) * self.gamma * next_value
 
             # L(psi_i) = 1/|B| sum (y - Q_psi_i(x, a))^2, a the executed action
-            critic_loss = mse_over_heads(self.critic(obs, batch.actions), target_q)
+            critic_loss = sum(F.mse_loss(q, target_q) for q in self.critic(obs, batch.actions))
+            assert isinstance(critic_loss, th.Tensor)
             critic_losses.append(critic_loss.item())
-            clear_grads(self.critic.optimizer)
+            self.critic.optimizer.zero_grad()
             critic_loss.backward()
-            adam_step(self.critic.optimizer)
+            self.critic.optimizer.step()
 
             if self._n_updates % self.policy_delay == 0:
-                # One player per delayed step, in the ratio n_actor_updates : n_adversary_updates
+                # One player per delayed step, in the ratio n_actor_updates : n_adversary_updates; the
+                # gradients go to that player's parameters only (backward's inputs)
                 update_actor = self._policy_update_is_actor()
-                optimizer = (self.actor if update_actor else self.adversary).optimizer
-                with frozen(self.critic):  # the critic's weight gradients would be discarded
-                    loss = self._actor_loss(obs) if update_actor else self._adversary_loss(obs)
-                    clear_grads(optimizer)
-                    loss.backward()
-                adam_step(optimizer)
+                player = self.actor if update_actor else self.adversary
+                loss = self._actor_loss(obs) if update_actor else self._adversary_loss(obs)
+                player.optimizer.zero_grad()
+                loss.backward(inputs=list(player.parameters()))
+                player.optimizer.step()
                 (actor_losses if update_actor else adversary_losses).append(loss.item())
                 self._n_policy_updates += 1
 
                 # theta' <- tau theta + (1 - tau) theta' for the critics and both actors
-                polyak_update_all(
-                    [
-                        (self.critic, self.critic_target),
-                        (self.actor, self.actor_target),
-                        (self.adversary, self.adversary_target),
-                    ],
-                    self.tau,
-                )
-                polyak_update_all(
-                    [
-                        (self.critic_batch_norm_stats, self.critic_batch_norm_stats_target),
-                        (self.actor_batch_norm_stats, self.actor_batch_norm_stats_target),
-                        (self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target),
-                    ],
-                    1.0,
-                )
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                polyak_update(self.adversary.parameters(), self.adversary_target.parameters(), self.tau)
+                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+                polyak_update(self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target, 1.0)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/critic_loss", np.mean(critic_losses))
@@ -292,24 +241,6 @@ class ActionRobustTD3(TwoPlayerMixin, TD3):
             self.logger.record("train/actor_loss", np.mean(actor_losses))
         if adversary_losses:
             self.logger.record("train/adversary_loss", np.mean(adversary_losses))
-
-    def learn(
-        self: SelfActionRobustTD3,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 4,
-        tb_log_name: str | None = None,
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfActionRobustTD3:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name or type(self).__name__,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_mix_stats"]
@@ -331,7 +262,7 @@ class PRMDP(ActionRobustTD3):
     rather than on the paper's DDPG, so that it differs from RDDPG only in the game. The reference code
     evaluates the actors' losses on the next-state batch inside a critic called on the state batch; here
     both use the state batch ``x``. ``predict(obs)`` returns the user's action alone;
-    :meth:`predict_adversary` returns the adversary's.
+    :meth:`predict_disturbance` returns the adversary's.
 
     :param policy: the policy model (``"MlpPolicy"``) or class.
     :param env: an environment with a bounded Box action space (no disturbance channel needed), or its id.
@@ -411,7 +342,7 @@ class NRMDP(ActionRobustTD3):
     adversary minimises ``Q_1(x, (1 - alpha) pi'(x) + alpha mu(x))`` against the target user.
 
     Built on TD3 like :class:`PRMDP`, with the same fix of the reference's next-state batch in the actor
-    losses. ``predict(obs)`` returns the user's action alone; :meth:`predict_adversary` the adversary's.
+    losses. ``predict(obs)`` returns the user's action alone; :meth:`predict_disturbance` the adversary's.
 
     :param policy: the policy model (``"MlpPolicy"``) or class.
     :param env: an environment with a bounded Box action space (no disturbance channel needed), or its id.

@@ -17,7 +17,8 @@ reward scaling to the whole of it:
     c = -\operatorname{normalize}(r_\text{game})
       = -\operatorname{clip}\!\big(r_\text{game} / \sqrt{\sigma^2_R + \epsilon},\ \pm\text{clip\_reward}\big).
 
-So both terms of :math:`c = c_\text{user} - \eta^2\lVert w\rVert^2` get the same positive factor
+A sample's ``rewards`` is :math:`-c`, SB3's field with SB3's sign (the algorithms that learn a cost negate
+it). So both terms of :math:`c = c_\text{user} - \eta^2\lVert w\rVert^2` get the same positive factor
 :math:`1/\sqrt{\sigma^2_R+\epsilon}`, a rescaling of the cost that leaves the game's saddle point unchanged.
 Scaling the user's reward alone and adding the unscaled :math:`\eta^2\lVert w\rVert^2` would instead change
 the effective :math:`\eta` by that factor, and with it the game. The clip applies to the sum: raise
@@ -55,14 +56,17 @@ def unscale_from_unit(value: np.ndarray, space: spaces.Box) -> np.ndarray:
 
 
 class GameReplayBufferSamples(NamedTuple):
-    """A mini-batch. ``actions`` is the normalized joint ``[u, w]`` (the critic's input)."""
+    """A mini-batch: SB3's ``ReplayBufferSamples`` fields, with the game reward and the disturbance.
+
+    ``actions`` is the normalized joint ``[u, w]`` (the critic's input).
+    """
 
     observations: th.Tensor
     actions: th.Tensor
     next_observations: th.Tensor
     dones: th.Tensor
-    #: the game cost ``c = c_user - eta^2 ||w||^2``, after VecNormalize's reward scaling if any
-    costs: th.Tensor
+    #: the game reward ``-c = -(c_user - eta^2 ||w||^2)``, after VecNormalize's reward scaling if any
+    rewards: th.Tensor
     #: the applied disturbance ``w`` in physical units (for logging and for algorithms that need it)
     disturbances: th.Tensor
 
@@ -169,7 +173,7 @@ class GameReplayBuffer(ReplayBuffer):
                 -1, 1
             ),
             # Scale the whole game reward, eta term included (see the module docstring)
-            -self._normalize_reward(reward.astype(np.float32), env),
+            self._normalize_reward(reward.astype(np.float32), env),
             w,
         )
         # Every array above is new (fancy indexing or arithmetic): wrap it instead of copying it again

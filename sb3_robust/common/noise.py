@@ -47,7 +47,7 @@ def make_noise(noise: ActionNoise | float | None, dim: int, name: str) -> Action
 
 def smooth_target_action(action: th.Tensor, std: float, clip: float) -> th.Tensor:
     """TD3's target smoothing: ``a + clip(eps, -clip, clip)``, ``eps ~ N(0, std^2)``, kept in ``[-1, 1]``."""
-    noise = th.randn_like(action).mul_(std).clamp_(-clip, clip)
+    noise = th.empty_like(action).normal_(0.0, std).clamp_(-clip, clip)  # as SB3's TD3 draws it
     return (action + noise).clamp(-1, 1)
 
 

@@ -9,11 +9,7 @@
 * ``critic`` / ``critic_target``: ``n_critics`` SB3 ``ContinuousCritic`` heads on the normalized joint
   action ``[u, w]``, so ``critic(obs, th.cat([u, w], dim=1))``.
 
-The actors and critics are SB3's classes with a forward pass of less Python
-(:mod:`sb3_robust.common.networks`: the same modules and numbers), whose ReLUs after a linear layer
-run in place (:func:`~sb3_robust.common.fast.relu_in_place`).
-
-Each of ``actor``, ``adversary`` and ``critic`` has its own ``optimizer``; the algorithm sets their
+The networks are SB3's own ``Actor`` and ``ContinuousCritic``. Each of ``actor``, ``adversary`` and ``critic`` has its own ``optimizer``; the algorithm sets their
 learning rates. ``predict`` returns ``u`` only, so the policy deploys on an env without the adversary.
 """
 
@@ -31,8 +27,6 @@ from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
 from sb3_robust.common.channel import check_disturbance_space, joint_action_space
-from sb3_robust.common.fast import default_optimizer_kwargs
-from sb3_robust.common.networks import FastActor, FastContinuousCritic
 
 __all__ = ["AdversarialTD3Policy"]
 
@@ -60,8 +54,6 @@ class AdversarialTD3Policy(TD3Policy):
 
     adversary: Actor
     adversary_target: Actor
-    #: the networks that train and so switch mode (the targets stay in evaluation mode)
-    _learner_networks: tuple[str, ...] = ("actor", "critic", "adversary")
 
     def __init__(
         self,
@@ -87,6 +79,10 @@ class AdversarialTD3Policy(TD3Policy):
         # Set before TD3Policy.__init__ calls _build(); plain attributes may precede Module init.
         self.disturbance_space = check_disturbance_space(disturbance_space, source="the policy")
         self.adversary_net_arch = adversary_net_arch
+        # Adam's fused kernel (the same update rule, one kernel per step) unless the caller chose
+        optimizer_kwargs = dict(optimizer_kwargs or {})
+        if optimizer_class in (th.optim.Adam, th.optim.AdamW) and not {"fused", "foreach"} & optimizer_kwargs.keys():
+            optimizer_kwargs["fused"] = True
         super().__init__(
             observation_space,
             action_space,
@@ -97,8 +93,7 @@ class AdversarialTD3Policy(TD3Policy):
             features_extractor_kwargs=features_extractor_kwargs,
             normalize_images=normalize_images,
             optimizer_class=optimizer_class,
-            # Fused Adam unless the caller chose (the same update, one kernel per step)
-            optimizer_kwargs=default_optimizer_kwargs(optimizer_class, optimizer_kwargs),
+            optimizer_kwargs=optimizer_kwargs,
             n_critics=n_critics,
             share_features_extractor=share_features_extractor,
         )
@@ -115,18 +110,13 @@ class AdversarialTD3Policy(TD3Policy):
         )
         self.adversary_target.set_training_mode(False)
 
-    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
-        """The user's TD3 ``Actor`` (as SB3's, a :class:`~sb3_robust.common.networks.FastActor`)."""
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        return FastActor(**actor_kwargs).to(self.device)
-
     def make_adversary(self) -> Actor:
         """A TD3 ``Actor`` on ``disturbance_space``: tanh-bounded, rescaled to physical units on predict."""
         kwargs = self._update_features_extractor(self.actor_kwargs, None)
         kwargs["action_space"] = self.disturbance_space
         if self.adversary_net_arch is not None:
             kwargs["net_arch"] = list(self.adversary_net_arch)
-        return FastActor(**kwargs).to(self.device)
+        return Actor(**kwargs).to(self.device)
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
         """``n_critics`` heads ``Q_i(x, [u, w])`` on the normalized joint action."""
@@ -139,11 +129,11 @@ class AdversarialTD3Policy(TD3Policy):
         """TD3's critic heads ``Q_i(x, a)`` on ``action_space`` (normalized), with the policy's settings.
 
         The critic of every two-player policy: the joint ``[u, w]`` here, ``u`` or ``w`` alone (RARL),
-        the executed action (PR-MDP, NR-MDP). A :class:`~sb3_robust.common.networks.FastContinuousCritic`.
+        the executed action (PR-MDP, NR-MDP).
         """
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
         critic_kwargs["action_space"] = action_space
-        return FastContinuousCritic(**critic_kwargs).to(self.device)
+        return ContinuousCritic(**critic_kwargs).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
@@ -156,24 +146,5 @@ class AdversarialTD3Policy(TD3Policy):
         return disturbance
 
     def set_training_mode(self, mode: bool) -> None:
-        # SB3 calls this twice per env step in training (train() sets True, predict() False). Walking ~70
-        # modules through nn.Module.train and its __setattr__ costs about 0.2 ms each time, a few percent
-        # of a training step. When no module overrides train() (SB3's and torch's layers do not), that
-        # walk only writes each module's ``training`` flag: write the flags of the same modules directly.
-        modules = self.__dict__.get("_mode_modules")
-        if modules is None:
-            modules = [self]
-            for name in self._learner_networks:
-                modules += getattr(self, name).modules()
-            if any(type(module).train is not nn.Module.train for module in modules):
-                modules = []  # a custom train(): take the standard path
-            self.__dict__["_mode_modules"] = modules
-        if not modules:  # TD3Policy.set_training_mode, over every learner network
-            for name in self._learner_networks:
-                getattr(self, name).set_training_mode(mode)
-            self.training = mode
-            return
-        if not isinstance(mode, bool):
-            raise ValueError(f"training mode is expected to be boolean, got {mode!r}")
-        for module in modules:
-            module.__dict__["training"] = mode
+        super().set_training_mode(mode)  # the user actor and the critic
+        self.adversary.set_training_mode(mode)

@@ -1,40 +1,60 @@
-r"""Player bookkeeping every two-player off-policy algorithm shares, whatever the adversary acts on.
+r"""The base classes of the two-player algorithms: TD3 with a second actor, the adversary.
 
-:class:`TwoPlayerMixin` knows that there is a user actor ``policy.actor``, an adversary actor
-``policy.adversary`` and a critic ``policy.critic``, each with its own optimizer, but nothing about *where*
-the adversary acts. It provides:
+:class:`TwoPlayerTD3` is SB3's :class:`~stable_baselines3.td3.TD3` with a user actor ``u = pi(x)``
+(``policy.actor``), an adversary actor ``w = mu(x)`` (``policy.adversary``) on the box
+``disturbance_space``, and a critic (``policy.critic``), each with its own optimizer. It owns what every
+two-player algorithm shares:
 
-* three learning rates: ``learning_rate`` (user), ``adversary_learning_rate`` and ``critic_learning_rate``,
-  each a float or a schedule, validated by :meth:`_init_players` and applied by
-  :meth:`_update_learning_rates` (logged as ``train/...``);
-* the ``adversary`` / ``adversary_target`` aliases and their save/load (the adversary's optimizer included);
-* the adversary's exploration noise: vectorized over the envs on ``learn`` and reset per finished episode,
-  like SB3's ``action_noise``.
+* the validation of the shared hyperparameters (once, here);
+* three learning rates, ``learning_rate`` (user), ``adversary_learning_rate`` and ``critic_learning_rate``,
+  each a float or a schedule, applied by :meth:`~TwoPlayerTD3._update_learning_rates` (logged as
+  ``train/...``);
+* both players' exploration (:meth:`~TwoPlayerTD3._sample_players`): the adversary's noise ``e_2`` is
+  vectorized over the envs and reset per finished episode, like SB3's ``action_noise``;
+* :meth:`~TwoPlayerTD3.predict_disturbance`, the adversary's aliases and their saving and loading;
+* a stop with an error naming the loss when training diverges (a NaN or infinite loss).
 
-:class:`~sb3_robust.common.off_policy.AdversarialOffPolicyMixin` builds on it for an adversary that acts
-through the disturbance channel (RDDPG, RDPG, RARL); the action-robust PR-MDP and NR-MDP build on it for an
-adversary that acts on the user's own action channel, which any Box env has.
+:class:`ChannelTD3` adds an adversary that acts through the disturbance channel
+(``docs/guide/disturbance_channel.md``): the channel's checks, the joint action ``[u, w]`` for
+``env.step``, the :class:`~sb3_robust.common.buffers.GameReplayBuffer` and the game's rollout logs. RDDPG,
+RDPG and RARL build on it; PR-MDP and NR-MDP, whose adversary acts on the user's own action channel, build
+on :class:`TwoPlayerTD3` directly. Each subclass writes its own mathematics: its ``train()`` and, where the
+players' actions combine differently, its ``_sample_action``.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
-from typing import Any
+import pathlib
+from io import BufferedIOBase
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
-from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, update_learning_rate
+from stable_baselines3.td3 import TD3
+
+from sb3_robust.common.buffers import GameReplayBuffer, scale_to_unit, unscale_from_unit
+from sb3_robust.common.channel import get_disturbance_space
+from sb3_robust.common.noise import check_noise_scales, make_noise
+from sb3_robust.common.policies import AdversarialTD3Policy
+from sb3_robust.common.saved_zip import check_zip_algorithm
 
 __all__ = [
-    "TwoPlayerMixin",
+    "ChannelTD3",
+    "TwoPlayerTD3",
     "check_count",
     "check_int",
     "check_learning_rate",
     "check_train_freq",
-    "check_training_sizes",
 ]
+
+SelfTwoPlayerTD3 = TypeVar("SelfTwoPlayerTD3", bound="TwoPlayerTD3")
 
 
 def check_learning_rate(value: float | Schedule, name: str) -> float | Schedule:
@@ -58,14 +78,6 @@ def check_train_freq(value: Any) -> None:
         raise ValueError(f"train_freq={value!r} must be an integer >= 1 or (n, 'step' | 'episode')")
 
 
-def check_training_sizes(batch_size: Any, buffer_size: Any, learning_starts: Any, train_freq: Any) -> None:
-    """Reject sizes with which an off-policy algorithm would never train (or train on NaN losses)."""
-    check_int(batch_size, "batch_size", 1)
-    check_int(buffer_size, "buffer_size", 1)
-    check_int(learning_starts, "learning_starts", 0)
-    check_train_freq(train_freq)
-
-
 def check_count(value: Any, name: str, minimum: int = 0) -> int:
     """A whole number ``>= minimum``, such as env steps (``1e5`` from a yml counts; a bool does not)."""
     numeric = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
@@ -81,113 +93,417 @@ def check_int(value: Any, name: str, minimum: int) -> int:
     return int(value)
 
 
-class TwoPlayerMixin:
-    """User, adversary and critic bookkeeping for an SB3 off-policy algorithm (see the module docstring).
+class TwoPlayerTD3(TD3):
+    """TD3 with a user, an adversary and a critic (see the module docstring).
 
-    Goes before the SB3 algorithm in the bases. The host's ``__init__`` calls :meth:`_init_players`
-    between SB3's ``__init__`` (with ``_init_setup_model=False``) and ``_setup_model``.
+    A subclass calls ``super().__init__(..., _init_setup_model=False)``, sets its own attributes and
+    ``disturbance_space`` (the adversary's box), then calls ``self._setup_model()``, as SB3's algorithms do.
+
+    :param policy: the policy model (``"MlpPolicy"``) or class.
+    :param env: the environment, or its registered id.
+    :param learning_rate: the user actor's learning rate (float or schedule).
+    :param adversary_learning_rate: the adversary actor's learning rate.
+    :param critic_learning_rate: the critics' learning rate.
+    :param buffer_size: size of the replay buffer.
+    :param learning_starts: steps of uniform random actions of both players before learning starts.
+    :param batch_size: mini-batch size of each gradient update.
+    :param tau: soft-update coefficient of every target network.
+    :param gamma: discount factor.
+    :param train_freq: update the model every ``train_freq`` steps (or ``(n, "episode")``).
+    :param gradient_steps: gradient steps per rollout (``-1``: as many as env steps collected).
+    :param action_noise: the user's exploration noise ``e_1``: a float std of Gaussian noise on the
+        normalized action, an ``ActionNoise``, or ``None``.
+    :param adversary_noise: the adversary's exploration noise ``e_2`` on its normalized action, same forms.
+    :param replay_buffer_class: the replay buffer class, or ``None`` for the algorithm's default.
+    :param replay_buffer_kwargs: keyword arguments of the replay buffer.
+    :param optimize_memory_usage: SB3's memory-efficient replay buffer layout.
+    :param policy_delay: the actors and the targets are updated once every ``policy_delay`` critic updates.
+    :param target_policy_noise: std of the user's target smoothing noise (normalized units).
+    :param target_noise_clip: clip of the user's target smoothing noise.
+    :param adversary_target_noise: std of the adversary's target smoothing noise.
+    :param adversary_target_noise_clip: clip of the adversary's target smoothing noise.
+    :param stats_window_size: episodes averaged in the rollout logs.
+    :param tensorboard_log: TensorBoard log directory (``None``: no TensorBoard).
+    :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``adversary_net_arch``, ...).
+    :param verbose: verbosity (0, 1 or 2).
+    :param seed: seed of the random generators.
+    :param device: PyTorch device.
+    :param _init_setup_model: build the networks on construction.
     """
 
+    policy: AdversarialTD3Policy
+    disturbance_space: spaces.Box
     adversary_noise: ActionNoise | None
-    #: Use the shared fast paths of :mod:`sb3_robust.common.fast` (the same numbers, less work). Set
-    #: ``model.fast = False`` for the straightforward reference code (see ``docs/guide/performance.md``).
-    fast: bool = True
+    #: the losses whose NaN or infinite value stops training
+    _LOSSES: ClassVar[tuple[str, ...]] = ("train/critic_loss", "train/actor_loss", "train/adversary_loss")
 
-    def _init_players(
+    def __init__(
         self,
-        adversary_noise: ActionNoise | float | None,
-        adversary_learning_rate: float | Schedule,
-        critic_learning_rate: float | Schedule,
+        policy: str | type[BasePolicy],
+        env: GymEnv | str | None,
+        learning_rate: float | Schedule = 1e-4,
+        adversary_learning_rate: float | Schedule = 1e-4,
+        critic_learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | float | None = 0.2,
+        adversary_noise: ActionNoise | float | None = 0.2,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        policy_delay: int = 2,
+        target_policy_noise: float = 0.2,
+        target_noise_clip: float = 0.5,
+        adversary_target_noise: float = 0.2,
+        adversary_target_noise_clip: float = 0.5,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
     ) -> None:
-        """Validate the three learning rates and keep the adversary's noise argument (made in setup)."""
+        check_learning_rate(learning_rate, "learning_rate")
+        check_int(batch_size, "batch_size", 1)
+        check_int(buffer_size, "buffer_size", 1)
+        check_int(learning_starts, "learning_starts", 0)
+        check_train_freq(train_freq)
+        check_int(policy_delay, "policy_delay", 1)
+        check_noise_scales(
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            adversary_target_noise=adversary_target_noise,
+            adversary_target_noise_clip=adversary_target_noise_clip,
+        )
+        if not 0 < gamma <= 1 or not 0 < tau <= 1:
+            raise ValueError(f"need 0 < gamma <= 1 and 0 < tau <= 1, got gamma={gamma}, tau={tau}")
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=None,  # made an ActionNoise from the float or object below, in _setup_model
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            n_steps=1,
+            policy_delay=policy_delay,
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        self.action_noise = action_noise  # type: ignore[assignment]
+        self.adversary_noise = adversary_noise  # type: ignore[assignment]
         self.adversary_learning_rate = check_learning_rate(adversary_learning_rate, "adversary_learning_rate")
         self.critic_learning_rate = check_learning_rate(critic_learning_rate, "critic_learning_rate")
-        check_learning_rate(self.learning_rate, "learning_rate")  # type: ignore[attr-defined]
-        check_training_sizes(
-            self.batch_size,  # type: ignore[attr-defined]
-            self.buffer_size,  # type: ignore[attr-defined]
-            self.learning_starts,  # type: ignore[attr-defined]
-            self.train_freq,  # type: ignore[attr-defined]
+        self.adversary_target_noise = adversary_target_noise
+        self.adversary_target_noise_clip = adversary_target_noise_clip
+
+    # --- setup --------------------------------------------------------------------------------------
+    def _setup_model(self) -> None:
+        self.action_noise = make_noise(
+            self.action_noise, int(np.prod(self.action_space.shape)), "action_noise"
         )
-        self.adversary_noise = adversary_noise  # type: ignore[assignment]  # made an ActionNoise in setup
+        self.adversary_noise = make_noise(
+            self.adversary_noise, self.disturbance_space.shape[0], "adversary_noise"
+        )
+        super()._setup_model()
+        self.adversary_batch_norm_stats = get_parameters_by_name(self.adversary, ["running_"])
+        self.adversary_batch_norm_stats_target = get_parameters_by_name(self.adversary_target, ["running_"])
+        self._update_learning_rates(log=False)
 
     def _setup_lr_schedule(self) -> None:
-        super()._setup_lr_schedule()  # type: ignore[misc]
+        super()._setup_lr_schedule()
         self.adversary_lr_schedule = FloatSchedule(self.adversary_learning_rate)
         self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
 
     def _create_aliases(self) -> None:
-        super()._create_aliases()  # type: ignore[misc]
-        self.adversary = self.policy.adversary  # type: ignore[attr-defined]
-        self.adversary_target = self.policy.adversary_target  # type: ignore[attr-defined]
+        super()._create_aliases()
+        self.adversary = self.policy.adversary
+        self.adversary_target = self.policy.adversary_target
 
     def _update_learning_rates(self, log: bool = True) -> None:
         """Set each player's and the critic's learning rate from its schedule (logged as train/...)."""
-        progress = self._current_progress_remaining  # type: ignore[attr-defined]
+        progress = self._current_progress_remaining
         for key, optimizer, schedule in (
-            ("learning_rate", self.actor.optimizer, self.lr_schedule),  # type: ignore[attr-defined]
+            ("learning_rate", self.actor.optimizer, self.lr_schedule),
             ("adversary_learning_rate", self.adversary.optimizer, self.adversary_lr_schedule),
-            ("critic_learning_rate", self.critic.optimizer, self.critic_lr_schedule),  # type: ignore[attr-defined]
+            ("critic_learning_rate", self.critic.optimizer, self.critic_lr_schedule),
         ):
             rate = schedule(progress)
             update_learning_rate(optimizer, rate)
             if log:
-                self.logger.record(f"train/{key}", rate)  # type: ignore[attr-defined]
+                self.logger.record(f"train/{key}", rate)
 
+    # --- acting -------------------------------------------------------------------------------------
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
-        result = super()._setup_learn(*args, **kwargs)  # type: ignore[misc]
-        if (
-            self.adversary_noise is not None
-            and self.env.num_envs > 1  # type: ignore[attr-defined]
-            and not isinstance(self.adversary_noise, VectorizedActionNoise)
-        ):
-            self.adversary_noise = VectorizedActionNoise(self.adversary_noise, self.env.num_envs)  # type: ignore[attr-defined]
+        result = super()._setup_learn(*args, **kwargs)
+        noise = self.adversary_noise
+        if noise is not None and self.n_envs > 1 and not isinstance(noise, VectorizedActionNoise):
+            self.adversary_noise = VectorizedActionNoise(noise, self.n_envs)
         return result
+
+    def _sample_players(
+        self,
+        learning_starts: int,
+        action_noise: ActionNoise | None,
+        adversary_noise: ActionNoise | None,
+        n_envs: int,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Algorithm 1, line 8: ``u = pi(x) + e_1`` and ``w = mu(x) + e_2``, both normalized to ``[-1, 1]``.
+
+        During the warm-up ``u`` is SB3's uniform draw, and ``w`` is drawn uniformly from its box too, so
+        that the critic sees the curvature of ``Q`` in ``w`` from the start.
+
+        :return: ``u`` of shape ``(n_envs, m)`` and ``w`` of shape ``(n_envs, d)``.
+        """
+        _, u = super()._sample_action(learning_starts, action_noise, n_envs)  # SB3's: normalized, noisy
+        if self.num_timesteps < learning_starts:
+            w = np.random.uniform(-1.0, 1.0, size=(n_envs, self.disturbance_space.shape[0]))
+        else:
+            w = scale_to_unit(self.predict_disturbance(self._last_obs), self.disturbance_space)
+            if adversary_noise is not None:
+                w = np.clip(w + adversary_noise(), -1.0, 1.0)
+        return u.reshape(n_envs, -1), w.reshape(n_envs, -1)
+
+    def predict_disturbance(self, observation: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """The adversary's ``w = mu(x)`` in the units of its box (no exploration noise).
+
+        ``(d,)`` for one observation, ``(n, d)`` for a batch of ``n``.
+        """
+        return self.policy.predict_disturbance(observation, deterministic=deterministic)
 
     def _store_transition(
         self,
-        replay_buffer: Any,
+        replay_buffer: ReplayBuffer,
         buffer_action: np.ndarray,
         new_obs: Any,
         reward: np.ndarray,
         dones: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
-        self._check_losses()
-        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)  # type: ignore[misc]
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        # A new episode starts a new noise process, as SB3 does for action_noise
         if self.adversary_noise is not None:
             for i, done in enumerate(dones):
-                if done:
-                    vectorized = isinstance(self.adversary_noise, VectorizedActionNoise)
-                    self.adversary_noise.reset(**({"indices": [i]} if vectorized else {}))
+                if done and isinstance(self.adversary_noise, VectorizedActionNoise):
+                    self.adversary_noise.reset([i])
+                elif done:
+                    self.adversary_noise.reset()
 
-    @classmethod
-    def load(cls, path: Any, *args: Any, **kwargs: Any) -> Any:
-        """SB3's ``load``, after checking that the zip holds this algorithm's model (else it names it)."""
-        from sb3_robust.common.saved_zip import check_zip_algorithm
-
-        if isinstance(path, (str, Path)):
-            check_zip_algorithm(path, cls.__name__)
-        return super().load(path, *args, **kwargs)  # type: ignore[misc]
-
-    _LOSSES = ("train/critic_loss", "train/actor_loss", "train/adversary_loss")
-
-    def _check_losses(self) -> None:
-        """Stop learning with an error naming the loss when the last ``train()`` logged a NaN or inf one
-        (a model that never trained must not be saved as if it had)."""
-        logger = getattr(self, "_logger", None)  # set by learn()
-        recorded = logger.name_to_value if logger is not None else {}
+    def _on_step(self) -> None:
+        """After every env step: stop with an error naming the loss when the last ``train()`` logged a NaN
+        or an infinite one (a model that never trained must not be saved as if it had)."""
+        super()._on_step()
+        recorded = self._logger.name_to_value if getattr(self, "_logger", None) is not None else {}
         for key in self._LOSSES:
             value = recorded.get(key)
             if value is not None and not math.isfinite(value):
                 raise ValueError(
-                    f"{key} is {value} after {self.num_timesteps} steps: training diverged, so it stops "  # type: ignore[attr-defined]
+                    f"{key} is {value} after {self.num_timesteps} steps: training diverged, so it stops "
                     "here and no final model is saved; lower the learning rates or check the rewards"
                 )
 
+    def learn(
+        self: SelfTwoPlayerTD3,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfTwoPlayerTD3:
+        """SB3's ``learn``; the TensorBoard run is named after the algorithm unless ``tb_log_name`` is given."""
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    # --- saving -------------------------------------------------------------------------------------
+    @classmethod
+    def load(cls, path: Any, *args: Any, **kwargs: Any) -> Any:
+        """SB3's ``load``, after checking that the zip holds this algorithm's model (else it names it)."""
+        if isinstance(path, (str, pathlib.Path)):
+            check_zip_algorithm(path, cls.__name__)
+        return super().load(path, *args, **kwargs)
+
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "adversary", "adversary_target"]  # type: ignore[misc]
+        return [*super()._excluded_save_params(), "adversary", "adversary_target"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        state_dicts, torch_vars = super()._get_torch_save_params()  # type: ignore[misc]
+        state_dicts, torch_vars = super()._get_torch_save_params()
         return [*state_dicts, "adversary.optimizer"], torch_vars
+
+
+class ChannelTD3(TwoPlayerTD3):
+    r"""A :class:`TwoPlayerTD3` whose adversary acts through the disturbance channel (RDDPG, RDPG, RARL).
+
+    * The channel: ``disturbance_space`` is read from the env (``ValueError`` naming the contract when
+      absent), and checked again on ``set_env`` and on ``load(path, env=...)``.
+    * The joint action: :meth:`_sample_action` returns ``[u, w]`` for ``env.step`` (physical units) and
+      for the replay buffer (normalized).
+    * The :class:`~sb3_robust.common.buffers.GameReplayBuffer`: it stores ``[u, w]`` and samples the game
+      reward ``-c = -(c_user - eta^2 ||w||^2)``, consistently scaled under ``VecNormalize``.
+    * Logging: ``rollout/mean_abs_w`` (mean ``|w_i|`` in physical units over the steps since the last
+      dump), ``rollout/game_cost`` (mean per-step game cost) and ``rollout/user_cost``.
+
+    The parameters are :class:`TwoPlayerTD3`'s, and ``eta``, the attenuation level of the game cost
+    (``> 0``; ``eta_zero_allowed`` admits 0, for baselines that do not penalize ``w``). The replay buffer
+    class must be a ``GameReplayBuffer`` (the default).
+    """
+
+    replay_buffer: GameReplayBuffer | None
+
+    def __init__(
+        self,
+        policy: str | type[BasePolicy],
+        env: GymEnv | str | None,
+        eta: float,
+        *,
+        eta_zero_allowed: bool = False,
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(policy, env, _init_setup_model=False, **kwargs)
+        if isinstance(eta, bool) or not isinstance(eta, (int, float, np.floating)) or not np.isfinite(eta):
+            raise ValueError(f"eta must be a finite number, got {eta!r}")
+        if eta < 0 or (eta == 0 and not eta_zero_allowed):
+            raise ValueError(
+                f"eta={eta}: the attenuation level must be > 0 (the game cost is c_user - eta^2 ||w||^2; "
+                "a small eta gives the adversary more power, and below the game's attenuation level "
+                "no saddle point exists)"
+            )
+        self.eta = float(eta)
+        if self.env is not None:
+            self.disturbance_space = get_disturbance_space(self.env)
+            make_noise(self.adversary_noise, self.disturbance_space.shape[0], "adversary_noise")  # fail early
+        self._reset_game_stats()
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        if getattr(self, "disturbance_space", None) is None:
+            raise ValueError(
+                "the model has no disturbance_space: create it with an env that offers the channel"
+            )
+        if self.env is not None and get_disturbance_space(self.env) != self.disturbance_space:
+            raise ValueError(
+                f"the env's disturbance_space {get_disturbance_space(self.env)} differs from the model's "
+                f"{self.disturbance_space}; the adversary's output is scaled to the box it was trained on"
+            )
+        if self.replay_buffer_class is None:
+            self.replay_buffer_class = GameReplayBuffer
+        if not issubclass(self.replay_buffer_class, GameReplayBuffer):
+            raise ValueError(
+                f"replay_buffer_class must be a GameReplayBuffer (it stores w and forms the game cost), "
+                f"got {self.replay_buffer_class.__name__}"
+            )
+        self.replay_buffer_kwargs = {
+            **self.replay_buffer_kwargs,
+            "disturbance_space": self.disturbance_space,
+            "eta": self.eta,
+        }
+        # A copy: the caller's dict may be reused for another algorithm (whose policy has no such argument)
+        self.policy_kwargs = {**self.policy_kwargs, "disturbance_space": self.disturbance_space}
+        super()._setup_model()
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        super().set_env(env, force_reset=force_reset)
+        space = get_disturbance_space(self.env)
+        if space != self.disturbance_space:
+            raise ValueError(
+                f"the new env's disturbance_space {space} differs from the model's {self.disturbance_space}"
+            )
+
+    def load_replay_buffer(
+        self, path: str | pathlib.Path | BufferedIOBase, truncate_last_traj: bool = True
+    ) -> None:
+        super().load_replay_buffer(path, truncate_last_traj)
+        if not isinstance(self.replay_buffer, GameReplayBuffer):
+            raise ValueError("the loaded replay buffer is not a GameReplayBuffer: it does not store w")
+        self.replay_buffer.eta = self.eta  # the model owns eta
+
+    # --- acting -------------------------------------------------------------------------------------
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
+        result = super()._setup_learn(*args, **kwargs)
+        self.replay_buffer.eta = self.eta
+        return result
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``[u, w]`` in physical units for ``env.step``, and normalized for the replay buffer."""
+        u, w = self._sample_players(learning_starts, action_noise, self.adversary_noise, n_envs)
+        return self._joint_action(u, w)
+
+    def _joint_action(self, u: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``[u, w]`` for ``env.step`` (physical units) and for the buffer, from the normalized players."""
+        w = w.astype(np.float32)
+        action = np.concatenate([self.policy.unscale_action(u), unscale_from_unit(w, self.disturbance_space)], 1)
+        return action, np.concatenate([u, w], axis=1)
+
+    # --- storing and logging ------------------------------------------------------------------------
+    def _reset_game_stats(self) -> None:
+        self._game_stats = [0.0, 0.0, 0.0, 0]  # sum |w_i| / d, sum game cost, sum user cost, count
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        user_reward = (
+            self._vec_normalize_env.get_original_reward() if self._vec_normalize_env is not None else reward
+        )
+        # The rollout's game statistics, summed over the envs (logging only). w is the force applied
+        # (contract item 4), or the one requested where the env does not report it.
+        d = self.disturbance_space.shape[0]
+        applied = [info.get("disturbance") for info in infos]
+        if any(w is None for w in applied):
+            requested = unscale_from_unit(buffer_action[:, -d:], self.disturbance_space)
+            applied = [requested[i] if w is None else w for i, w in enumerate(applied)]
+        w = np.array(applied, dtype=np.float64).reshape(len(applied), d)
+        user_cost = -float(np.sum(user_reward, dtype=np.float64))
+        stats = self._game_stats
+        stats[0] += float(np.abs(w).sum()) / d  # sum over envs of mean_i |w_i|
+        stats[1] += user_cost - self.eta**2 * float(np.vdot(w, w))  # c = c_user - eta^2 ||w||^2, summed
+        stats[2] += user_cost
+        stats[3] += len(applied)
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+
+    def dump_logs(self) -> None:
+        count = self._game_stats[3]
+        if count > 0:
+            self.logger.record("rollout/mean_abs_w", self._game_stats[0] / count)
+            self.logger.record("rollout/game_cost", self._game_stats[1] / count)
+            self.logger.record("rollout/user_cost", self._game_stats[2] / count)
+        self._reset_game_stats()
+        super().dump_logs()
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_game_stats"]

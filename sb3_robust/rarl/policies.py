@@ -31,7 +31,6 @@ class RARLPolicy(AdversarialTD3Policy):
 
     adversary_critic: ContinuousCritic
     adversary_critic_target: ContinuousCritic
-    _learner_networks = ("actor", "critic", "adversary", "adversary_critic")
 
     def _build(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)  # both actors and the user's critic (make_critic below)
@@ -52,6 +51,10 @@ class RARLPolicy(AdversarialTD3Policy):
     def make_adversary_critic(self) -> ContinuousCritic:
         """The adversary's ``Q_w(x, w)`` on the normalized ``w``, with its own features extractor."""
         return self.make_action_critic(self.disturbance_space)
+
+    def set_training_mode(self, mode: bool) -> None:
+        super().set_training_mode(mode)  # both actors and the user's critic
+        self.adversary_critic.set_training_mode(mode)
 
 
 MlpPolicy = RARLPolicy

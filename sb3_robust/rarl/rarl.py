@@ -2,35 +2,24 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal, NamedTuple, TypeVar
+from typing import Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import get_parameters_by_name, update_learning_rate
-from stable_baselines3.td3 import TD3
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import get_parameters_by_name, polyak_update, update_learning_rate
 from stable_baselines3.td3.policies import Actor
+from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
-from sb3_robust.common.fast import (
-    adam_step,
-    clear_grads,
-    frozen,
-    min_over_heads,
-    mse_over_heads,
-    polyak_update_all,
-)
-from sb3_robust.common.noise import check_noise_scales, smooth_target_action
-from sb3_robust.common.off_policy import AdversarialOffPolicyMixin
-from sb3_robust.common.two_player import check_int
+from sb3_robust.common.noise import smooth_target_action
+from sb3_robust.common.two_player import ChannelTD3, check_int
 from sb3_robust.rarl.policies import MlpPolicy, RARLPolicy
 
 __all__ = ["RARL"]
-
-SelfRARL = TypeVar("SelfRARL", bound="RARL")
 
 Player = Literal["user", "adversary"]
 
@@ -47,7 +36,7 @@ class _Learner(NamedTuple):
     batch_norm_stats: list[tuple[list[th.Tensor], list[th.Tensor]]]
 
 
-class RARL(AdversarialOffPolicyMixin, TD3):
+class RARL(ChannelTD3):
     r"""Robust Adversarial Reinforcement Learning (RARL), off-policy form: two alternating TD3 learners.
 
     Pinto, Davidson, Sukthankar and Gupta, "Robust Adversarial Reinforcement Learning", ICML 2017. A user
@@ -150,10 +139,15 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
+        # eta = 0: the adversary's reward is +c_user, exactly the user's cost (zero-sum, no eta term)
         super().__init__(
             policy,
-            env,  # type: ignore[arg-type]
+            env,
+            eta=0.0,
+            eta_zero_allowed=True,
             learning_rate=learning_rate,
+            adversary_learning_rate=adversary_learning_rate,
+            critic_learning_rate=critic_learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
             batch_size=batch_size,
@@ -161,14 +155,16 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             gamma=gamma,
             train_freq=train_freq,
             gradient_steps=gradient_steps,
-            action_noise=action_noise,  # type: ignore[arg-type]  # made an ActionNoise in _setup_model
+            action_noise=action_noise,
+            adversary_noise=adversary_noise,
             replay_buffer_class=replay_buffer_class,
             replay_buffer_kwargs=replay_buffer_kwargs,
             optimize_memory_usage=optimize_memory_usage,
-            n_steps=1,
             policy_delay=policy_delay,
             target_policy_noise=target_policy_noise,
             target_noise_clip=target_noise_clip,
+            adversary_target_noise=adversary_target_noise,
+            adversary_target_noise_clip=adversary_target_noise_clip,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
@@ -179,33 +175,16 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         )
         self.n_user_steps = check_int(n_user_steps, "n_user_steps", 1)
         self.n_adversary_steps = check_int(n_adversary_steps, "n_adversary_steps", 1)
-        check_int(policy_delay, "policy_delay", 1)
-        check_noise_scales(
-            target_policy_noise=target_policy_noise,
-            target_noise_clip=target_noise_clip,
-            adversary_target_noise=adversary_target_noise,
-            adversary_target_noise_clip=adversary_target_noise_clip,
-        )
-        if not 0 < gamma <= 1 or not 0 < tau <= 1:
-            raise ValueError(f"need 0 < gamma <= 1 and 0 < tau <= 1, got gamma={gamma}, tau={tau}")
-        self.adversary_target_noise = adversary_target_noise
-        self.adversary_target_noise_clip = adversary_target_noise_clip
         # The learner of the last step collected, and each learner's own update count (for its delay)
         self._rollout_learner: Player = "user"
         self._n_user_updates = 0
         self._n_adversary_updates = 0
-        # eta = 0: the adversary's reward is +c_user, exactly the user's cost (zero-sum, no eta term)
-        self._init_adversarial(
-            0.0, adversary_noise, adversary_learning_rate, critic_learning_rate, eta_zero_allowed=True
-        )
         if _init_setup_model:
             self._setup_model()
 
     # --- setup --------------------------------------------------------------------------------------
     def _setup_model(self) -> None:
         super()._setup_model()
-        self.adversary_batch_norm_stats = get_parameters_by_name(self.adversary, ["running_"])
-        self.adversary_batch_norm_stats_target = get_parameters_by_name(self.adversary_target, ["running_"])
         self.adversary_critic_batch_norm_stats = get_parameters_by_name(self.adversary_critic, ["running_"])
         self.adversary_critic_batch_norm_stats_target = get_parameters_by_name(
             self.adversary_critic_target, ["running_"]
@@ -235,10 +214,8 @@ class RARL(AdversarialOffPolicyMixin, TD3):
         # The learner explores with its noise; the other player's current policy acts as it is.
         self._rollout_learner = self.learner_at(self.num_timesteps)
         user_noise = action_noise if self._rollout_learner == "user" else None
-        return super()._sample_action(learning_starts, user_noise, n_envs)
-
-    def _adversary_exploration_noise(self) -> ActionNoise | None:
-        return self.adversary_noise if self._rollout_learner == "adversary" else None
+        adversary_noise = self.adversary_noise if self._rollout_learner == "adversary" else None
+        return self._joint_action(*self._sample_players(learning_starts, user_noise, adversary_noise, n_envs))
 
     # --- training -----------------------------------------------------------------------------------
     def _learner(self, player: Player) -> _Learner:
@@ -284,32 +261,29 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             next_actions = smooth_target_action(
                 learner.actor_target(next_obs), learner.target_noise, learner.noise_clip
             )
-            next_q = min_over_heads(learner.critic_target(next_obs, next_actions))
+            next_q = th.cat(learner.critic_target(next_obs, next_actions), dim=1)
+            next_q, _ = th.min(next_q, dim=1, keepdim=True)
             target_q = rewards + (1 - batch.dones) * self.gamma * next_q
 
         # L(psi_i) = 1/|B| sum (y - Q_psi_i(x, a))^2, with a this player's own stored action
-        critic_loss = mse_over_heads(learner.critic(obs, actions), target_q)
-        clear_grads(learner.critic.optimizer)
+        critic_loss = sum(F.mse_loss(q, target_q) for q in learner.critic(obs, actions))
+        assert isinstance(critic_loss, th.Tensor)
+        learner.critic.optimizer.zero_grad()
         critic_loss.backward()
-        adam_step(learner.critic.optimizer)
+        learner.critic.optimizer.step()
         if not delayed:
             return critic_loss.item(), None
 
-        # The player ascends its own Q:  L_actor = -1/|B| sum Q_psi_1(x, pi(x))
-        with frozen(learner.critic):  # the critic's weight gradients would be discarded
-            actor_loss = -learner.critic.q1_forward(obs, learner.actor(obs)).mean()
-            clear_grads(learner.actor.optimizer)
-            actor_loss.backward()
-        adam_step(learner.actor.optimizer)
+        # The player ascends its own Q:  L_actor = -1/|B| sum Q_psi_1(x, pi(x)), gradients to the actor only
+        actor_loss = -learner.critic.q1_forward(obs, learner.actor(obs)).mean()
+        learner.actor.optimizer.zero_grad()
+        actor_loss.backward(inputs=list(learner.actor.parameters()))
+        learner.actor.optimizer.step()
         # psi' <- tau psi + (1 - tau) psi',  theta' <- tau theta + (1 - tau) theta'
-        polyak_update_all(
-            [
-                (learner.critic, learner.critic_target),
-                (learner.actor, learner.actor_target),
-            ],
-            self.tau,
-        )
-        polyak_update_all(learner.batch_norm_stats, 1.0)
+        polyak_update(learner.critic.parameters(), learner.critic_target.parameters(), self.tau)
+        polyak_update(learner.actor.parameters(), learner.actor_target.parameters(), self.tau)
+        for stats, stats_target in learner.batch_norm_stats:
+            polyak_update(stats, stats_target, 1.0)
         return critic_loss.item(), actor_loss.item()
 
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
@@ -325,15 +299,15 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             batch: GameReplayBufferSamples = self.replay_buffer.sample(
                 batch_size, env=self._vec_normalize_env
             )  # type: ignore[union-attr,assignment]
-            # The buffer's cost has eta = 0, so c = c_user. Zero-sum: r_u = -c_user and r_w = +c_user.
+            # The buffer's game reward has eta = 0, so it is -c_user. Zero-sum: r_u = -c_user, r_w = +c_user.
             if player == "user":
                 self._n_user_updates += 1
                 delayed = self._n_user_updates % self.policy_delay == 0
-                losses = self._td3_update(learner, batch, batch.actions[:, :user_dim], -batch.costs, delayed)
+                losses = self._td3_update(learner, batch, batch.actions[:, :user_dim], batch.rewards, delayed)
             else:
                 self._n_adversary_updates += 1
                 delayed = self._n_adversary_updates % self.policy_delay == 0
-                losses = self._td3_update(learner, batch, batch.actions[:, user_dim:], +batch.costs, delayed)
+                losses = self._td3_update(learner, batch, batch.actions[:, user_dim:], -batch.rewards, delayed)
             critic_losses.append(losses[0])
             if losses[1] is not None:
                 actor_losses.append(losses[1])
@@ -345,24 +319,6 @@ class RARL(AdversarialOffPolicyMixin, TD3):
             self.logger.record(f"{prefix}critic_loss", np.mean(critic_losses))
         if actor_losses:
             self.logger.record(f"{prefix}actor_loss", np.mean(actor_losses))
-
-    def learn(
-        self: SelfRARL,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 4,
-        tb_log_name: str = "RARL",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfRARL:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
 
     # --- saving -------------------------------------------------------------------------------------
     def _excluded_save_params(self) -> list[str]:
