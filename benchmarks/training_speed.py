@@ -11,13 +11,12 @@ TD3 and RDDPG side by side in the same way) and writes it to ``docs/_static/trai
 
 Usage::
 
-    python benchmarks/training_speed.py    # the table (all algorithms) and the width sweep with its figure
+    python benchmarks/training_speed.py    # the table (all algorithms) and RDDPG / TD3 at widths 64 and 256
     python benchmarks/training_speed.py --algos TD3 RDDPG --rounds 7 --steps 300 --widths   # table only
     python benchmarks/training_speed.py --algos --widths 64 128 256 400 --sweep-rounds 5   # sweep only
 
-``RDDPG (reference)`` is RDDPG with ``model.fast = False`` and PyTorch's for-loop Adam: the straightforward
-code the fast path is checked against (``tests/test_training_fast_path.py``). ``TD3 (fused Adam)`` is stock
-TD3 given the same fused optimizer, to show what of the gain a TD3 user could have too.
+``TD3 (fused Adam)`` is stock TD3 given the fused optimizer that the two-player policies use by default,
+to show what of the difference a TD3 user could have too.
 """
 
 from __future__ import annotations
@@ -62,11 +61,6 @@ def make_model(name: str, width: int, seed: int, learning_starts: int, batch_siz
             common["policy_kwargs"]["optimizer_kwargs"] = dict(fused=True)
         noise = NormalActionNoise(np.zeros(n_actions), 0.2 * np.ones(n_actions))
         return TD3("MlpPolicy", env, action_noise=noise, **common)
-    if name == "RDDPG (reference)":
-        common["policy_kwargs"]["optimizer_kwargs"] = dict(fused=False)
-        model = RDDPG("MlpPolicy", env, **common)
-        model.fast = False
-        return model
     if name == "RDPG":
         del common["policy_delay"]
         return RDPG("MlpPolicy", env, **common)
@@ -84,9 +78,9 @@ def multiply_adds(width: int, obs_dim: int = 52, u_dim: int = 4, w_dim: int = 3)
 
     Each linear layer ``i -> o`` costs ``i * o`` for its forward pass, its weight gradient and its input
     gradient; an input gradient is skipped where autograd skips it (the observation needs none). TD3 is
-    stock SB3's (its actor step computes the critic's weight gradients, then discards them); RDDPG is the
-    fast path (simultaneous actor step, critic frozen). The ratio TD3 / RDDPG is the speed ratio a
-    machine bound by its matrix products would show.
+    stock SB3's (its actor step computes the critic's weight gradients, then discards them); RDDPG is its
+    ``train()`` (simultaneous actor step, gradients to the actors' parameters only). The ratio TD3 / RDDPG
+    is the speed ratio a machine bound by its matrix products would show.
     """
 
     def cost(i: int, o: int) -> list[int]:
@@ -202,16 +196,16 @@ def main() -> None:
     parser.add_argument(
         "--algos",
         nargs="*",
-        default=["TD3", "RDDPG", "RDDPG (reference)", "TD3 (fused Adam)", "RDPG", "RARL", "PR-MDP", "NR-MDP"],
+        default=["TD3", "RDDPG", "TD3 (fused Adam)", "RDPG", "RARL", "PR-MDP", "NR-MDP"],
         help="models of the main table (TD3 first: the ratios are to it)",
     )
     parser.add_argument("--width", type=int, default=256, help="hidden width of the main table")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--steps", type=int, default=150, help="env steps per model and round")
     parser.add_argument(
-        "--widths", nargs="*", type=int, default=[64, 128, 256, 400], help="widths of the sweep (none: skip)"
+        "--widths", nargs="*", type=int, default=[64, 256], help="widths of the sweep (none: skip)"
     )
-    parser.add_argument("--sweep-rounds", type=int, default=3)
+    parser.add_argument("--sweep-rounds", type=int, default=5)
     parser.add_argument("--sweep-steps", type=int, default=150)
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--learning-starts", type=int, default=100)

@@ -1,4 +1,4 @@
-"""The two-player algorithms on stock SB3 parts: RDDPG without an adversary is TD3, and what TD3 trains trains.
+"""The two-player algorithms on stock SB3 parts: RDDPG without an adversary is TD3; what TD3 trains trains.
 
 The adversary is switched off by a documented setting, not by a special case in the code: its output layer
 is zero (``mu(x) = 0``, as ``FreezeAdversary(idle_start=True)`` sets it) in the online and the target
@@ -169,8 +169,15 @@ def parameters(model: BaseAlgorithm) -> th.Tensor:
 def test_simultaneous_and_sequential_differ() -> None:
     """The two actor updates are different rules (the option is not a no-op)."""
     models = [
-        RDDPG("MlpPolicy", gym.make("LinearGame-v0"), seed=3, learning_starts=50, batch_size=32,
-              actor_update=rule, policy_kwargs={"net_arch": [16, 16]}).learn(150)
+        RDDPG(
+            "MlpPolicy",
+            gym.make("LinearGame-v0"),
+            seed=3,
+            learning_starts=50,
+            batch_size=32,
+            actor_update=rule,
+            policy_kwargs={"net_arch": [16, 16]},
+        ).learn(150)
         for rule in ("simultaneous", "sequential")
     ]
     assert not th.equal(parameters(models[0]), parameters(models[1]))

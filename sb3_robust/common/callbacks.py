@@ -55,7 +55,7 @@ class EtaSchedule(BaseCallback):
         self.length = check_count(length, "EtaSchedule: length")
 
     def value(self, step: int) -> float:
-        """:math:`\eta` at env step ``step``."""
+        r""":math:`\eta` at env step ``step``."""
         assert self.final is not None
         if step <= self.start:
             return self.initial

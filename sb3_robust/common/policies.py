@@ -9,8 +9,9 @@
 * ``critic`` / ``critic_target``: ``n_critics`` SB3 ``ContinuousCritic`` heads on the normalized joint
   action ``[u, w]``, so ``critic(obs, th.cat([u, w], dim=1))``.
 
-The networks are SB3's own ``Actor`` and ``ContinuousCritic``. Each of ``actor``, ``adversary`` and ``critic`` has its own ``optimizer``; the algorithm sets their
-learning rates. ``predict`` returns ``u`` only, so the policy deploys on an env without the adversary.
+The networks are SB3's own ``Actor`` and ``ContinuousCritic``. Each of ``actor``, ``adversary`` and
+``critic`` has its own ``optimizer``; the algorithm sets their learning rates. ``predict`` returns ``u``
+only, so the policy deploys on an env without the adversary.
 """
 
 from __future__ import annotations
@@ -81,7 +82,10 @@ class AdversarialTD3Policy(TD3Policy):
         self.adversary_net_arch = adversary_net_arch
         # Adam's fused kernel (the same update rule, one kernel per step) unless the caller chose
         optimizer_kwargs = dict(optimizer_kwargs or {})
-        if optimizer_class in (th.optim.Adam, th.optim.AdamW) and not {"fused", "foreach"} & optimizer_kwargs.keys():
+        if (
+            optimizer_class in (th.optim.Adam, th.optim.AdamW)
+            and not {"fused", "foreach"} & optimizer_kwargs.keys()
+        ):
             optimizer_kwargs["fused"] = True
         super().__init__(
             observation_space,

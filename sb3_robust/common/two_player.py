@@ -331,7 +331,7 @@ class TwoPlayerTD3(TD3):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfTwoPlayerTD3:
-        """SB3's ``learn``; the TensorBoard run is named after the algorithm unless ``tb_log_name`` is given."""
+        """SB3's ``learn``; the TensorBoard run is named after the algorithm unless ``tb_log_name`` says."""
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
@@ -461,7 +461,9 @@ class ChannelTD3(TwoPlayerTD3):
     def _joint_action(self, u: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[u, w]`` for ``env.step`` (physical units) and for the buffer, from the normalized players."""
         w = w.astype(np.float32)
-        action = np.concatenate([self.policy.unscale_action(u), unscale_from_unit(w, self.disturbance_space)], 1)
+        action = np.concatenate(
+            [self.policy.unscale_action(u), unscale_from_unit(w, self.disturbance_space)], 1
+        )
         return action, np.concatenate([u, w], axis=1)
 
     # --- storing and logging ------------------------------------------------------------------------

@@ -307,7 +307,9 @@ class RARL(ChannelTD3):
             else:
                 self._n_adversary_updates += 1
                 delayed = self._n_adversary_updates % self.policy_delay == 0
-                losses = self._td3_update(learner, batch, batch.actions[:, user_dim:], -batch.rewards, delayed)
+                losses = self._td3_update(
+                    learner, batch, batch.actions[:, user_dim:], -batch.rewards, delayed
+                )
             critic_losses.append(losses[0])
             if losses[1] is not None:
                 actor_losses.append(losses[1])

@@ -226,7 +226,7 @@ class RDDPG(ChannelTD3):
                 # L_actor(theta, phi; B) = 1/|B| sum Q_psi_1(x, pi_theta(x), mu_phi(x))
                 # theta <- theta - alpha_actor grad_theta L_actor   (the user minimizes the cost)
                 # phi <- phi + beta_actor grad_phi L_actor          (the adversary maximizes it)
-                # Gradients go to the actors' parameters only (backward's inputs): the critic's are not needed.
+                # Gradients go to the actors' parameters only (backward's inputs): the critic's are unused.
                 user, adversary = list(self.actor.parameters()), list(self.adversary.parameters())
                 self.actor.optimizer.zero_grad()
                 self.adversary.optimizer.zero_grad()
