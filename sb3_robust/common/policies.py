@@ -46,7 +46,8 @@ class AdversarialTD3Policy(TD3Policy):
     :param normalize_images: divide image observations by 255.
     :param optimizer_class: optimizer of the three networks.
     :param optimizer_kwargs: its keyword arguments, the learning rate excluded; Adam and AdamW get
-        ``fused=True`` unless ``fused`` or ``foreach`` is given.
+        ``fused=True`` (CPU and CUDA, torch >= 2.4) unless ``fused`` or ``foreach`` is given: pass
+        ``fused=False`` on a device without Adam's fused kernel.
     :param n_critics: number of critic heads (2 for RDDPG, 1 for RDPG).
     :param share_features_extractor: share the features extractor between the user actor and the critic.
     :param disturbance_space: the channel's ``disturbance_space`` (required; the algorithm passes it).

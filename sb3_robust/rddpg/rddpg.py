@@ -246,8 +246,9 @@ class RDDPG(ChannelTD3):
                         u = self.actor(obs)
                     adversary_q = self.critic.q1_forward(obs, th.cat([u, w], dim=1)).mean()
                     adversary_q.backward(inputs=adversary)
-                for param in adversary:
-                    param.grad.neg_()  # ascent: Adam descends -L_actor
+                for param in adversary:  # ascent: Adam descends -L_actor
+                    if param.grad is not None:
+                        param.grad.neg_()
                 self.adversary.optimizer.step()
                 actor_losses.append(actor_loss.item())
                 q_values.append(adversary_q.item())
