@@ -27,16 +27,8 @@ from torch import nn
 import gym_quad_adv  # noqa: F401  (registers LinearGame-v0)
 from sb3_robust import NRMDP, PRMDP, RARL, RDDPG, RDPG
 
-SETTINGS: dict[str, Any] = dict(
-    learning_rate=1e-3,
-    batch_size=32,
-    gamma=0.9,
-    tau=0.05,
-    policy_delay=2,
-    target_policy_noise=0.2,
-    target_noise_clip=0.5,
-    seed=0,
-)
+#: TD3's hyperparameters (its defaults for the delay and the target smoothing), given to both
+SETTINGS: dict[str, Any] = {"learning_rate": 1e-3, "batch_size": 32, "gamma": 0.9, "tau": 0.05, "seed": 0}
 
 
 def fill(model: BaseAlgorithm, transitions: list[tuple], joint: bool) -> None:
@@ -131,6 +123,10 @@ class LinearExtractor(BaseFeaturesExtractor):
         return th.tanh(self.linear(observations))
 
 
+def make(cls: type[BaseAlgorithm], **kwargs: Any) -> BaseAlgorithm:
+    return cls("MlpPolicy", gym.make("LinearGame-v0"), **kwargs)
+
+
 ALGORITHMS: list[tuple[type[BaseAlgorithm], dict[str, Any]]] = [
     (RDDPG, {}),
     (RDDPG, {"actor_update": "sequential"}),
@@ -146,15 +142,7 @@ def test_a_shared_features_extractor_trains(cls: type[BaseAlgorithm], kwargs: di
     policy_kwargs = dict(
         net_arch=[8], features_extractor_class=LinearExtractor, share_features_extractor=True
     )
-    model = cls(
-        "MlpPolicy",
-        gym.make("LinearGame-v0"),
-        learning_starts=20,
-        batch_size=16,
-        seed=0,
-        policy_kwargs=policy_kwargs,
-        **kwargs,
-    )
+    model = make(cls, policy_kwargs=policy_kwargs, learning_starts=20, batch_size=16, seed=0, **kwargs)
     shared = model.actor.features_extractor
     assert model.critic.features_extractor is shared
     before = shared.linear.weight.detach().clone()
@@ -168,17 +156,9 @@ def parameters(model: BaseAlgorithm) -> th.Tensor:
 
 def test_simultaneous_and_sequential_differ() -> None:
     """The two actor updates are different rules (the option is not a no-op)."""
+    settings = {"seed": 3, "learning_starts": 50, "batch_size": 32, "policy_kwargs": {"net_arch": [16, 16]}}
     models = [
-        RDDPG(
-            "MlpPolicy",
-            gym.make("LinearGame-v0"),
-            seed=3,
-            learning_starts=50,
-            batch_size=32,
-            actor_update=rule,
-            policy_kwargs={"net_arch": [16, 16]},
-        ).learn(150)
-        for rule in ("simultaneous", "sequential")
+        make(RDDPG, actor_update=rule, **settings).learn(150) for rule in ("simultaneous", "sequential")
     ]
     assert not th.equal(parameters(models[0]), parameters(models[1]))
 
@@ -198,3 +178,26 @@ def test_set_training_mode_reaches_every_learner_and_no_target(cls: type[BaseAlg
         policy.set_training_mode(mode)
         assert all(m.training is mode for net in learners for m in net.modules())
         assert not any(m.training for net in targets for m in net.modules())
+
+
+def test_the_adversarys_noise_restarts_in_each_env_whose_episode_ended() -> None:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
+
+    class CountDones(BaseCallback):
+        dones: list[int] = []  # noqa: RUF012
+
+        def _on_step(self) -> bool:
+            self.dones.extend(np.flatnonzero(self.locals["dones"]).tolist())
+            return True
+
+    noise = OrnsteinUhlenbeckActionNoise(np.zeros(1), 0.2 * np.ones(1))
+    model = RDDPG("MlpPolicy", make_vec_env("LinearGame-v0", n_envs=2), adversary_noise=noise, batch_size=8)
+    model.learn(1)  # vectorizes the noise over the two envs
+    resets: list[int] = []
+    reset = model.adversary_noise.reset
+    model.adversary_noise.reset = lambda indices: resets.extend(indices) or reset(indices)  # type: ignore
+    counter = CountDones()
+    model.learn(400, reset_num_timesteps=False, callback=counter)
+    assert counter.dones and resets == counter.dones

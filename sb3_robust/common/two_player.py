@@ -36,7 +36,12 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, update_learning_rate
+from stable_baselines3.common.utils import (
+    FloatSchedule,
+    get_parameters_by_name,
+    polyak_update,
+    update_learning_rate,
+)
 from stable_baselines3.td3 import TD3
 
 from sb3_robust.common.buffers import GameReplayBuffer, scale_to_unit, unscale_from_unit
@@ -253,6 +258,16 @@ class TwoPlayerTD3(TD3):
             if log:
                 self.logger.record(f"train/{key}", rate)
 
+    def _update_targets(self) -> None:
+        """The soft updates ``theta' <- tau theta + (1 - tau) theta'`` of the critic's and both actors'
+        targets, with SB3's ``polyak_update``; batch-norm statistics are copied, as in TD3."""
+        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        polyak_update(self.adversary.parameters(), self.adversary_target.parameters(), self.tau)
+        polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+        polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+        polyak_update(self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target, 1.0)
+
     # --- acting -------------------------------------------------------------------------------------
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
         result = super()._setup_learn(*args, **kwargs)
@@ -301,12 +316,12 @@ class TwoPlayerTD3(TD3):
         infos: list[dict[str, Any]],
     ) -> None:
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
-        # A new episode starts a new noise process, as SB3 does for action_noise
+        # A new noise process for the adversary in each env whose episode ended, as SB3 does for action_noise
         if self.adversary_noise is not None:
-            for i, done in enumerate(dones):
-                if done and isinstance(self.adversary_noise, VectorizedActionNoise):
+            for i in np.flatnonzero(dones):
+                if isinstance(self.adversary_noise, VectorizedActionNoise):
                     self.adversary_noise.reset([i])
-                elif done:
+                else:
                     self.adversary_noise.reset()
 
     def _on_step(self) -> None:

@@ -10,7 +10,6 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_robust.common.buffers import GameReplayBufferSamples
@@ -254,12 +253,7 @@ class RDDPG(ChannelTD3):
                 q_values.append(adversary_q.item())
 
                 # theta' <- tau theta + (1 - tau) theta', and the same for phi' and psi_i'
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-                polyak_update(self.adversary.parameters(), self.adversary_target.parameters(), self.tau)
-                polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
-                polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
-                polyak_update(self.adversary_batch_norm_stats, self.adversary_batch_norm_stats_target, 1.0)
+                self._update_targets()
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/critic_loss", np.mean(critic_losses))
