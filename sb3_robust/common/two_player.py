@@ -44,7 +44,7 @@ from stable_baselines3.common.utils import (
 )
 from stable_baselines3.td3 import TD3
 
-from sb3_robust.common.buffers import GameReplayBuffer, scale_to_unit, unscale_from_unit
+from sb3_robust.common.buffers import GameReplayBuffer, unscale_from_unit
 from sb3_robust.common.channel import get_disturbance_space
 from sb3_robust.common.noise import check_noise_scales, make_noise
 from sb3_robust.common.policies import AdversarialTD3Policy
@@ -294,7 +294,11 @@ class TwoPlayerTD3(TD3):
         if self.num_timesteps < learning_starts:
             w = np.random.uniform(-1.0, 1.0, size=(n_envs, self.disturbance_space.shape[0]))
         else:
-            w = scale_to_unit(self.predict_disturbance(self._last_obs), self.disturbance_space)
+            # mu(x) is the adversary's tanh output, already normalized (SB3's predict of u above left the
+            # policy in evaluation mode)
+            obs, _ = self.policy.obs_to_tensor(self._last_obs)
+            with th.no_grad():
+                w = self.adversary(obs).cpu().numpy()
             if adversary_noise is not None:
                 w = np.clip(w + adversary_noise(), -1.0, 1.0)
         return u.reshape(n_envs, -1), w.reshape(n_envs, -1)
