@@ -104,6 +104,7 @@ class RARL(ChannelTD3):
     policy: RARLPolicy
     adversary_critic: ContinuousCritic
     adversary_critic_target: ContinuousCritic
+    _LOSSES = (*ChannelTD3._LOSSES, "train/adversary_critic_loss", "train/adversary_actor_loss")
 
     def __init__(
         self,
