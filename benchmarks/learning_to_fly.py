@@ -59,7 +59,7 @@ ABLATION: dict[str, tuple[str, list[str]]] = {
 
 
 def _reward(**kwargs: float) -> list[str]:
-    """``-params`` flags that set the recipe's ``FlightReward`` arguments (the others at their recipe value)."""
+    """``-params`` flags that set ``FlightReward``'s arguments (the others at the recipe's values)."""
     arguments = {"bonus": 0.5, "cost_scale": 1.0, "position_weight": 0.0, "shape": "exp", **kwargs}
     return ["-params", f"env_wrapper:[{{'gym_quad_adv.training.FlightReward': {arguments!r}}}]"]
 
@@ -70,7 +70,9 @@ EXPLORE: dict[str, tuple[str, tuple[int, ...], list[str]]] = {
     "td3_cost4": ("td3", (2,), _reward(cost_scale=4.0)),
     "td3_start2.5": ("td3", (2,), ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5"]),
     "td3_start2.5_cost2": (
-        "td3", (2,), ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5", *_reward(cost_scale=2.0)]
+        "td3",
+        (2,),
+        ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5", *_reward(cost_scale=2.0)],
     ),
     "rddpg_cost2": ("rddpg", (2,), _reward(cost_scale=2.0)),
     "rddpg_cost2_eta20": ("rddpg", (2,), [*_reward(cost_scale=2.0), "eta:20.0"]),

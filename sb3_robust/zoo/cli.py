@@ -309,7 +309,9 @@ def _uses_paper_eval(known: argparse.Namespace, config: str | None) -> bool:
     return found is not None and PAPER_EVAL in str(found[1].get("callback", ""))
 
 
-def _paper_eval_args(parser: argparse.ArgumentParser, known: argparse.Namespace, config: str | None) -> list[str]:
+def _paper_eval_args(
+    parser: argparse.ArgumentParser, known: argparse.Namespace, config: str | None
+) -> list[str]:
     """Turn rl-zoo3's own EvalCallback off where PaperEvalCallback selects the model.
 
     Both write ``best_model.zip`` in the run's folder: rl-zoo3's on the shaped training reward over 5
