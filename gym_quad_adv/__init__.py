@@ -9,8 +9,11 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.wrappers import TimeLimit
 
-from gym_quad_adv.wrappers import DisturbanceChannel
+from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack
+
+DEFAULT_EPISODE_STEPS = 480  # QuadTrack-v0's max_episode_steps: 10 s at 48 Hz
 
 __all__ = ["DisturbanceChannel", "make_linear_game", "make_quad_track"]
 
@@ -34,32 +37,39 @@ def make_quad_track(
     disturbance_bound: float = 0.1,
     disturbance_kwargs: dict[str, Any] | None = None,
     frame_stack: int = 4,
+    episode_steps: int | None = None,
     **kwargs: Any,
 ) -> gym.Env:
     """Entry point of ``QuadTrack-v0``: the env, its 4-frame stack (flattened), in the disturbance channel.
 
-    ``disturbance_bound`` defaults to the paper's training bound, 0.1 N; its evaluation uses
-    ``disturbance="uniform", disturbance_bound=0.2``. ``frame_stack=1`` gives the plain 13-vector.
-    The other keywords go to :class:`gym_quad_adv.quad_track.QuadTrackEnv`.
+    The frame stack is :class:`~gym_quad_adv.wrappers.FlatFrameStack`, the observations of gymnasium's
+    ``FrameStackObservation(env, frame_stack, padding_type="reset")`` then ``FlattenObservation`` at a
+    fraction of their cost; ``frame_stack=1`` gives the plain 13-vector. ``disturbance_bound`` defaults
+    to the paper's training bound, 0.1 N; its evaluation uses ``disturbance="uniform",
+    disturbance_bound=0.2``. ``gymnasium.make`` adds its ``TimeLimit`` (``max_episode_steps``, 480 by
+    default) outside; ``episode_steps`` (the older name) adds one more inside, so it can only shorten
+    episodes. The other keywords go to :class:`gym_quad_adv.quad_track.QuadTrackEnv`.
     """
     from gym_quad_adv.quad_track import QuadTrackEnv
 
-    env: gym.Env = QuadTrackEnv(frame_stack=frame_stack, **kwargs)
+    if int(frame_stack) != frame_stack or frame_stack < 1:
+        raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
+    if episode_steps is not None and (int(episode_steps) != episode_steps or episode_steps < 1):
+        raise ValueError(f"episode_steps must be a positive integer, got {episode_steps!r}")
+    env: gym.Env = QuadTrackEnv(**kwargs)
     try:
-        return DisturbanceChannel(env, disturbance, disturbance_bound, disturbance_kwargs=disturbance_kwargs)
+        if frame_stack > 1:
+            env = FlatFrameStack(env, int(frame_stack))
+        env = DisturbanceChannel(env, disturbance, disturbance_bound, disturbance_kwargs=disturbance_kwargs)
     except Exception:
         env.close()
         raise
+    return env if episode_steps is None else TimeLimit(env, int(episode_steps))
 
 
 if "QuadTrack-v0" not in gym.registry:
-    # No OrderEnforcing and no PassiveEnvChecker layer: each costs a Python call per step, QuadTrackEnv
-    # enforces reset-before-step itself, and the tests run gymnasium's and SB3's env checkers on it.
     gym.register(
-        "QuadTrack-v0",
-        entry_point="gym_quad_adv:make_quad_track",
-        order_enforce=False,
-        disable_env_checker=True,
+        "QuadTrack-v0", entry_point="gym_quad_adv:make_quad_track", max_episode_steps=DEFAULT_EPISODE_STEPS
     )
 
 if "LinearGame-v0" not in gym.registry:

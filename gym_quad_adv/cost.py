@@ -16,8 +16,8 @@ with the paper's ``alpha = 10``, ``beta = 1``, ``epsilon = 1``, ``zeta = 1000`` 
 the condition is a *failure*: the environment ends the episode there (``terminated=True``) with the
 penalty in that step's cost. The ``eta^2 ||w||^2`` term of the game is the algorithm's, never added here.
 
-:func:`user_cost` is vectorized over leading batch dimensions; :func:`user_cost_scalar` is the same
-formula on plain floats (the environment's per-step path), and the tests check that they agree.
+:func:`user_cost` is the one implementation: on plain floats for one state (the environment's step) and
+on arrays for a batch (:class:`~gym_quad_adv.vector_env.QuadTrackVecEnv`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["COST_TERMS", "PAPER_COST", "CostWeights", "user_cost", "user_cost_scalar"]
+__all__ = ["COST_TERMS", "PAPER_COST", "CostWeights", "user_cost"]
 
 #: the names of the terms, as they appear in ``info`` and in :func:`user_cost`'s result
 COST_TERMS = ("cost_position", "cost_velocity", "cost_angle", "cost_penalty", "cost_user")
@@ -63,29 +63,27 @@ class CostWeights:
 PAPER_COST = CostWeights()
 
 
-def user_cost(
-    e_p: np.ndarray, e_v: np.ndarray, rpy: np.ndarray, weights: CostWeights = PAPER_COST
-) -> dict[str, np.ndarray]:
-    """Each term of ``c_user`` for batches of states.
+def user_cost(e_p, e_v, rpy, weights: CostWeights = PAPER_COST) -> dict:
+    """Each term of ``c_user``, for one state or a batch of states.
 
-    :param e_p: position error ``p_target - p``, shape ``(..., 3)``, m.
-    :param e_v: velocity error ``v_target - v``, shape ``(..., 3)``, m/s.
-    :param rpy: ``(roll, pitch, yaw)``, shape ``(..., 3)``, rad.
+    :param e_p: position error ``p_target - p`` in m: three floats, or an array of shape ``(..., 3)``.
+    :param e_v: velocity error ``v_target - v`` in m/s, likewise.
+    :param rpy: ``(roll, pitch, yaw)`` in rad, likewise.
     :return: ``cost_position``, ``cost_velocity``, ``cost_angle``, ``cost_penalty``, ``cost_user`` (their
-        sum) and the boolean ``failure``, each of shape ``(...)``.
+        sum) and ``failure``: floats and a bool for one state, arrays of shape ``(...)`` for a batch.
     """
-    e_p, e_v, rpy = (np.asarray(x, dtype=np.float64) for x in (e_p, e_v, rpy))
-    position_sq = np.sum(e_p * e_p, axis=-1)
+    (ex, ey, ez), (vx, vy, vz), (roll, pitch, yaw) = (_components(x) for x in (e_p, e_v, rpy))
+    position_sq = ex * ex + ey * ey + ez * ez
     failure = (
-        (np.sqrt(position_sq) >= weights.max_position_error)
-        | (np.abs(rpy[..., 0]) >= weights.max_tilt)
-        | (np.abs(rpy[..., 1]) >= weights.max_tilt)
+        (position_sq**0.5 >= weights.max_position_error)
+        | (abs(roll) >= weights.max_tilt)
+        | (abs(pitch) >= weights.max_tilt)
     )
     terms = {
-        "cost_position": weights.alpha * position_sq,
-        "cost_velocity": weights.beta * np.sum(e_v * e_v, axis=-1),
-        "cost_angle": weights.epsilon * np.sum(rpy * rpy, axis=-1),
-        "cost_penalty": np.where(failure, weights.zeta, 0.0),
+        "cost_position": weights.alpha * position_sq,  # c_p = alpha ||e_p||^2
+        "cost_velocity": weights.beta * (vx * vx + vy * vy + vz * vz),  # c_v = beta ||e_v||^2
+        "cost_angle": weights.epsilon * (roll * roll + pitch * pitch + yaw * yaw),  # c_rho = eps ||rpy||^2
+        "cost_penalty": weights.zeta * failure,  # c_tr = zeta on failure
     }
     terms["cost_user"] = (
         terms["cost_position"] + terms["cost_velocity"] + terms["cost_angle"] + terms["cost_penalty"]
@@ -94,28 +92,8 @@ def user_cost(
     return terms
 
 
-def user_cost_scalar(
-    e_p: tuple[float, float, float] | list[float],
-    e_v: tuple[float, float, float] | list[float],
-    rpy: tuple[float, float, float] | list[float],
-    weights: CostWeights = PAPER_COST,
-) -> tuple[float, float, float, float, float, bool]:
-    """:func:`user_cost` for one state, on plain floats.
-
-    :return: ``(cost_position, cost_velocity, cost_angle, cost_penalty, cost_user, failure)``.
-    """
-    ex, ey, ez = e_p
-    vx, vy, vz = e_v
-    roll, pitch, yaw = rpy
-    position_sq = ex * ex + ey * ey + ez * ez
-    failure = (
-        math.sqrt(position_sq) >= weights.max_position_error
-        or abs(roll) >= weights.max_tilt
-        or abs(pitch) >= weights.max_tilt
-    )
-    cost_position = weights.alpha * position_sq
-    cost_velocity = weights.beta * (vx * vx + vy * vy + vz * vz)
-    cost_angle = weights.epsilon * (roll * roll + pitch * pitch + yaw * yaw)
-    cost_penalty = weights.zeta if failure else 0.0
-    total = cost_position + cost_velocity + cost_angle + cost_penalty
-    return cost_position, cost_velocity, cost_angle, cost_penalty, total, failure
+def _components(vector):
+    """A vector's three components: the floats of a list or tuple, the ``(...)`` slices of an array."""
+    if isinstance(vector, (list, tuple)):
+        return vector
+    return np.moveaxis(np.asarray(vector, dtype=np.float64), -1, 0)

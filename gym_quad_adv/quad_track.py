@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-import struct
 from typing import Any
 
 import gymnasium as gym
@@ -12,41 +10,22 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
+from gym_quad_adv import DEFAULT_EPISODE_STEPS
 from gym_quad_adv.checks import all_finite, check_options, check_seed
-from gym_quad_adv.cost import PAPER_COST, CostWeights
+from gym_quad_adv.cost import COST_TERMS, PAPER_COST, CostWeights, user_cost
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
+from gym_quad_adv.physics.base import euler_angles, euler_to_quat
 from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory, random_trajectories
 
-__all__ = [
-    "DEFAULT_EPISODE_STEPS",
-    "RESET_OPTIONS",
-    "FlatFrameStack",
-    "QuadTrackEnv",
-    "action_to_rpm",
-    "rpm_to_action",
-]
+__all__ = ["DEFAULT_EPISODE_STEPS", "RESET_OPTIONS", "QuadTrackEnv", "action_to_rpm", "rpm_to_action"]
 
-#: default episode length: 480 control steps = 10 s at 48 Hz (one lap of Traj (1) and Traj (2))
-DEFAULT_EPISODE_STEPS = 480
 #: the keys ``reset(options=...)`` accepts
 RESET_OPTIONS = ("trajectory", "position", "velocity", "attitude", "body_rates")
-_RESET_OPTION_SET = frozenset(RESET_OPTIONS)
 _NO_FORCE = (0.0, 0.0, 0.0)
-
-_CHUNK = 48  # target evaluation chunk: 1 s of control steps
-_CHUNK_STEPS = np.arange(_CHUNK)
-# a pooled random target's first chunk: 0.5 s, which covers most episodes that end early (random actions,
-# a failing policy); those that go on compute _CHUNK steps at a time (numpy's cost is mostly per call)
-_FIRST_CHUNK_STEPS = np.arange(24)
-_POOL = 64  # random targets drawn at once
-_RING_ROWS = 64  # frames the observation ring holds beyond the stack
-_FRAME = struct.Struct(f"{STATE_DIM}f")  # one frame, as the float32 observation holds it
-_VECTORS = struct.Struct("9d")  # info's position, target position and disturbance
-_VECTOR_ROWS = 64  # steps whose info vectors one block holds
-_CACHE_STEPS = 4800  # fixed targets of episodes up to 100 s are evaluated once for the whole episode
-_H = HOVER_RPM
-_UP = MAX_RPM - HOVER_RPM
+_CHUNK_STEPS = np.arange(48)  # the target is evaluated 1 s of control steps at a time
+_POOL = 64  # random targets drawn at once, their first 0.5 s evaluated together (most random episodes)
+_POOL_FIRST_STEPS = np.arange(24)
 
 
 def action_to_rpm(action: np.ndarray) -> np.ndarray:
@@ -55,45 +34,13 @@ def action_to_rpm(action: np.ndarray) -> np.ndarray:
     ``-1 -> 0``, ``0 -> HOVER_RPM`` (14475.8), ``1 -> MAX_RPM`` (21713.7): ``rpm = H (1 + a)`` for
     ``a <= 0`` and ``rpm = H + a (MAX - H)`` for ``a > 0``. Works on any shape.
     """
-    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-    return np.where(a <= 0.0, _H * (1.0 + a), _H + a * _UP)
+    return np.interp(action, (-1.0, 0.0, 1.0), (0.0, HOVER_RPM, MAX_RPM))
 
 
 def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
     """The inverse of :func:`action_to_rpm` (speeds outside ``[0, MAX_RPM]`` are clipped)."""
     r = np.clip(np.asarray(rpm, dtype=np.float64), 0.0, MAX_RPM)
-    return np.where(r <= _H, r / _H - 1.0, (r - _H) / _UP)
-
-
-def _rpms(action: list[float]) -> list[float]:
-    """:func:`action_to_rpm` on 4 plain floats (each clipped to ``[-1, 1]`` first), in one call.
-
-    Written out per motor on purpose: a comprehension's frame costs more than the four expressions.
-    """
-    a0, a1, a2, a3 = action
-    return [
-        (_H * (1.0 + a0) if a0 > -1.0 else 0.0) if a0 <= 0.0 else (_H + a0 * _UP if a0 < 1.0 else MAX_RPM),
-        (_H * (1.0 + a1) if a1 > -1.0 else 0.0) if a1 <= 0.0 else (_H + a1 * _UP if a1 < 1.0 else MAX_RPM),
-        (_H * (1.0 + a2) if a2 > -1.0 else 0.0) if a2 <= 0.0 else (_H + a2 * _UP if a2 < 1.0 else MAX_RPM),
-        (_H * (1.0 + a3) if a3 > -1.0 else 0.0) if a3 <= 0.0 else (_H + a3 * _UP if a3 < 1.0 else MAX_RPM),
-    ]
-
-
-def _quat_from_rpy(roll: float, pitch: float, yaw: float) -> list[float]:
-    """:func:`gym_quad_adv.physics.base.euler_to_quat` on plain floats."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
-
-
-def _add(a: list[float], b: list[float]) -> list[float]:
-    return [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+    return np.where(r <= HOVER_RPM, r / HOVER_RPM - 1.0, (r - HOVER_RPM) / (MAX_RPM - HOVER_RPM))
 
 
 def _vector(value: Any, size: int, name: str) -> list[float]:
@@ -107,7 +54,7 @@ def _attitude(value: Any) -> list[float]:
     """The ``attitude`` reset option, ``(roll, pitch, yaw)`` or ``(w, x, y, z)``, as a unit quaternion."""
     array = np.asarray(value, dtype=np.float64)
     if array.shape == (3,) and np.all(np.isfinite(array)):
-        return _quat_from_rpy(*array.tolist())
+        return euler_to_quat(array).tolist()
     if array.shape == (4,) and np.all(np.isfinite(array)) and np.linalg.norm(array) > 1e-9:
         return (array / np.linalg.norm(array)).tolist()
     raise ValueError(
@@ -128,12 +75,12 @@ class QuadTrackEnv(gym.Env):
     body axes. The world is free space (no ground). The model (thrust, yaw torque, rotor drag, gravity,
     disturbance) is documented in :mod:`gym_quad_adv.physics.base` and :mod:`gym_quad_adv.crazyflie`.
 
-    ``gymnasium.make("QuadTrack-v0")`` returns this environment with ``frame_stack=4`` (the last 4
-    observations, flattened: those of gymnasium's ``FrameStackObservation`` + ``FlattenObservation``),
+    ``gymnasium.make("QuadTrack-v0")`` returns this environment in gymnasium's wrappers: the last 4
+    observations (``FrameStackObservation(env, 4, padding_type="reset")`` then ``FlattenObservation``),
     inside the :class:`~gym_quad_adv.wrappers.DisturbanceChannel` that offers ``disturbance_space`` and
-    ``step([u, w])``. This class takes ``w`` through its hook :meth:`set_disturbance`, or through the
-    channel's fused entry point :meth:`step_with_disturbance`. ``step()`` before the first ``reset()``
-    raises ``gymnasium.error.ResetNeeded``.
+    ``step([u, w])``, then gymnasium's env checker, ``OrderEnforcing`` (``step()`` before the first
+    ``reset()`` raises ``gymnasium.error.ResetNeeded``) and ``TimeLimit`` (480 steps). This class takes
+    ``w`` through its hook :meth:`set_disturbance`.
 
     ## Action Space
 
@@ -153,7 +100,7 @@ class QuadTrackEnv(gym.Env):
     ## Observation Space
 
     This class: ``Box(-inf, inf, (13,), float32)``, the paper's state ``x_k``; ``gymnasium.make`` stacks
-    the last 4 (oldest first, newest in ``obs[-13:]``) into ``(52,)``:
+    the last 4 (oldest first, newest in ``obs[-13:]``; at reset every slot holds ``x_0``) into ``(52,)``:
 
     | index | observation | unit |
     | --- | --- | --- |
@@ -196,14 +143,14 @@ class QuadTrackEnv(gym.Env):
     sideways or down). That step's cost includes the penalty ``zeta``.
 
     ### Truncation
-    After ``episode_steps`` control steps (default 480 = 10 s).
+    By gymnasium's ``TimeLimit``, after ``max_episode_steps`` control steps (registered: 480 = 10 s).
+    This class never truncates.
 
     ## Arguments
 
     | argument | default | meaning |
     | --- | --- | --- |
     | ``trajectory`` | ``"random"`` | ``"random"``, ``"traj1"``, ``"traj2"``, ``"hover"``, a ``Trajectory`` |
-    | ``episode_steps`` | 480 | control steps per episode (48 per second) |
     | ``drag`` | True | apply the rotor drag |
     | ``alpha``, ``beta``, ``epsilon``, ``zeta`` | 10, 1, 1, 1000 | cost weights |
     | ``max_position_error`` | 5.0 | failure threshold on ``||e_p||`` (m) |
@@ -211,7 +158,6 @@ class QuadTrackEnv(gym.Env):
     | ``hover_probability`` | 0.25 | share of hover points among random targets |
     | ``params`` | ``CF2X`` | the simulated drone's parameters (a changed copy models a mismatch) |
     | ``backend`` | ``"pybullet"`` | physics backend |
-    | ``frame_stack`` | 1 | observations stacked, oldest first (``gymnasium.make`` passes 4) |
     | ``render_mode`` | None | ``"rgb_array"`` (frames for video), ``"human"`` (a window; needs a display) |
     | ``render_size`` | (480, 360) | frame width and height in pixels |
     | ``camera_distance`` | 1.0 | half-width of the view around the drone (m); the camera follows the drone |
@@ -223,8 +169,10 @@ class QuadTrackEnv(gym.Env):
 
     ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance`` (``"none"``, ``"uniform"``,
     ``"constant"``, ``"gusts"``, ``"sinusoid"``; default ``"none"``), ``disturbance_bound`` (N, default
-    0.1, the paper's training bound; its evaluation uses ``"uniform"`` with 0.2), ``disturbance_kwargs``
-    and ``frame_stack`` (default 4; 1 gives the plain 13-vector). Invalid values raise ``ValueError``.
+    0.1, the paper's training bound; its evaluation uses ``"uniform"`` with 0.2), ``disturbance_kwargs``,
+    ``frame_stack`` (default 4; 1 gives the plain 13-vector) and gymnasium's ``max_episode_steps``
+    (default 480; ``episode_steps``, the older name, also ends episodes after that many steps, but
+    only ``max_episode_steps`` can make them longer than 480). Invalid values raise ``ValueError``.
 
     ## Version History
 
@@ -239,7 +187,6 @@ class QuadTrackEnv(gym.Env):
     def __init__(
         self,
         trajectory: str | Trajectory = "random",
-        episode_steps: int = DEFAULT_EPISODE_STEPS,
         drag: bool = True,
         alpha: float = PAPER_COST.alpha,
         beta: float = PAPER_COST.beta,
@@ -250,19 +197,12 @@ class QuadTrackEnv(gym.Env):
         hover_probability: float = 0.25,
         params: CrazyflieParams = CF2X,
         backend: str = "pybullet",
-        frame_stack: int = 1,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
         camera_distance: float = 1.0,
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
-        self.render_mode = render_mode
-        self._render_options = (render_size, camera_distance)
-        self._renderer: Any = None
-        self._window: Any = None  # the matplotlib image of render_mode="human"
-        self._flown: list[list[float]] | None = None  # positions since reset, kept only when rendering
-        self._last_force: list[float] | tuple[float, ...] = _NO_FORCE  # w of the last step
         if not (isinstance(trajectory, Trajectory) or trajectory in TRAJECTORIES):
             raise ValueError(
                 f"unknown trajectory {trajectory!r}; choose one of {list(TRAJECTORIES)} or a Trajectory"
@@ -271,14 +211,10 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(
                 f"QuadTrackEnv flies one trajectory; got a batch of shape {trajectory.batch_shape}"
             )
-        if int(episode_steps) != episode_steps or episode_steps < 1:
-            raise ValueError(f"episode_steps must be a positive integer, got {episode_steps!r}")
         if not (math.isfinite(reset_noise_scale) and reset_noise_scale >= 0):
             raise ValueError(f"reset_noise_scale must be a finite number >= 0, got {reset_noise_scale!r}")
         if not 0.0 <= hover_probability <= 1.0:
             raise ValueError(f"hover_probability must be in [0, 1], got {hover_probability!r}")
-        if int(frame_stack) != frame_stack or frame_stack < 1:
-            raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
         if not isinstance(drag, (bool, np.bool_)):
             raise ValueError(f"drag must be True or False, got {drag!r}")
         if not isinstance(params, CrazyflieParams):
@@ -288,49 +224,28 @@ class QuadTrackEnv(gym.Env):
             )
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
-        self.episode_steps = int(episode_steps)
         self.reset_noise_scale = float(reset_noise_scale)
         self.hover_probability = float(hover_probability)
         self.params = params
         self.dt = 1.0 / CONTROL_HZ
-        self.frame_stack = int(frame_stack)
-
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
-        self.observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(STATE_DIM * self.frame_stack,), dtype=np.float32
-        )
-
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(STATE_DIM,), dtype=np.float32)
         self.backend: PhysicsBackend = make_backend(backend, params=params, drag=drag)
-        self._w: tuple[float, ...] | list[float] = _NO_FORCE
-        self._step_index = 0
-        self._state = [0.0] * STATE_DIM
-        # The stacked frames live in a ring of rows, written in order, and the observation is a copy of the
-        # last frame_stack rows (so a caller that edits it cannot change the next one). When the ring is
-        # full, its newest frame_stack - 1 rows move to its start. Every view is made once: numpy's cost
-        # is per call, and a ring saves shifting the stack at every step.
-        n = self.frame_stack
-        ring_rows = n - 1 + max(_RING_ROWS, n)
-        ring = np.zeros((ring_rows, STATE_DIM), dtype=np.float32)
-        flat = ring.reshape(-1)
-        self._ring_rows = list(ring)  # row i: the frame written at slot i
-        self._ring_windows = [flat[(i + 1 - n) * STATE_DIM : (i + 1) * STATE_DIM] for i in range(ring_rows)]
-        self._ring_first = ring[:n]  # filled with the first frame at reset
-        self._ring_bytes, self._ring_size = memoryview(ring).cast("B"), ring_rows  # frames are packed in
-        self._ring_head, self._ring_tail = ring[: n - 1], ring[ring_rows - n + 1 :]
-        self._ring_index = -1  # the newest frame's row; -1 until reset has filled the first window
-        self._new_vector_block()
-        # gymnasium.make's OrderEnforcing layer is switched off for QuadTrack-v0 (it costs a layer per
-        # step); the environment enforces reset-before-step itself
-        self._needs_reset = True
+
+        self.render_mode = render_mode
+        self._render_options = (render_size, camera_distance)
+        self._renderer: Any = None
+        self._window: Any = None  # the matplotlib image of render_mode="human"
+        self._flown: list[list[float]] | None = None  # positions since reset, kept only when rendering
+        self._last_force: list[float] | tuple[float, ...] = _NO_FORCE  # w of the last step
         self._closed = False
-        self.current_trajectory: Trajectory | None = None
-        # the target, 6 floats [p, v] per control step from step _table_start on (Trajectory.table)
-        self._table_start = 0
-        self._table: list[float] = []
-        self._episode_table: tuple[Trajectory | None, list[float]] = (None, [])  # a fixed target's
+
+        self._w: list[float] | tuple[float, ...] = _NO_FORCE  # the force of the next step (set_disturbance)
+        self._state = self.backend.state_list()  # [p, v, q, omega] as floats
+        self._step_index = 0
+        self.current_trajectory: Trajectory = make_trajectory("hover")
+        self._table_start, self._table = 0, []  # the target's [p, v] rows from step _table_start on
         self._random_pool: list[tuple[Trajectory, list[float]]] = []
-        self._pool_table: list[float] | None = None
-        self._set_trajectory(make_trajectory("hover"))
 
     @property
     def cost_weights(self) -> CostWeights:
@@ -342,26 +257,18 @@ class QuadTrackEnv(gym.Env):
         if not isinstance(weights, CostWeights):
             raise ValueError(f"cost_weights must be a gym_quad_adv.cost.CostWeights, got {weights!r}")
         self._cost_weights = weights
-        # the per-step path reads them as plain floats (attribute lookups cost per step)
-        self._cost_terms = (
-            weights.alpha, weights.beta, weights.epsilon, weights.zeta, weights.max_position_error,
-            weights.max_tilt,
-        )  # fmt: skip
 
-    # -- the disturbance channel's hook ---------------------------------------------------------------
     def set_disturbance(self, w: np.ndarray) -> None:
         """Apply the body-frame force ``w`` (N, shape ``(3,)``) during the next :meth:`step` only.
 
-        The :class:`~gym_quad_adv.wrappers.DisturbanceChannel` calls this before every step (and clips
-        ``w`` to its bound first); without a call, the next step has no disturbance.
+        The hook of the :class:`~gym_quad_adv.wrappers.DisturbanceChannel`, which calls it before every
+        step (and clips ``w`` to its bound first); without a call, the next step has no disturbance.
         """
-        array = w if type(w) is np.ndarray else np.asarray(w, dtype=np.float64)
-        values = array.tolist()
-        if array.shape != (3,) or not all_finite(values):
+        values = np.asarray(w, dtype=np.float64).tolist()
+        if np.shape(values) != (3,) or not all_finite(values):
             raise ValueError(f"the disturbance must be a finite vector of 3 forces (N), got {w!r}")
         self._w = values
 
-    # -- action mapping -------------------------------------------------------------------------------
     @staticmethod
     def action_to_rpm(action: np.ndarray) -> np.ndarray:
         """Normalized action(s) to RPM: ``-1 -> 0``, ``0 -> HOVER_RPM``, ``1 -> MAX_RPM`` (clipped)."""
@@ -380,92 +287,95 @@ class QuadTrackEnv(gym.Env):
         if self._closed:
             raise RuntimeError("QuadTrackEnv: the env was closed; make a new one with gymnasium.make")
         check_options(options, example="{'position': [0, 0, 1]}")
-        super().reset(seed=seed)
         options = options or {}
-        if options and not set(options) <= _RESET_OPTION_SET:
-            unknown = sorted(set(options) - _RESET_OPTION_SET)
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; QuadTrackEnv accepts {list(RESET_OPTIONS)}")
-        rng = self.np_random
-        spec = options.get("trajectory", self.trajectory)
+        super().reset(seed=seed)
         if seed is not None:
             self._random_pool.clear()  # the pool came from the previous generator
+        spec = options.get("trajectory", self.trajectory)
         if spec == "random":
-            trajectory = self._draw_random(rng)
+            trajectory, self._table = self._draw_random()
         else:
-            trajectory = make_trajectory(spec, rng)
+            trajectory, self._table = make_trajectory(spec, self.np_random), []
             if trajectory.batch_shape != ():
                 raise ValueError(
                     f"reset option 'trajectory' must be a single trajectory, got {trajectory.batch_shape}"
                 )
-        self._set_trajectory(trajectory)
+        self.current_trajectory, self._table_start = trajectory, 0
 
-        # the start's perturbation is always drawn, so an option does not shift the other draws
-        scale = 0.4 * self.reset_noise_scale
-        u = [scale * (x - 0.5) for x in rng.random(12).tolist()]  # U(-0.2, 0.2) * reset_noise_scale
-        target = self._target(0)  # [p, v] at t = 0
-        if "position" in options:
-            position = _vector(options["position"], 3, "position")
-        else:
-            position = [target[0] + u[0], target[1] + u[1], target[2] + u[2]]
-        if "velocity" in options:
-            velocity = _vector(options["velocity"], 3, "velocity")
-        else:
-            velocity = [target[3] + u[3], target[4] + u[4], target[5] + u[5]]
-        attitude = _attitude(options["attitude"]) if "attitude" in options else _quat_from_rpy(*u[6:9])
+        # U(-0.2, 0.2) * reset_noise_scale, always drawn, so that an option does not shift the other draws
+        u = (0.4 * self.reset_noise_scale * (self.np_random.random(12) - 0.5)).tolist()
+        target = self._target(0)
+        position = _vector(options["position"], 3, "position") if "position" in options else None
+        velocity = _vector(options["velocity"], 3, "velocity") if "velocity" in options else None
+        attitude = _attitude(options["attitude"]) if "attitude" in options else None
         rates = _vector(options["body_rates"], 3, "body_rates") if "body_rates" in options else u[9:12]
-
-        self.backend.reset([*position, *velocity, *attitude, *rates])
+        self.backend.reset(
+            [
+                *(position or [target[i] + u[i] for i in range(3)]),
+                *(velocity or [target[3 + i] + u[3 + i] for i in range(3)]),
+                *(attitude or euler_to_quat(u[6:9]).tolist()),
+                *rates,
+            ]
+        )
         self._state = self.backend.state_list()
-        if self.render_mode is not None:
-            self._flown = [self._state[:3]]
-            self._last_force = _NO_FORCE
         self._step_index = 0
         self._w = _NO_FORCE
-        self._needs_reset = False
-        self._ring_index = -1  # _observe fills the first window with the first frame
-        observation, info = self._observe(_NO_FORCE)
-        del info["disturbance"]  # no step, no force applied
-        info["time"] = 0.0
+        if self.render_mode is not None:
+            self._flown, self._last_force = [self._state[:3]], _NO_FORCE
+        errors = self._errors()
+        info = self._get_info(self._get_cost(errors))
         info["trajectory"] = trajectory.name
-        return observation, info
+        return self._get_obs(errors), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if type(action) is np.ndarray and action.shape == (4,):
-            values = action.tolist()
-        else:
-            array = np.asarray(action, dtype=np.float64)
-            if array.shape != (4,):
-                raise ValueError(
-                    f"action must have shape (4,) (one value per motor), got shape {array.shape}"
-                )
-            values = array.tolist()
-        if not all_finite(values):
+        if self._closed:
+            raise ResetNeeded("QuadTrackEnv: the env was closed; make a new one with gymnasium.make")
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (4,):
+            raise ValueError(f"action must have shape (4,) (one value per motor), got shape {action.shape}")
+        if not all_finite(action.tolist()):
             raise ValueError(f"action contains NaN or infinite values: {action!r}")
-        return self.step_with_disturbance(values, self._w)
-
-    def step_with_disturbance(
-        self, action: list[float], w: list[float] | tuple[float, ...]
-    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """:meth:`step` with the force ``w`` (N) for this step, both already checked: finite floats, ``w``
-        in its bound.
-
-        The disturbance channel's fused entry point (see :mod:`gym_quad_adv.wrappers`): it has validated
-        and clipped both, so this path skips :meth:`set_disturbance` and the action checks.
-        """
-        if self._needs_reset:
-            if self._closed:
-                raise ResetNeeded("QuadTrackEnv: the env was closed; make a new one with gymnasium.make")
-            raise ResetNeeded("QuadTrackEnv: call reset() before step()")
-        self._w = _NO_FORCE  # a set_disturbance() pending from before is superseded by this w
-        self.backend.step(_rpms(action), w)
+        w, self._w = self._w, _NO_FORCE  # set_disturbance() applies to this step only
+        self.backend.step(action_to_rpm(action), w)
         self._state = self.backend.state_list()
+        self._step_index += 1
         if self._flown is not None:
             self._flown.append(self._state[:3])
             self._last_force = w
-        self._step_index = k = self._step_index + 1
-        observation, info = self._observe(w)
-        info["time"] = k * self.dt
-        return observation, -info["cost_user"], info["failure"], k >= self.episode_steps, info
+
+        errors = self._errors()
+        observation = self._get_obs(errors)
+        costs = self._get_cost(errors)
+        info = self._get_info(costs)
+        info["disturbance"] = np.array(w)
+        return observation, -info["cost_user"], info["failure"], False, info
+
+    # -- observation, cost, info ----------------------------------------------------------------------
+    def _errors(self) -> list[float]:
+        """``[e_p, e_v]``: the target's position and velocity minus the drone's (world frame)."""
+        target = self._target(self._step_index)
+        return [target[i] - self._state[i] for i in range(6)]
+
+    def _get_obs(self, errors: list[float]) -> np.ndarray:
+        """``x_k = [e_p, e_v, q, omega]``."""
+        return np.array(errors + self._state[6:], dtype=np.float32)
+
+    def _get_cost(self, errors: list[float]) -> dict[str, Any]:
+        """The terms of ``c_user`` (:func:`~gym_quad_adv.cost.user_cost`) at the current state."""
+        rpy = euler_angles(*self._state[6:10])
+        return user_cost(errors[:3], errors[3:], rpy, self.cost_weights)
+
+    def _get_info(self, costs: dict[str, Any]) -> dict[str, Any]:
+        """Each cost term, ``failure``, the time, the drone's and the target's position."""
+        info: dict[str, Any] = {name: float(costs[name]) for name in COST_TERMS}
+        info["failure"] = bool(costs["failure"])
+        info["time"] = self.time
+        info["position"] = np.array(self._state[:3])
+        info["target_position"] = np.array(self._target(self._step_index)[:3])
+        return info
 
     def render(self) -> np.ndarray | None:
         """The current frame: ``(H, W, 3)`` ``uint8`` for ``render_mode="rgb_array"``; a window for
@@ -493,7 +403,7 @@ class QuadTrackEnv(gym.Env):
         k = self._step_index
         ahead = self.current_trajectory.sample((k + np.arange(0, 97, 4)) * self.dt)[0]  # the next 2 s
         frame = self._renderer.render(
-            np.asarray(self._state),
+            self.state,
             target=np.asarray(self._target(k)[:3]),
             path_ahead=ahead,
             flown=np.asarray(self._flown) if self._flown else None,
@@ -519,130 +429,34 @@ class QuadTrackEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
 
-    # -- internals ------------------------------------------------------------------------------------
-    def _observe(self, w: list[float] | tuple[float, ...]) -> tuple[np.ndarray, dict[str, Any]]:
-        """The observation (the last ``frame_stack`` frames ``[e_p, e_v, q, omega]``) and the ``info``.
+    def close(self) -> None:
+        self.backend.close()
+        self._closed = True
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
-        The per-step path, written for CPython's and numpy's per-call costs (numpy's cost on a 3-vector is
-        its call, not the arithmetic, and the environment must keep half the bare-physics speed):
-        the cost is :func:`~gym_quad_adv.cost.user_cost_scalar` and the angles
-        :func:`~gym_quad_adv.physics.base.quat_to_euler`, inlined on plain floats (the tests check both
-        against the vectorized :func:`~gym_quad_adv.cost.user_cost`); the new frame is packed into a
-        ring of frames whose views are made once; and ``info``'s three vectors (the position, the
-        target's position and the applied force ``w``) are one row of a block of fresh arrays
-        (:meth:`_new_vector_block`).
-        """
-        px, py, pz, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = self._state
-        j, table = 6 * (self._step_index - self._table_start), self._table
-        if 0 <= j < len(table):  # the common case, inlined: _target costs a call
-            tx, ty, tz, tvx, tvy, tvz = table[j : j + 6]
-        else:
-            tx, ty, tz, tvx, tvy, tvz = self._target(self._step_index)
-        ex, ey, ez, evx, evy, evz = tx - px, ty - py, tz - pz, tvx - vx, tvy - vy, tvz - vz
-        # roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll), as quat_to_euler (asin's argument clamped)
-        sin_pitch = 2.0 * (qw * qy - qx * qz)
-        roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-        pitch = math.asin(1.0 if sin_pitch > 1.0 else -1.0 if sin_pitch < -1.0 else sin_pitch)
-        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        # c_user = alpha |e_p|^2 + beta |e_v|^2 + epsilon |rpy|^2 + c_tr, as user_cost_scalar
-        alpha, beta, epsilon, zeta, max_position_error, max_tilt = self._cost_terms
-        position_sq = ex * ex + ey * ey + ez * ez
-        failure = (
-            math.sqrt(position_sq) >= max_position_error or abs(roll) >= max_tilt or abs(pitch) >= max_tilt
-        )
-        c_p = alpha * position_sq
-        c_v = beta * (evx * evx + evy * evy + evz * evz)
-        c_rho = epsilon * (roll * roll + pitch * pitch + yaw * yaw)
-        c_tr = zeta if failure else 0.0
-        i = self._ring_index + 1
-        if i == 0:  # reset: every slot of the stack holds the first frame
-            self._ring_first[...] = [ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz]
-            i = self.frame_stack - 1
-        else:
-            if i == self._ring_size:  # the ring is full: the newest frame_stack - 1 rows go to its start
-                self._ring_head[...] = self._ring_tail
-                i = self.frame_stack - 1
-            try:
-                _FRAME.pack_into(
-                    self._ring_bytes, _FRAME.size * i, ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz
-                )
-            except OverflowError:  # beyond float32's range: numpy's cast gives inf, as the space allows
-                self._ring_rows[i][...] = [ex, ey, ez, evx, evy, evz, qw, qx, qy, qz, ox, oy, oz]
-        self._ring_index = i
-        # info's three vectors: fresh arrays, carved out of a block (numpy's cost is per array it creates)
-        k = self._vectors_row
-        if k == _VECTOR_ROWS:
-            self._new_vector_block()
-            k = 0
-        self._vectors_row = k + 1
-        _VECTORS.pack_into(self._vectors_bytes, _VECTORS.size * k, px, py, pz, tx, ty, tz, w[0], w[1], w[2])
-        position, target_position, disturbance = self._vector_views[k]
-        info = {
-            "cost_position": c_p,
-            "cost_velocity": c_v,
-            "cost_angle": c_rho,
-            "cost_penalty": c_tr,
-            "cost_user": c_p + c_v + c_rho + c_tr,
-            "failure": failure,
-            "position": position,
-            "target_position": target_position,
-            "disturbance": disturbance,
-        }
-        return self._ring_windows[i].copy(), info
+    # -- the target -----------------------------------------------------------------------------------
+    def _draw_random(self) -> tuple[Trajectory, list[float]]:
+        """The next random target and its first rows, from a pool drawn ``_POOL`` at a time.
 
-    def _new_vector_block(self) -> None:
-        """A block of ``_VECTOR_ROWS`` rows of info's three 3-vectors, each row handed out once.
-
-        No row is ever written twice, so an info array stays as the step left it, and one created by
-        iterating the block costs a fraction of ``np.array``.
-        """
-        block = np.empty((3 * _VECTOR_ROWS, 3))
-        views = iter(list(block))
-        self._vector_views = list(zip(views, views, views, strict=True))
-        self._vectors_bytes = memoryview(block).cast("B")
-        self._vectors_row = 0
-
-    def _draw_random(self, rng: np.random.Generator) -> Trajectory:
-        """The next random target, from a pool drawn ``_POOL`` at a time with its first chunk evaluated.
-
-        One batched draw and evaluation costs about as much numpy time as a single one, and random
-        actions end episodes within a second: the pool keeps resets cheap. The targets are the same i.i.d.
-        draws of :func:`~gym_quad_adv.trajectories.random_trajectories`, in a seeded, reproducible order.
+        The same i.i.d. draws as :func:`~gym_quad_adv.trajectories.random_trajectories`, in a seeded order;
+        one batched draw and evaluation costs about as much as a single one, and random actions end
+        episodes within a second.
         """
         if not self._random_pool:
-            batch = random_trajectories(rng, n=_POOL, hover_probability=self.hover_probability)
-            tables = batch.table(_FIRST_CHUNK_STEPS * self.dt)  # _POOL lists of _FIRST_CHUNK rows
-            self._random_pool = list(zip(batch.split(), tables, strict=True))
-            self._random_pool.reverse()  # pop() takes them in the batch's order
-        trajectory, self._pool_table = self._random_pool.pop()
-        return trajectory
-
-    def _set_trajectory(self, trajectory: Trajectory) -> None:
-        self.current_trajectory = trajectory
-        self._table_start = 0
-        if self._pool_table is not None:  # a pooled random target: its first chunk is ready
-            self._table, self._pool_table = self._pool_table, None
-        elif self._episode_table[0] is trajectory:  # the same fixed target as last episode: reuse it
-            self._table = self._episode_table[1]
-        elif trajectory.name != "random" and self.episode_steps <= _CACHE_STEPS:
-            # a fixed target is evaluated once for the whole episode
-            self._table = trajectory.table(np.arange(self.episode_steps + 1) * self.dt)
-            self._episode_table = (trajectory, self._table)
-        else:  # evaluated a chunk at a time by _target
-            self._table = []
+            batch = random_trajectories(self.np_random, n=_POOL, hover_probability=self.hover_probability)
+            tables = batch.table(_POOL_FIRST_STEPS * self.dt)
+            self._random_pool = list(zip(batch.split(), tables, strict=True))[::-1]
+        return self._random_pool.pop()
 
     def _target(self, k: int) -> list[float]:
-        """Target ``[p, v]`` (6 floats) at control step ``k``, evaluated in chunks of ``_CHUNK`` steps.
-
-        numpy's cost is per call rather than per element, so the episode's targets are computed
-        ``_CHUNK`` steps at a time, when first needed (episodes that fail early pay for one chunk).
-        """
-        j = 6 * (k - self._table_start)
-        if not 0 <= j < len(self._table):
-            assert self.current_trajectory is not None
+        """The target's ``[p, v]`` (6 floats) at control step ``k``, evaluated 48 steps at a time."""
+        j = k - self._table_start
+        if not 0 <= 6 * j < len(self._table):
             self._table_start, j = k, 0
             self._table = self.current_trajectory.table((k + _CHUNK_STEPS) * self.dt)
-        return self._table[j : j + 6]
+        return self._table[6 * j : 6 * j + 6]
 
     @property
     def state(self) -> np.ndarray:
@@ -653,46 +467,3 @@ class QuadTrackEnv(gym.Env):
     def time(self) -> float:
         """Seconds since the reset."""
         return self._step_index * self.dt
-
-
-class FlatFrameStack(gym.Wrapper):
-    """The last ``stack_size`` observations, oldest first, flattened into one vector.
-
-    The same observations as gymnasium's ``FlattenObservation(FrameStackObservation(env, stack_size,
-    padding_type="reset"))`` (``tests/test_quad_track.py`` checks it), in one wrapper with a preallocated
-    buffer: gymnasium's pair costs more per step than the whole environment minus its physics.
-    ``QuadTrackEnv`` stacks its own frames (its ``frame_stack`` argument); this wrapper is for other
-    environments. At reset every slot holds the first observation. Works for flat ``Box`` observation
-    spaces.
-
-    :param env: an environment with a 1-D ``Box`` observation space.
-    :param stack_size: number of frames (the paper uses 4).
-    """
-
-    def __init__(self, env: gym.Env, stack_size: int = 4) -> None:
-        super().__init__(env)
-        space = env.observation_space
-        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
-            raise ValueError(f"FlatFrameStack needs a 1-D Box observation space, got {space}")
-        if int(stack_size) != stack_size or stack_size < 1:
-            raise ValueError(f"stack_size must be a positive integer, got {stack_size!r}")
-        self.stack_size = int(stack_size)
-        self._frame = space.shape[0]
-        self.observation_space = spaces.Box(
-            np.tile(space.low, self.stack_size), np.tile(space.high, self.stack_size), dtype=space.dtype
-        )
-        self._buffer = np.zeros(self.observation_space.shape, dtype=space.dtype)
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict]:
-        observation, info = self.env.reset(seed=seed, options=options)
-        self._buffer.reshape(self.stack_size, self._frame)[:] = observation
-        return self._buffer.copy(), info
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        observation, reward, terminated, truncated, info = self.env.step(action)
-        buffer, frame = self._buffer, self._frame
-        buffer[:-frame] = buffer[frame:]
-        buffer[-frame:] = observation
-        return buffer.copy(), reward, terminated, truncated, info

@@ -44,7 +44,7 @@ from gymnasium import spaces
 from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 
-__all__ = ["DisturbanceChannel", "split_joint_action"]
+__all__ = ["DisturbanceChannel", "FlatFrameStack", "split_joint_action"]
 
 
 def _joint_shape_error(shape: tuple[int, ...], user_dim: int, disturbance_dim: int) -> ValueError:
@@ -209,3 +209,45 @@ class DisturbanceChannel(gym.Wrapper):
             info["disturbance"] = applied
         info["disturbance_source"] = source
         return obs, reward, terminated, truncated, info
+
+
+class FlatFrameStack(gym.Wrapper):
+    """The last ``stack_size`` observations, oldest first, flattened into one vector.
+
+    The same observations as gymnasium's ``FlattenObservation(FrameStackObservation(env, stack_size,
+    padding_type="reset"))`` (``tests/test_quad_track.py`` checks it): at reset every slot holds the
+    first observation. One shift of a buffer instead of gymnasium's deque, ``concatenate``, ``deepcopy``
+    and ``flatten``, which cost ``QuadTrack-v0`` more per step than its whole environment minus the
+    physics. Works for flat ``Box`` observation spaces.
+
+    :param env: an environment with a 1-D ``Box`` observation space.
+    :param stack_size: number of frames (the paper uses 4).
+    """
+
+    def __init__(self, env: gym.Env, stack_size: int = 4) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"FlatFrameStack needs a 1-D Box observation space, got {space}")
+        if int(stack_size) != stack_size or stack_size < 1:
+            raise ValueError(f"stack_size must be a positive integer, got {stack_size!r}")
+        self.stack_size = int(stack_size)
+        self._frame = space.shape[0]
+        self.observation_space = spaces.Box(
+            np.tile(space.low, self.stack_size), np.tile(space.high, self.stack_size), dtype=space.dtype
+        )
+        self._buffer = np.zeros(self.observation_space.shape, dtype=space.dtype)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        observation, info = self.env.reset(seed=seed, options=options)
+        self._buffer.reshape(self.stack_size, self._frame)[:] = observation
+        return self._buffer.copy(), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        buffer, frame = self._buffer, self._frame
+        buffer[:-frame] = buffer[frame:]
+        buffer[-frame:] = observation
+        return buffer.copy(), reward, terminated, truncated, info

@@ -71,12 +71,14 @@ __all__ = [
     "canonical_quaternion",
     "euler_to_quat",
     "make_state",
+    "euler_angles",
     "quat_multiply",
     "quat_to_euler",
     "quat_to_matrix",
     "quat_wxyz_to_xyzw",
     "quat_xyzw_to_wxyz",
     "reference_substep",
+    "rotate",
 ]
 
 PHYSICS_HZ = 240
@@ -126,30 +128,49 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
+def rotate(q: tuple, v: tuple, inverse: bool = False) -> tuple:
+    """``R(q) v``, or ``R(q)^T v`` with ``inverse=True``, on components: the one rotation of the package.
+
+    :param q: the unit quaternion's components ``(w, x, y, z)``: floats for one vector, arrays for a batch.
+    :param v: the vector's components ``(v_x, v_y, v_z)``, likewise.
+    :return: the rotated vector's three components. With ``r = (x, y, z)`` and ``t = 2 r x v``:
+        ``R v = v + w t + r x t``; the inverse rotation negates ``r``.
+    """
+    w, x, y, z = q
+    if inverse:
+        x, y, z = -x, -y, -z
+    vx, vy, vz = v
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (body to world) of a unit ``(w, x, y, z)`` quaternion; shape ``(..., 3, 3)``."""
-    w, x, y, z = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-        ],
-        axis=-2,
-    )
+    """Rotation matrix (body to world) of a unit ``(w, x, y, z)`` quaternion; shape ``(..., 3, 3)``.
+
+    Its columns are the body axes in the world frame, :func:`rotate` applied to ``e_x``, ``e_y``, ``e_z``.
+    """
+    components = tuple(np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0))
+    zero, one = np.zeros_like(components[0]), np.ones_like(components[0])
+    axes = ((one, zero, zero), (zero, one, zero), (zero, zero, one))
+    return np.stack([np.stack(rotate(components, axis), axis=-1) for axis in axes], axis=-1)
+
+
+def euler_angles(w: float, x: float, y: float, z: float) -> tuple:
+    """``(roll, pitch, yaw)`` (rad) of a unit quaternion's components (floats, or arrays for a batch).
+
+    ``R = Rz(yaw) Ry(pitch) Rx(roll)``, the convention of pybullet's ``getEulerFromQuaternion`` (and scipy's
+    ``as_euler("xyz")``, whose extrinsic x-y-z is the intrinsic z-y'-x''): roll and yaw in
+    ``(-pi, pi]``, pitch in ``[-pi/2, pi/2]``.
+    """
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.minimum(np.maximum(2 * (w * y - x * z), -1.0), 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 def quat_to_euler(q: np.ndarray) -> np.ndarray:
-    """``(roll, pitch, yaw)`` (rad) of a unit ``(w, x, y, z)`` quaternion: ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    The same convention as pybullet's ``getEulerFromQuaternion`` (and scipy's ``as_euler("xyz")``, whose
-    extrinsic x-y-z is the intrinsic z-y'-x''): roll and yaw in ``(-pi, pi]``, pitch in ``[-pi/2, pi/2]``.
-    """
-    w, x, y, z = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - x * z), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
+    """:func:`euler_angles` of ``(w, x, y, z)`` quaternions, stacked: shape ``(..., 3)``."""
+    return np.stack(euler_angles(*np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)), axis=-1)
 
 
 def euler_to_quat(rpy: np.ndarray) -> np.ndarray:
