@@ -5,14 +5,15 @@ evaluation steps hundreds of episodes with one batched policy forward per step. 
 ``gymnasium.make("QuadTrack-v0", backend="numpy")``:
 
 * resets go through :meth:`QuadTrackEnv.reset <gym_quad_adv.quad_track.QuadTrackEnv.reset>` itself (one
-  ``backend="numpy"`` env, lent each slot's own generator in turn), so a slot seeded with ``s`` starts from
+  ``backend="numpy"`` env per slot, with its own ``np_random``), so a slot seeded with ``s`` starts from
   exactly the state and target of ``reset(seed=s)``, and later resets continue that slot's stream;
 * the step is batched: one :class:`~gym_quad_adv.physics.numpy_backend.NumpyBackend` for all drones,
   the targets precomputed per episode, :func:`gym_quad_adv.cost.user_cost` on the whole batch;
 * it offers the disturbance channel: ``get_attr("disturbance_space")``, actions of shape ``(N, 4)``
   (``w`` from the configured model) or ``(N, 7)`` (``[u, w]``, ``w`` from an adversary), clipping, and
   ``info["disturbance"]``; ``set_options([{"disturbance_sequence": W_i}, ...])`` replays ``W_i`` in slot
-  ``i`` for its next episode, as the single env's reset option does;
+  ``i`` for its next episode with the channel's :class:`~gym_quad_adv.disturbances.Sequence` model and
+  clip (:func:`~gym_quad_adv.wrappers.clip_disturbance`), as the single env's reset option does;
 * finished slots reset automatically, with SB3's ``terminal_observation`` and ``TimeLimit.truncated``.
 
 ``last_costs`` holds the cost terms of the last step as arrays of shape ``(N,)``, and ``last_disturbance``
@@ -21,7 +22,7 @@ the applied ``w`` ``(N, 3)``, for batched evaluation without per-slot dictionari
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -29,7 +30,8 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
 from gym_quad_adv.cost import COST_TERMS, user_cost
-from gym_quad_adv.disturbances import DisturbanceModel, make_disturbance
+from gym_quad_adv import DEFAULT_EPISODE_STEPS
+from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 from gym_quad_adv.physics.base import (
     BODY_RATES,
     POSITION,
@@ -41,6 +43,7 @@ from gym_quad_adv.physics.base import (
 )
 from gym_quad_adv.physics.numpy_backend import NumpyBackend
 from gym_quad_adv.quad_track import QuadTrackEnv, action_to_rpm
+from gym_quad_adv.wrappers import clip_disturbance
 
 __all__ = ["QuadTrackVecEnv"]
 
@@ -62,8 +65,9 @@ class QuadTrackVecEnv(VecEnv):
     :param detailed_info: put every cost term, ``failure`` and ``disturbance_source`` in each slot's
         ``info`` as the single env does; by default ``info`` holds ``disturbance`` and ``cost_user`` only
         (the full terms are in :attr:`last_costs`).
+    :param episode_steps: control steps per episode (``QuadTrack-v0``'s ``max_episode_steps``, 480).
     :param env_kwargs: the other :class:`~gym_quad_adv.quad_track.QuadTrackEnv` arguments (``trajectory``,
-        ``episode_steps``, ``drag``, cost weights, ``params``...); ``backend`` is always ``"numpy"``.
+        ``drag``, cost weights, ``params``...); ``backend`` is always ``"numpy"``.
     """
 
     def __init__(
@@ -77,6 +81,7 @@ class QuadTrackVecEnv(VecEnv):
         action_scale: float = 1.0,
         auto_reset: bool = True,
         detailed_info: bool = False,
+        episode_steps: int = DEFAULT_EPISODE_STEPS,
         **env_kwargs: Any,
     ) -> None:
         if int(num_envs) != num_envs or num_envs < 1:
@@ -85,12 +90,14 @@ class QuadTrackVecEnv(VecEnv):
             raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
         if env_kwargs.pop("backend", "numpy") != "numpy":
             raise ValueError("QuadTrackVecEnv always uses the numpy backend; drop the backend argument")
+        if int(episode_steps) != episode_steps or episode_steps < 1:
+            raise ValueError(f"episode_steps must be a positive integer, got {episode_steps!r}")
         n = int(num_envs)
-        # One env draws every slot's resets, with the slot's own generator (gymnasium's np_random).
-        self._shell = first = QuadTrackEnv(backend="numpy", **env_kwargs)
-        self._slot_rngs: list[np.random.Generator | None] = [None] * n
+        # One env per slot draws that slot's resets (its own np_random); the batch steps them all together.
+        self._slots = [QuadTrackEnv(backend="numpy", **env_kwargs) for _ in range(n)]
+        self._shell = first = self._slots[0]
         self._cached_targets: tuple[Any, np.ndarray, np.ndarray] | None = None
-        self.episode_steps = first.episode_steps
+        self.episode_steps = int(episode_steps)
         self.cost_weights = first.cost_weights
         self.dt = first.dt
         self.frame_stack = int(frame_stack)
@@ -105,6 +112,7 @@ class QuadTrackVecEnv(VecEnv):
         )
         bound = self._model.bound
         self.disturbance_space = spaces.Box(-bound, bound, shape=(3,), dtype=np.float32)
+        self._bound = float(self.disturbance_space.high[0])
         observation_space = spaces.Box(
             -np.inf, np.inf, shape=(STATE_DIM * self.frame_stack,), dtype=np.float32
         )
@@ -117,7 +125,9 @@ class QuadTrackVecEnv(VecEnv):
         self._frames = np.zeros((n, self.frame_stack, STATE_DIM), dtype=np.float32)
         self._target_position = np.zeros((n, self.episode_steps + 1, 3))
         self._target_velocity = np.zeros((n, self.episode_steps + 1, 3))
-        self._sequence = np.zeros((n, 0, 3))
+        # the replayed disturbance_sequence options: the channel's Sequence model, one column per slot
+        self._replay = Sequence(np.zeros((1, n, 3)), bound=bound)
+        self._replay.reset(self._rng, batch_shape=(n,))
         self._has_sequence = np.zeros(n, dtype=bool)
         self._model.reset(self._rng, batch_shape=(n,))
         self._actions = np.zeros((n, 4))
@@ -127,24 +137,18 @@ class QuadTrackVecEnv(VecEnv):
 
     # -- resets ---------------------------------------------------------------------------------------
     def _reset_slots(
-        self, index: Iterable[int], seeds: Sequence[int | None], options: Sequence[dict]
+        self, index: Iterable[int], seeds: list[int | None], options: list[dict]
     ) -> None:
         index = list(index)
         states, sequences = [], {}
         for i, seed, opts in zip(index, seeds, options, strict=True):
             opts = dict(opts or {})
             sequence = opts.pop("disturbance_sequence", None)
-            shell = self._shell
-            if seed is None and self._slot_rngs[i] is None:
-                self._slot_rngs[i] = np.random.default_rng()
-            if seed is None:
-                shell._np_random = self._slot_rngs[i]
-            shell.reset(seed=seed, options=opts or None)
-            self._slot_rngs[i] = shell._np_random  # reset(seed=s) made a fresh one, as gymnasium does
-            states.append(shell.state)
-            trajectory = shell.current_trajectory
-            self.trajectories[i] = trajectory
-            self._target_position[i], self._target_velocity[i] = self._targets(trajectory)
+            slot = self._slots[i]
+            slot.reset(seed=seed, options=opts or None)
+            states.append(slot.state)
+            self.trajectories[i] = slot.current_trajectory
+            self._target_position[i], self._target_velocity[i] = self._targets(slot.current_trajectory)
             if sequence is not None:
                 sequences[i] = np.asarray(sequence, dtype=np.float64)
         self.backend.reset_drones(np.array(index), np.array(states))
@@ -152,16 +156,17 @@ class QuadTrackVecEnv(VecEnv):
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[index] = True
         self._model.reset_where(self._rng, mask)
+        self._replay.reset_where(self._rng, mask)
         self._has_sequence[index] = False
         for i, sequence in sequences.items():
             if sequence.ndim != 2 or sequence.shape[1] != 3 or not np.all(np.isfinite(sequence)):
                 raise ValueError(f"disturbance_sequence of slot {i} must be a finite (T, 3) array")
-            if sequence.shape[0] > self._sequence.shape[1]:
-                grown = np.zeros((self.num_envs, sequence.shape[0], 3))
-                grown[:, : self._sequence.shape[1]] = self._sequence
-                self._sequence = grown
-            self._sequence[i] = 0.0
-            self._sequence[i, : len(sequence)] = sequence
+            values = self._replay.values
+            if len(sequence) > len(values):  # zero after a slot's own sequence, as Sequence replays it
+                values = np.concatenate([values, np.zeros((len(sequence) - len(values), *values.shape[1:]))])
+                self._replay.values = values
+            values[:, i] = 0.0
+            values[: len(sequence), i] = sequence
             self._has_sequence[i] = True
         frame = self._observe(np.array(index))[0]
         self._frames[index] = frame[:, None, :]
@@ -201,16 +206,15 @@ class QuadTrackVecEnv(VecEnv):
         self._actions = actions
 
     def _disturbance(self) -> tuple[np.ndarray, str]:
+        """``w`` of this step and its source, clipped to ``disturbance_space`` as the channel clips it."""
         if self._actions.shape[1] == 7:
-            w, source = self._actions[:, 4:], "adversary"
-        else:
-            w, source = self._model.sample(self._rng), "model"
-            if self._has_sequence.any():
-                k = np.minimum(self._k, max(self._sequence.shape[1] - 1, 0))
-                replay = self._sequence[np.arange(self.num_envs), k] if self._sequence.shape[1] else 0.0
-                replay = np.where((self._k < self._sequence.shape[1])[:, None], replay, 0.0)
-                w = np.where(self._has_sequence[:, None], replay, w)
-        return np.clip(w, self.disturbance_space.low, self.disturbance_space.high).astype(np.float64), source
+            return clip_disturbance(self._actions[:, 4:], self._bound), "adversary"
+        w, replay = self._model.sample(self._rng), self._replay.sample(self._rng)
+        if not (self._model.draws_inside_bound and self._model.bound <= self._bound):
+            w = clip_disturbance(w, self._bound)
+        if self._has_sequence.any():
+            w = np.where(self._has_sequence[:, None], clip_disturbance(replay, self._bound), w)
+        return w, "model"
 
     def _observe(self, index: np.ndarray | slice | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         index = slice(None) if index is None else index
@@ -287,11 +291,12 @@ class QuadTrackVecEnv(VecEnv):
         **method_kwargs: Any,
     ) -> list[Any]:
         return [
-            getattr(self._shell, method_name)(*method_args, **method_kwargs) for _ in self._indices(indices)
+            getattr(self._slots[i], method_name)(*method_args, **method_kwargs) for i in self._indices(indices)
         ]
 
     def env_is_wrapped(self, wrapper_class: type, indices: None | int | Iterable[int] = None) -> list[bool]:
         return [False] * len(self._indices(indices))
 
     def close(self) -> None:
-        self._shell.close()
+        for slot in self._slots:
+            slot.close()

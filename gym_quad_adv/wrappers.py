@@ -44,7 +44,7 @@ from gymnasium import spaces
 from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 
-__all__ = ["DisturbanceChannel", "FlatFrameStack", "split_joint_action"]
+__all__ = ["DisturbanceChannel", "FlatFrameStack", "clip_disturbance", "split_joint_action"]
 
 
 def _joint_shape_error(shape: tuple[int, ...], user_dim: int, disturbance_dim: int) -> ValueError:
@@ -66,6 +66,19 @@ def _real_array(action: Any) -> np.ndarray:
         return np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"action must be an array of real numbers, got {action!r}") from None
+
+
+def clip_disturbance(w: Any, bound: float) -> Any:
+    """``w`` clipped to the channel's box ``[-bound, bound]`` per component: a list of floats, or an array.
+
+    The channel clips an adversary's ``w`` always, and a model's when the model does not declare
+    ``draws_inside_bound`` (a replayed sequence); ``bound`` is the float32 ``disturbance_space``'s.
+    """
+    if isinstance(w, np.ndarray):
+        return np.clip(w, -bound, bound)
+    if all(-bound <= x <= bound for x in w):  # the usual case: no new list
+        return w
+    return [-bound if x < -bound else bound if x > bound else x for x in w]
 
 
 def split_joint_action(
@@ -192,12 +205,8 @@ class DisturbanceChannel(gym.Wrapper):
             check = self._check_model  # the built-in models draw inside the box; a replayed sequence may not
         else:
             w, source, user, check = values[n_user:], "adversary", values[:n_user], True
-        if check:  # clip to disturbance_space
-            bound = self._bound
-            for x in w:
-                if not -bound <= x <= bound:  # rare: check first, build a clipped list only when needed
-                    w = [-bound if x < -bound else bound if x > bound else x for x in w]
-                    break
+        if check:
+            w = clip_disturbance(w, self._bound)
         if self._fused_step is not None:  # its info holds w as "disturbance" (see the module docstring)
             obs, reward, terminated, truncated, info = self._fused_step(user, w)
             if "disturbance" not in info:  # an env written to the earlier contract

@@ -10,12 +10,12 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 import gym_quad_adv  # noqa: F401
-from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost, user_cost_scalar
+from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost
 from gym_quad_adv.crazyflie import HOVER_RPM, MAX_RPM
 from gym_quad_adv.physics.base import euler_to_quat, quat_to_euler
-from gym_quad_adv.quad_track import FlatFrameStack, QuadTrackEnv, _rpms, action_to_rpm, rpm_to_action
+from gym_quad_adv.quad_track import QuadTrackEnv, action_to_rpm, rpm_to_action
 from gym_quad_adv.trajectories import OMEGA, Trajectory, random_trajectories, traj1, traj2
-from gym_quad_adv.wrappers import DisturbanceChannel
+from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack
 
 HOVER_START = {
     "position": [0.0, 0.0, 1.0],
@@ -34,8 +34,11 @@ def env():
 
 # -- API ---------------------------------------------------------------------------------------------
 def test_sb3_and_gymnasium_env_checkers_pass():
-    env = gym.make("QuadTrack-v0")
+    env = gym.make("QuadTrack-v0")  # with gymnasium's passive checker and OrderEnforcing
+    assert env.spec.max_episode_steps == 480 and not env.spec.disable_env_checker
     sb3_check_env(env)
+    with pytest.warns(UserWarning, match="infinity"):
+        gym_check_env(env.unwrapped, skip_render_check=True)
     env.close()
     base = QuadTrackEnv()
     with pytest.warns(UserWarning, match="infinity"):  # only the unbounded-Box remarks
@@ -46,7 +49,6 @@ def test_sb3_and_gymnasium_env_checkers_pass():
 def test_spaces_and_the_default_frame_stack(env):
     assert env.action_space == gym.spaces.Box(-1, 1, (4,), np.float32)
     assert env.observation_space.shape == (52,)
-    assert env.unwrapped.frame_stack == 4  # the environment stacks its frames itself
     assert QuadTrackEnv().observation_space.shape == (13,)
     assert env.get_wrapper_attr("disturbance_space") == gym.spaces.Box(-0.1, 0.1, (3,), np.float32)
     single = gym.make("QuadTrack-v0", frame_stack=1)
@@ -78,14 +80,12 @@ def test_the_observation_is_the_stacked_state_errors(env):
     assert info["time"] == pytest.approx(1 / 48)
 
 
-@pytest.mark.parametrize(
-    ("stacking", "size"), [("wrapper", 4), ("built-in", 4), ("built-in", 1), ("built-in", 70)]
-)
-def test_frame_stacking_equals_gymnasiums_wrappers(stacking, size):
-    ours = FlatFrameStack(QuadTrackEnv(), size) if stacking == "wrapper" else QuadTrackEnv(frame_stack=size)
+@pytest.mark.parametrize("size", [1, 4, 70])
+def test_frame_stacking_equals_gymnasiums_wrappers(size):
+    ours = FlatFrameStack(QuadTrackEnv(), size)
     theirs = FlattenObservation(FrameStackObservation(QuadTrackEnv(), size, padding_type="reset"))
     rng = np.random.default_rng(0)
-    # the second reset must clear the first episode's frames; 150 steps wrap the built-in ring of frames
+    # the second reset must clear the first episode's frames
     for episode, steps in enumerate((150, 10)):
         a, b = ours.reset(seed=5 + episode)[0], theirs.reset(seed=5 + episode)[0]
         np.testing.assert_array_equal(a, b)
@@ -108,29 +108,21 @@ def test_step_before_reset_is_refused_with_the_fix():
     env.close()
 
 
-def test_the_fused_channel_step_equals_hook_then_step():
-    """The channel's fused entry point gives the same transition as set_disturbance + step."""
-    fused = gym.make("QuadTrack-v0", trajectory="traj1", disturbance="uniform", disturbance_bound=0.2)
-    plain = DisturbanceChannel(
-        QuadTrackEnv(trajectory="traj1", frame_stack=4),
-        "uniform",
-        0.2,
-        hook=lambda w: base.set_disturbance(w),
-    )
-    base = plain.unwrapped
-    assert fused._fused_step is not None and plain._fused_step is None
+def test_gym_make_is_the_env_in_its_frame_stack_and_channel():
+    made = gym.make("QuadTrack-v0", trajectory="traj1", disturbance="uniform", disturbance_bound=0.2)
+    plain = DisturbanceChannel(FlatFrameStack(QuadTrackEnv(trajectory="traj1"), 4), "uniform", 0.2)
     rng = np.random.default_rng(1)
-    fused.reset(seed=3), plain.reset(seed=3)
+    np.testing.assert_array_equal(made.reset(seed=3)[0], plain.reset(seed=3)[0])
     for k in range(30):  # model draws, then adversary forces beyond the bound (clipped)
         action = (
             rng.uniform(-0.3, 0.3, 4) if k < 15 else np.r_[rng.uniform(-0.3, 0.3, 4), rng.uniform(-1, 1, 3)]
         )
-        a, b = fused.step(action), plain.step(action)
+        a, b = made.step(action), plain.step(action)
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1:4] == b[1:4]
         np.testing.assert_array_equal(a[4]["disturbance"], b[4]["disturbance"])
         assert np.all(np.abs(a[4]["disturbance"]) <= np.float32(0.2))  # the float32 space's bound
-    fused.close(), plain.close()
+    made.close(), plain.close()
 
 
 # -- actions -----------------------------------------------------------------------------------------
@@ -211,18 +203,15 @@ def test_cost_terms_equal_hand_computed_values():
     for tilt in ([np.pi / 2, 0, 0], [0, -np.pi / 2, 0], [-2.0, 0, 0]):
         assert user_cost([0, 0, 0], [0, 0, 0], tilt)["failure"]
     assert not user_cost([0, 0, 0], [0, 0, 0], [0, 0, 3.0])["failure"]  # yaw never fails
-    # the vectorized and the scalar path agree, term by term
+    # one state as floats and a batch as arrays agree, term by term
     rng = np.random.default_rng(0)
     batch = [rng.normal(0, 2, (50, 3)) for _ in range(3)]
     weights = CostWeights(alpha=3.0, beta=0.5, epsilon=2.0, zeta=7.0)
     vectorized = user_cost(*batch, weights)
     for i in range(50):
-        scalar = user_cost_scalar(batch[0][i], batch[1][i], batch[2][i], weights)
-        for j, name in enumerate(
-            ("cost_position", "cost_velocity", "cost_angle", "cost_penalty", "cost_user")
-        ):
-            assert scalar[j] == pytest.approx(vectorized[name][i])
-        assert scalar[5] == vectorized["failure"][i]
+        single = user_cost(*(x[i].tolist() for x in batch), weights)
+        for name in ("cost_position", "cost_velocity", "cost_angle", "cost_penalty", "cost_user", "failure"):
+            assert single[name] == pytest.approx(vectorized[name][i])
 
 
 def test_info_reports_each_term_of_the_step_cost(env):
@@ -290,11 +279,11 @@ def test_the_plain_env_reports_the_hooks_force_for_one_step():
     env.close()
 
 
-def test_the_per_step_action_map_equals_action_to_rpm():
-    values = [-2.0, -1.0, -0.999, -0.5, -1e-9, 0.0, 1e-9, 0.25, 0.999, 1.0, 3.0]
-    for start in range(0, len(values), 4):
-        action = (values[start : start + 4] + [0.0] * 4)[:4]
-        np.testing.assert_array_equal(_rpms(action), action_to_rpm(np.array(action)))
+def test_the_action_map_is_the_two_linear_pieces_exactly():
+    a = np.array([-2.0, -1.0, -0.999, -0.5, -1e-9, 0.0, 1e-9, 0.25, 0.999, 1.0, 3.0])
+    clipped = np.clip(a, -1.0, 1.0)
+    pieces = np.where(clipped <= 0, HOVER_RPM * (1.0 + clipped), HOVER_RPM + clipped * (MAX_RPM - HOVER_RPM))
+    np.testing.assert_array_equal(action_to_rpm(a), np.where(clipped == 1.0, MAX_RPM, pieces))
 
 
 @pytest.mark.parametrize(
@@ -312,12 +301,17 @@ def test_failure_terminates_with_the_penalty(env, start):
     )
 
 
-def test_the_time_limit_truncates():
-    env = gym.make("QuadTrack-v0", trajectory="hover", episode_steps=5)
+@pytest.mark.parametrize("kwargs", [{"max_episode_steps": 5}, {"episode_steps": 5}])
+def test_the_time_limit_truncates(kwargs):
+    env = gym.make("QuadTrack-v0", trajectory="hover", **kwargs)
     env.reset(seed=0, options=HOVER_START)
     flags = [env.step(np.zeros(4))[2:4] for _ in range(5)]
     assert flags == [(False, False)] * 4 + [(False, True)]
     env.close()
+    unlimited = QuadTrackEnv(trajectory="hover")  # the env itself never truncates
+    unlimited.reset(seed=0, options=HOVER_START)
+    assert not any(unlimited.step(np.zeros(4))[3] for _ in range(600))
+    unlimited.close()
 
 
 # -- seeding and reset options ------------------------------------------------------------------------------
@@ -472,3 +466,26 @@ def test_random_trajectories_batch_and_stay_in_their_ranges():
     np.testing.assert_allclose(
         traj1().repeat(3).position(np.zeros(3)), np.tile([0.0, 0.0, 1.0], (3, 1)), atol=1e-12
     )
+
+
+@pytest.mark.parametrize(
+    ("backend", "disturbance", "expected"),
+    [
+        ("pybullet", "none", 10.672623353347271),
+        ("pybullet", "uniform", 100.5650480633312),
+        ("numpy", "uniform", 100.56504809528987),
+    ],
+)
+def test_the_controllers_traj1_episode_cost_is_unchanged(backend, disturbance, expected):
+    """Seed 7, Traj (1), the cascaded controller: the totals measured on the code before issue #13."""
+    from gym_quad_adv.controllers import CascadedController
+
+    env = gym.make("QuadTrack-v0", trajectory="traj1", disturbance=disturbance, disturbance_bound=0.2,
+                   backend=backend)  # fmt: skip
+    controller, total, steps, done = CascadedController(), 0.0, 0, False
+    obs, _ = env.reset(seed=7)
+    while not done:
+        obs, _, terminated, truncated, info = env.step(controller.predict(obs)[0])
+        total, steps, done = total + info["cost_user"], steps + 1, terminated or truncated
+    env.close()
+    assert steps == 480 and total == pytest.approx(expected, rel=1e-12)

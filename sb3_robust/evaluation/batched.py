@@ -48,6 +48,10 @@ def vec_env_for(env: gym.Env, num_envs: int) -> QuadTrackVecEnv:
         )
     kwargs = dict(spec.kwargs)
     kwargs.pop("backend", None)
+    # the episode ends at gymnasium's TimeLimit, or earlier at the older episode_steps argument's
+    limits = [steps for steps in (spec.max_episode_steps, kwargs.pop("episode_steps", None)) if steps]
+    if limits:
+        kwargs["episode_steps"] = min(limits)
     channel = {key: kwargs.pop(key) for key in _CHANNEL_KWARGS if key in kwargs}
     return QuadTrackVecEnv(
         num_envs,

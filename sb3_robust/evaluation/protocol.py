@@ -139,19 +139,15 @@ def draw_scenarios(
 
 
 def episode_horizon(env: gym.Env, horizon: int | None = None) -> int:
-    """Steps to draw sequences for: ``horizon``, else ``spec.max_episode_steps``, else ``episode_steps``."""
+    """Steps to draw sequences for: ``horizon``, else the env's ``spec.max_episode_steps`` (its TimeLimit)."""
     if horizon is not None:
         return int(horizon)
-    spec = getattr(env, "spec", None)
-    steps = getattr(spec, "max_episode_steps", None)
+    steps = getattr(getattr(env, "spec", None), "max_episode_steps", None)
     if steps is None:
-        try:  # an env that truncates by itself (QuadTrack-v0's episode_steps)
-            steps = env.get_wrapper_attr("episode_steps")
-        except AttributeError:
-            raise ValueError(
-                "the env has neither max_episode_steps (a TimeLimit) nor episode_steps: pass horizon= the "
-                "number of control steps per episode"
-            ) from None
+        raise ValueError(
+            "the env has no max_episode_steps (a TimeLimit): pass horizon= the number of control steps per "
+            "episode"
+        )
     return int(steps)
 
 
