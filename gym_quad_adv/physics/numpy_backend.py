@@ -3,10 +3,9 @@
 Each control step runs ``substeps`` physics substeps over the whole batch: the same forces (rotor thrust
 and torque, rotor drag, body-frame disturbance), the same semi-implicit Euler integration and the same
 exponential-map attitude update as :func:`gym_quad_adv.physics.base.reference_substep`, which the
-pybullet backend matches. :func:`fused_substeps` writes that substep out component by component on
-``(N,)`` arrays (numpy's cost is per call, so a handful of long vector operations beats many small
-ones) and hoists what is constant over a control step: the rotor wrench and the drag gain depend on the
-motor speeds alone. ``tests/test_backends.py`` checks it against ``reference_substep`` (to 1e-12) and
+pybullet backend matches. :func:`fused_substeps` writes that substep on the components as ``(N,)``
+arrays, with the model's own :func:`~gym_quad_adv.crazyflie.rotor_wrench` (hoisted out of the substeps:
+it depends on the motor speeds alone) and :func:`~gym_quad_adv.crazyflie.rotor_drag`. ``tests/test_backends.py`` checks it against ``reference_substep`` (to 1e-12) and
 against the pybullet backend.
 
 With ``num_drones=1`` it is a drop-in single-drone backend for :class:`~gym_quad_adv.quad_track.QuadTrackEnv`
@@ -17,13 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_wrench
+from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
 from gym_quad_adv.physics.base import (
     PHYSICS_HZ,
     QUATERNION,
     STATE_DIM,
     PhysicsBackend,
     canonical_quaternion,
+    rotate,
 )
 
 __all__ = ["NumpyBackend", "fused_substeps"]
@@ -40,38 +40,28 @@ def fused_substeps(
 ) -> np.ndarray:
     """``substeps`` applications of :func:`reference_substep` to an ``(N, 13)`` batch, fused.
 
+    The forces are :func:`~gym_quad_adv.crazyflie.rotor_wrench` (hoisted: it depends on ``rpm`` alone) and
+    :func:`~gym_quad_adv.crazyflie.rotor_drag`, the rotations :func:`~gym_quad_adv.physics.base.rotate`,
+    on the state's components as ``(N,)`` arrays.
+
     :return: the new ``(N, 13)`` state (quaternion normalized, sign not canonicalized).
     """
-    force, torque = rotor_wrench(rpm, params)  # constant over the control step
-    thrust = force[:, 2]
+    rotor_force, torque = rotor_wrench(rpm, params)  # body frame, constant over the control step
+    force_x, force_y, force_z = (rotor_force + w_body).T  # + the disturbance
     ix, iy, iz = params.inertia
-    tx, ty, tz = (torque[:, 0] / ix, torque[:, 1] / iy, torque[:, 2] / iz)
-    wx, wy, wz = w_body[:, 0], w_body[:, 1], w_body[:, 2]
-    if drag:
-        omega_sum = (2 * np.pi / 60.0) * rpm.sum(axis=1)
-        dxy, dz = -params.drag_xy * omega_sum, -params.drag_z * omega_sum
+    tx, ty, tz = torque[:, 0] / ix, torque[:, 1] / iy, torque[:, 2] / iz
     inv_mass, gravity = 1.0 / params.mass, params.gravity
     px, py, pz, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = np.array(state, dtype=np.float64).T.copy()
     for _ in range(substeps):
-        # rotation matrix (body to world) of the normalized quaternion
-        r00 = 1 - 2 * (qy * qy + qz * qz)
-        r01 = 2 * (qx * qy - qw * qz)
-        r02 = 2 * (qx * qz + qw * qy)
-        r10 = 2 * (qx * qy + qw * qz)
-        r11 = 1 - 2 * (qx * qx + qz * qz)
-        r12 = 2 * (qy * qz - qw * qx)
-        r20 = 2 * (qx * qz - qw * qy)
-        r21 = 2 * (qy * qz + qw * qx)
-        r22 = 1 - 2 * (qx * qx + qy * qy)
-        fx, fy, fz = wx, wy, thrust + wz  # body-frame force: rotors + disturbance
-        if drag:  # + rotor drag -diag(k_xy, k_xy, k_z) (sum omega_i) R' v
-            fx = fx + dxy * (r00 * vx + r10 * vy + r20 * vz)
-            fy = fy + dxy * (r01 * vx + r11 * vy + r21 * vz)
-            fz = fz + dz * (r02 * vx + r12 * vy + r22 * vz)
+        q = (qw, qx, qy, qz)
+        fx, fy, fz = force_x, force_y, force_z
+        if drag:  # + rotor drag at the body-frame velocity R^T v
+            velocity_body = np.stack(rotate(q, (vx, vy, vz), inverse=True), axis=1)
+            dx, dy, dz = rotor_drag(rpm, velocity_body, params).T
+            fx, fy, fz = fx + dx, fy + dy, fz + dz
         # v <- v + h (R F / m - g e_z);  omega <- omega + h J^-1 (tau - omega x J omega)
-        vx = vx + h * inv_mass * (r00 * fx + r01 * fy + r02 * fz)
-        vy = vy + h * inv_mass * (r10 * fx + r11 * fy + r12 * fz)
-        vz = vz + h * (inv_mass * (r20 * fx + r21 * fy + r22 * fz) - gravity)
+        ax, ay, az = rotate(q, (fx, fy, fz))
+        vx, vy, vz = vx + h * inv_mass * ax, vy + h * inv_mass * ay, vz + h * (inv_mass * az - gravity)
         ox, oy, oz = (
             ox + h * (tx - oy * oz * (iz - iy) / ix),
             oy + h * (ty - oz * ox * (ix - iz) / iy),
