@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -421,13 +422,6 @@ class QuadTrackEnv(gym.Env):
             self._window.set_data(frame)
         plt.pause(self.dt)
         return None
-
-    def close(self) -> None:
-        self.backend.close()
-        self._closed = self._needs_reset = True
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
 
     def close(self) -> None:
         self.backend.close()

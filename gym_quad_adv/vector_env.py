@@ -29,8 +29,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
-from gym_quad_adv.cost import COST_TERMS, user_cost
 from gym_quad_adv import DEFAULT_EPISODE_STEPS
+from gym_quad_adv.cost import COST_TERMS, user_cost
 from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 from gym_quad_adv.physics.base import (
     BODY_RATES,
@@ -136,9 +136,7 @@ class QuadTrackVecEnv(VecEnv):
         self.trajectories: list[Any] = [None] * n
 
     # -- resets ---------------------------------------------------------------------------------------
-    def _reset_slots(
-        self, index: Iterable[int], seeds: list[int | None], options: list[dict]
-    ) -> None:
+    def _reset_slots(self, index: Iterable[int], seeds: list[int | None], options: list[dict]) -> None:
         index = list(index)
         states, sequences = [], {}
         for i, seed, opts in zip(index, seeds, options, strict=True):
@@ -291,7 +289,8 @@ class QuadTrackVecEnv(VecEnv):
         **method_kwargs: Any,
     ) -> list[Any]:
         return [
-            getattr(self._slots[i], method_name)(*method_args, **method_kwargs) for i in self._indices(indices)
+            getattr(self._slots[i], method_name)(*method_args, **method_kwargs)
+            for i in self._indices(indices)
         ]
 
     def env_is_wrapped(self, wrapper_class: type, indices: None | int | Iterable[int] = None) -> list[bool]:

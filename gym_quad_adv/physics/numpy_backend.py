@@ -5,8 +5,9 @@ and torque, rotor drag, body-frame disturbance), the same semi-implicit Euler in
 exponential-map attitude update as :func:`gym_quad_adv.physics.base.reference_substep`, which the
 pybullet backend matches. :func:`fused_substeps` writes that substep on the components as ``(N,)``
 arrays, with the model's own :func:`~gym_quad_adv.crazyflie.rotor_wrench` (hoisted out of the substeps:
-it depends on the motor speeds alone) and :func:`~gym_quad_adv.crazyflie.rotor_drag`. ``tests/test_backends.py`` checks it against ``reference_substep`` (to 1e-12) and
-against the pybullet backend.
+it depends on the motor speeds alone) and :func:`~gym_quad_adv.crazyflie.rotor_drag`.
+``tests/test_backends.py`` checks it against ``reference_substep`` (to 1e-12) and against the pybullet
+backend.
 
 With ``num_drones=1`` it is a drop-in single-drone backend for :class:`~gym_quad_adv.quad_track.QuadTrackEnv`
 (``backend="numpy"``): arrays then have shapes ``(13,)``, ``(4,)`` and ``(3,)``.
