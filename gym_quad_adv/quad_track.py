@@ -265,8 +265,9 @@ class QuadTrackEnv(gym.Env):
         The hook of the :class:`~gym_quad_adv.wrappers.DisturbanceChannel`, which calls it before every
         step (and clips ``w`` to its bound first); without a call, the next step has no disturbance.
         """
-        values = np.asarray(w, dtype=np.float64).tolist()
-        if np.shape(values) != (3,) or not all_finite(values):
+        array = np.asarray(w, dtype=np.float64)
+        values = array.tolist()
+        if array.shape != (3,) or not all_finite(values):
             raise ValueError(f"the disturbance must be a finite vector of 3 forces (N), got {w!r}")
         self._w = values
 

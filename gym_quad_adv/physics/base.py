@@ -52,6 +52,7 @@ plain floats). Shapes are ``(13,)``,
 from __future__ import annotations
 
 import abc
+import math
 
 import numpy as np
 
@@ -160,12 +161,22 @@ def euler_angles(w: float, x: float, y: float, z: float) -> tuple:
 
     ``R = Rz(yaw) Ry(pitch) Rx(roll)``, the convention of pybullet's ``getEulerFromQuaternion`` (and scipy's
     ``as_euler("xyz")``, whose extrinsic x-y-z is the intrinsic z-y'-x''): roll and yaw in
-    ``(-pi, pi]``, pitch in ``[-pi/2, pi/2]``.
+    ``(-pi, pi]``, pitch in ``[-pi/2, pi/2]``. One quaternion of floats is evaluated with :mod:`math`'s
+    functions (numpy's cost per call on a scalar is several times the arithmetic).
     """
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.minimum(np.maximum(2 * (w * y - x * z), -1.0), 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    atan2, asin, clip = _SCALAR_OPS if isinstance(w, float) else _ARRAY_OPS
+    roll = atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = asin(clip(2 * (w * y - x * z)))
+    yaw = atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw
+
+
+def _clip_unit(value: float) -> float:
+    return -1.0 if value < -1.0 else 1.0 if value > 1.0 else value
+
+
+_SCALAR_OPS = (math.atan2, math.asin, _clip_unit)
+_ARRAY_OPS = (np.arctan2, np.arcsin, lambda value: np.clip(value, -1.0, 1.0))
 
 
 def quat_to_euler(q: np.ndarray) -> np.ndarray:

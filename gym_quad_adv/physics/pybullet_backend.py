@@ -30,7 +30,7 @@ import pybullet
 
 from gym_quad_adv.checks import all_finite
 from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
-from gym_quad_adv.physics.base import PHYSICS_HZ, STATE_DIM, PhysicsBackend
+from gym_quad_adv.physics.base import PHYSICS_HZ, STATE_DIM, PhysicsBackend, rotate
 
 __all__ = ["CF2X_URDF", "PyBulletBackend"]
 
@@ -122,15 +122,9 @@ class PyBulletBackend(PhysicsBackend):
         norm = math.sqrt(w * w + x * x + y * y + z * z)
         if not norm > 1e-9:
             raise ValueError(f"the state's quaternion must be nonzero, got {(w, x, y, z)}")
-        orn = (x / norm, y / norm, z / norm, w / norm)
-        # omega = R omega_b: the rotation by q = (r, w), v + w t + r x t with t = 2 r x v
-        qx, qy, qz, qw = orn
-        tx, ty, tz = 2.0 * (qy * oz - qz * oy), 2.0 * (qz * ox - qx * oz), 2.0 * (qx * oy - qy * ox)
-        angular_world = (
-            ox + qw * tx + qy * tz - qz * ty,
-            oy + qw * ty + qz * tx - qx * tz,
-            oz + qw * tz + qx * ty - qy * tx,
-        )
+        q = (w / norm, x / norm, y / norm, z / norm)
+        orn = (*q[1:], q[0])  # pybullet's (x, y, z, w)
+        angular_world = rotate(q, (ox, oy, oz))  # omega = R omega_b
         c = self._client
         pybullet.resetBasePositionAndOrientation(self._body, (px, py, pz), orn, physicsClientId=c)
         pybullet.resetBaseVelocity(self._body, (vx, vy, vz), angular_world, physicsClientId=c)
@@ -163,17 +157,10 @@ class PyBulletBackend(PhysicsBackend):
             get_pose, get_velocity = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
             pos, orn, lin, ang = self._pos, self._orn, self._lin, self._ang
             for _ in range(self.substeps):
-                # rotor drag from the body-frame velocity v_b = R^T v at the start of the substep, by the
-                # conjugate rotation v_b = v + w t + t x r with t = 2 v x r, q = (r, w) (cheaper in plain
-                # floats than a getMatrixFromQuaternion call)
+                # rotor drag from the body-frame velocity v_b = R^T v at the start of the substep
                 x, y, z, w = orn
-                vx, vy, vz = lin
-                tx, ty, tz = 2.0 * (vy * z - vz * y), 2.0 * (vz * x - vx * z), 2.0 * (vx * y - vy * x)
-                force = (
-                    fx + gx * (vx + w * tx + ty * z - tz * y),
-                    fy + gy * (vy + w * ty + tz * x - tx * z),
-                    fz + gz * (vz + w * tz + tx * y - ty * x),
-                )
+                bx, by, bz = rotate((w, x, y, z), lin, inverse=True)
+                force = (fx + gx * bx, fy + gy * by, fz + gz * bz)
                 apply_force(body, -1, force, _ORIGIN, _LINK_FRAME, c)
                 apply_torque(body, -1, torque, _LINK_FRAME, c)
                 step_simulation(c)
@@ -197,16 +184,8 @@ class PyBulletBackend(PhysicsBackend):
         x, y, z, w = self._orn
         if w < 0.0:  # report the quaternion with w >= 0 (q and -q are the same attitude)
             x, y, z, w = -x, -y, -z, -w
-        # body rates omega_b = R^T omega, by the conjugate rotation as in step() (t = 2 omega x r); the
-        # sign of q does not matter (it appears twice in every term)
-        ox, oy, oz = self._ang
-        tx, ty, tz = 2.0 * (oy * z - oz * y), 2.0 * (oz * x - ox * z), 2.0 * (ox * y - oy * x)
-        return [
-            px, py, pz, *self._lin, w, x, y, z,
-            ox + w * tx + ty * z - tz * y,
-            oy + w * ty + tz * x - tx * z,
-            oz + w * tz + tx * y - ty * x,
-        ]  # fmt: skip
+        # body rates omega_b = R^T omega (the sign of q does not matter: it appears twice in every term)
+        return [px, py, pz, *self._lin, w, x, y, z, *rotate((w, x, y, z), self._ang, inverse=True)]
 
     def close(self) -> None:
         if self._client >= 0:
