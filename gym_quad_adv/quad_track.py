@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 from typing import Any
 
 import gymnasium as gym
@@ -44,24 +43,22 @@ def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
     return np.where(r <= HOVER_RPM, r / HOVER_RPM - 1.0, (r - HOVER_RPM) / (MAX_RPM - HOVER_RPM))
 
 
-def _vector(value: Any, size: int, name: str) -> list[float]:
+def _start_option(name: str, value: Any) -> list[float]:
+    """A start reset option as floats: a finite ``(3,)`` vector, or an ``attitude`` as a unit quaternion."""
     array = np.asarray(value, dtype=np.float64)
-    if array.shape != (size,) or not np.all(np.isfinite(array)):
-        raise ValueError(f"reset option {name!r} must be a finite vector of shape ({size},), got {value!r}")
-    return array.tolist()
-
-
-def _attitude(value: Any) -> list[float]:
-    """The ``attitude`` reset option, ``(roll, pitch, yaw)`` or ``(w, x, y, z)``, as a unit quaternion."""
-    array = np.asarray(value, dtype=np.float64)
-    if array.shape == (3,) and np.all(np.isfinite(array)):
-        return euler_to_quat(array).tolist()
-    if array.shape == (4,) and np.all(np.isfinite(array)) and np.linalg.norm(array) > 1e-9:
-        return (array / np.linalg.norm(array)).tolist()
-    raise ValueError(
-        "reset option 'attitude' must be (roll, pitch, yaw) in rad or a nonzero quaternion (w, x, y, z), "
-        f"got {value!r}"
+    if name == "attitude" and array.shape in ((3,), (4,)) and np.all(np.isfinite(array)):
+        if array.shape == (3,):
+            return euler_to_quat(array).tolist()  # (roll, pitch, yaw)
+        if np.linalg.norm(array) > 1e-9:
+            return (array / np.linalg.norm(array)).tolist()  # (w, x, y, z)
+    elif name != "attitude" and array.shape == (3,) and np.all(np.isfinite(array)):
+        return array.tolist()
+    expected = (
+        "(roll, pitch, yaw) in rad or a nonzero quaternion (w, x, y, z)"
+        if name == "attitude"
+        else ("a finite vector of shape (3,)")
     )
+    raise ValueError(f"reset option {name!r} must be {expected}, got {value!r}")
 
 
 class QuadTrackEnv(gym.Env):
@@ -69,25 +66,22 @@ class QuadTrackEnv(gym.Env):
 
     ## Description
 
-    The quadrotor application of *Robust Deterministic Policy Gradient for Disturbance Attenuation and
-    Its Application to Quadrotor Control*: a Crazyflie 2.0 (X configuration, 27 g) simulated by pybullet
-    at 240 Hz must follow a target point moving along a smooth 3-D trajectory, commanding its four motor
-    speeds at 48 Hz (5 physics substeps per action), while an external force ``w`` pushes it along its
-    body axes. The world is free space (no ground). The model (thrust, yaw torque, rotor drag, gravity,
-    disturbance) is documented in :mod:`gym_quad_adv.physics.base` and :mod:`gym_quad_adv.crazyflie`.
+    The paper's quadrotor application: a Crazyflie 2.0 (X configuration, 27 g), simulated at 240 Hz in
+    free space, follows a target moving along a smooth 3-D trajectory, commanding its four motor speeds
+    at 48 Hz, while an external force ``w`` pushes it along its body axes (the model:
+    :mod:`gym_quad_adv.physics.base`, :mod:`gym_quad_adv.crazyflie`).
 
-    ``gymnasium.make("QuadTrack-v0")`` returns this environment in gymnasium's wrappers: the last 4
-    observations (``FrameStackObservation(env, 4, padding_type="reset")`` then ``FlattenObservation``),
-    inside the :class:`~gym_quad_adv.wrappers.DisturbanceChannel` that offers ``disturbance_space`` and
-    ``step([u, w])``, then gymnasium's env checker, ``OrderEnforcing`` (``step()`` before the first
-    ``reset()`` raises ``gymnasium.error.ResetNeeded``) and ``TimeLimit`` (480 steps). This class takes
-    ``w`` through its hook :meth:`set_disturbance`.
+    ``gymnasium.make("QuadTrack-v0")`` (:func:`gym_quad_adv.make_quad_track`) wraps it in the last 4
+    observations (:class:`~gym_quad_adv.wrappers.FlatFrameStack`), the
+    :class:`~gym_quad_adv.wrappers.DisturbanceChannel` (``disturbance_space``, ``step([u, w])``, which
+    reaches this class through :meth:`set_disturbance`), then gymnasium's env checker, ``OrderEnforcing``
+    (``step()`` before ``reset()`` raises ``ResetNeeded``) and ``TimeLimit`` (480 steps).
 
     ## Action Space
 
     ``Box(-1, 1, (4,), float32)``: one normalized speed per motor, in the motor order of
     :mod:`gym_quad_adv.crazyflie` (0 front-right CCW, 1 back-right CW, 2 back-left CCW, 3 front-left CW).
-    :meth:`action_to_rpm` maps it piecewise linearly onto the paper's range ``[0, MAX_RPM]``:
+    :func:`action_to_rpm` maps it piecewise linearly onto the paper's range ``[0, MAX_RPM]``:
 
     | action ``a`` | motor speed (RPM) |
     | --- | --- |
@@ -96,7 +90,7 @@ class QuadTrackEnv(gym.Env):
     | 1 | MAX_RPM = 21713.7 (thrust-to-weight 2.25) |
 
     Out-of-range values are clipped to ``[-1, 1]``. A NaN or infinite value, or a wrong shape, raises
-    ``ValueError``. :meth:`rpm_to_action` is the inverse.
+    ``ValueError``. :func:`rpm_to_action` is the inverse.
 
     ## Observation Space
 
@@ -112,19 +106,17 @@ class QuadTrackEnv(gym.Env):
 
     ## Rewards
 
-    ``reward = -c_user`` with ``c_user = alpha ||e_p||^2 + beta ||e_v||^2 + epsilon ||(roll, pitch, yaw)||^2
-    + c_tr`` evaluated on the state reached by the step (:mod:`gym_quad_adv.cost`; the paper's alpha = 10,
-    beta = 1, epsilon = 1, zeta = 1000). ``info`` holds each term: ``cost_position``, ``cost_velocity``,
-    ``cost_angle``, ``cost_penalty`` (``c_tr``) and ``cost_user`` (their sum), plus ``failure`` (bool),
-    ``time`` (s), ``position`` and ``target_position`` (m), and after a step ``disturbance``, the force ``w``
-    applied during it (N). The game's ``eta^2 ||w||^2`` is never added.
+    ``reward = -c_user``, ``c_user = alpha ||e_p||^2 + beta ||e_v||^2 + epsilon ||rpy||^2 + c_tr`` on the
+    state the step reaches (:func:`gym_quad_adv.cost.user_cost`; the paper's weights 10, 1, 1, 1000).
+    ``info`` holds each term (``cost_position``, ``cost_velocity``, ``cost_angle``, ``cost_penalty`` =
+    ``c_tr``, ``cost_user``), ``failure``, ``time`` (s), ``position`` and ``target_position`` (m), and after
+    a step ``disturbance``, the force ``w`` applied (N). The game's ``eta^2 ||w||^2`` is never added.
 
     ## Starting State
 
-    The target is drawn (``trajectory="random"``) or fixed, and evaluated at ``t = 0``. The drone starts
-    at the target's position and velocity plus ``U(-0.2, 0.2)`` m and m/s per axis, with roll, pitch and
-    yaw ``U(-0.2, 0.2)`` rad and body rates ``U(-0.2, 0.2)`` rad/s, all ranges times
-    ``reset_noise_scale``. ``reset(seed=..., options=...)`` can set any part exactly:
+    The drone starts at the target's ``t = 0`` position and velocity plus ``U(-0.2, 0.2)`` m and m/s per
+    axis, roll, pitch and yaw ``U(-0.2, 0.2)`` rad, body rates ``U(-0.2, 0.2)`` rad/s (all times
+    ``reset_noise_scale``). ``reset(seed=..., options=...)`` sets any part exactly:
 
     | option | value |
     | --- | --- |
@@ -133,19 +125,14 @@ class QuadTrackEnv(gym.Env):
     | ``velocity`` | ``(3,)`` m/s, world frame |
     | ``attitude`` | ``(roll, pitch, yaw)`` in rad, or a quaternion ``(w, x, y, z)`` |
     | ``body_rates`` | ``(3,)`` rad/s, body frame |
-
-    The same seed gives the same target, start and episode (the disturbance channel seeds its own draws
-    from the same seed).
+    The same seed gives the same target, start and episode (and the channel's forces).
 
     ## Episode End
 
-    ### Termination
-    On failure: ``||e_p|| >= 5`` m, or ``|roll| >= pi/2`` or ``|pitch| >= pi/2`` (the body z axis points
-    sideways or down). That step's cost includes the penalty ``zeta``.
-
-    ### Truncation
-    By gymnasium's ``TimeLimit``, after ``max_episode_steps`` control steps (registered: 480 = 10 s).
-    This class never truncates.
+    * Termination, on failure: ``||e_p|| >= 5`` m, ``|roll| >= pi/2`` or ``|pitch| >= pi/2`` (the body z
+      axis points sideways or down). That step's cost includes the penalty ``zeta``.
+    * Truncation: by gymnasium's ``TimeLimit`` after ``max_episode_steps`` (registered: 480 = 10 s); this
+      class never truncates.
 
     ## Arguments
 
@@ -160,20 +147,13 @@ class QuadTrackEnv(gym.Env):
     | ``params`` | ``CF2X`` | the simulated drone's parameters (a changed copy models a mismatch) |
     | ``backend`` | ``"pybullet"`` | physics backend |
     | ``render_mode`` | None | ``"rgb_array"`` (frames for video), ``"human"`` (a window; needs a display) |
-    | ``render_size`` | (480, 360) | frame width and height in pixels |
-    | ``camera_distance`` | 1.0 | half-width of the view around the drone (m); the camera follows the drone |
+    | ``render_size``, ``camera_distance`` | (480, 360), 1.0 | frame size (pixels), view half-width (m) |
 
-    ``render()`` draws the drone's arms and rotors in their true attitude (4x life size), its thrust axis,
-    the applied force, the target, the target's next 2 s and the flown path (:mod:`gym_quad_adv.rendering`,
-    matplotlib from the state, so on either backend and without a display). With ``render_mode=None``
-    nothing is kept or drawn per step.
-
-    ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance`` (``"none"``, ``"uniform"``,
-    ``"constant"``, ``"gusts"``, ``"sinusoid"``; default ``"none"``), ``disturbance_bound`` (N, default
-    0.1, the paper's training bound; its evaluation uses ``"uniform"`` with 0.2), ``disturbance_kwargs``,
-    ``frame_stack`` (default 4; 1 gives the plain 13-vector) and gymnasium's ``max_episode_steps``
-    (default 480; ``episode_steps``, the older name, also ends episodes after that many steps, but
-    only ``max_episode_steps`` can make them longer than 480). Invalid values raise ``ValueError``.
+    ``render()`` draws the drone, its thrust axis, the force, the target, its next 2 s and the flown path
+    (:mod:`gym_quad_adv.rendering`). ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance``
+    (default ``"none"``), ``disturbance_bound`` (N, default 0.1), ``disturbance_kwargs``, ``frame_stack``
+    (default 4), ``max_episode_steps`` (default 480) and ``episode_steps`` (see
+    :func:`~gym_quad_adv.make_quad_track`). Invalid values raise ``ValueError``.
 
     ## Version History
 
@@ -181,7 +161,6 @@ class QuadTrackEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": CONTROL_HZ}  # noqa: RUF012
-
     #: number of components of the external force ``w`` (body-frame x, y, z, in N)
     disturbance_dim = 3
 
@@ -220,8 +199,7 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"drag must be True or False, got {drag!r}")
         if not isinstance(params, CrazyflieParams):
             raise ValueError(
-                f"params must be a gym_quad_adv.crazyflie.CrazyflieParams (CF2X, or a changed copy of it), "
-                f"got {params!r}"
+                f"params must be a gym_quad_adv.crazyflie.CrazyflieParams (such as CF2X), got {params!r}"
             )
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
@@ -235,12 +213,10 @@ class QuadTrackEnv(gym.Env):
 
         self.render_mode = render_mode
         self._render_options = (render_size, camera_distance)
-        self._renderer: Any = None
-        self._window: Any = None  # the matplotlib image of render_mode="human"
+        self._renderer: Any = None  # a QuadRenderer, made by the first render()
         self._flown: list[list[float]] | None = None  # positions since reset, kept only when rendering
         self._last_force: list[float] | tuple[float, ...] = _NO_FORCE  # w of the last step
         self._closed = False
-
         self._w: list[float] | tuple[float, ...] = _NO_FORCE  # the force of the next step (set_disturbance)
         self._state = self.backend.state_list()  # [p, v, q, omega] as floats
         self._step_index = 0
@@ -271,16 +247,6 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"the disturbance must be a finite vector of 3 forces (N), got {w!r}")
         self._w = values
 
-    @staticmethod
-    def action_to_rpm(action: np.ndarray) -> np.ndarray:
-        """Normalized action(s) to RPM: ``-1 -> 0``, ``0 -> HOVER_RPM``, ``1 -> MAX_RPM`` (clipped)."""
-        return action_to_rpm(action)
-
-    @staticmethod
-    def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
-        """RPM to normalized action(s), the inverse of :meth:`action_to_rpm` (clipped to the range)."""
-        return rpm_to_action(rpm)
-
     # -- gymnasium API --------------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -310,18 +276,14 @@ class QuadTrackEnv(gym.Env):
         # U(-0.2, 0.2) * reset_noise_scale, always drawn, so that an option does not shift the other draws
         u = (0.4 * self.reset_noise_scale * (self.np_random.random(12) - 0.5)).tolist()
         target = self._target(0)
-        position = _vector(options["position"], 3, "position") if "position" in options else None
-        velocity = _vector(options["velocity"], 3, "velocity") if "velocity" in options else None
-        attitude = _attitude(options["attitude"]) if "attitude" in options else None
-        rates = _vector(options["body_rates"], 3, "body_rates") if "body_rates" in options else u[9:12]
-        self.backend.reset(
-            [
-                *(position or [target[i] + u[i] for i in range(3)]),
-                *(velocity or [target[3 + i] + u[3 + i] for i in range(3)]),
-                *(attitude or euler_to_quat(u[6:9]).tolist()),
-                *rates,
-            ]
-        )
+        start = {
+            "position": [target[i] + u[i] for i in range(3)],
+            "velocity": [target[3 + i] + u[3 + i] for i in range(3)],
+            "attitude": euler_to_quat(u[6:9]).tolist(),
+            "body_rates": u[9:12],
+        }
+        start.update({name: _start_option(name, options[name]) for name in start if name in options})
+        self.backend.reset([x for part in start.values() for x in part])
         self._state = self.backend.state_list()
         self._step_index = 0
         self._w = _NO_FORCE
@@ -349,13 +311,10 @@ class QuadTrackEnv(gym.Env):
             self._last_force = w
 
         errors = self._errors()
-        observation = self._get_obs(errors)
-        costs = self._get_cost(errors)
-        info = self._get_info(costs)
+        observation, info = self._get_obs(errors), self._get_info(self._get_cost(errors))
         info["disturbance"] = np.array(w)
         return observation, -info["cost_user"], info["failure"], False, info
 
-    # -- observation, cost, info ----------------------------------------------------------------------
     def _errors(self) -> list[float]:
         """``[e_p, e_v]``: the target's position and velocity minus the drone's (world frame)."""
         target = self._target(self._step_index)
@@ -372,56 +331,38 @@ class QuadTrackEnv(gym.Env):
 
     def _get_info(self, costs: dict[str, Any]) -> dict[str, Any]:
         """Each cost term, ``failure``, the time, the drone's and the target's position."""
-        info: dict[str, Any] = {name: float(costs[name]) for name in COST_TERMS}
-        info["failure"] = bool(costs["failure"])
-        info["time"] = self.time
-        info["position"] = np.array(self._state[:3])
-        info["target_position"] = np.array(self._target(self._step_index)[:3])
-        return info
+        return {
+            **{name: float(costs[name]) for name in COST_TERMS},
+            "failure": bool(costs["failure"]),
+            "time": self.time,
+            "position": np.array(self._state[:3]),
+            "target_position": np.array(self._target(self._step_index)[:3]),
+        }
 
     def render(self) -> np.ndarray | None:
         """The current frame: ``(H, W, 3)`` ``uint8`` for ``render_mode="rgb_array"``; a window for
         ``"human"`` (needs a display). See :mod:`gym_quad_adv.rendering` for what it shows."""
         if self.render_mode is None:
-            gym.logger.warn(
-                "render() called without a render_mode; make the env with render_mode='rgb_array'"
-            )
+            gym.logger.warn("render() needs a render_mode; make the env with render_mode='rgb_array'")
             return None
-        if (
-            self.render_mode == "human"
-            and not os.environ.get("DISPLAY")
-            and not os.environ.get("WAYLAND_DISPLAY")
-        ):
-            raise RuntimeError(
-                "render_mode='human' needs a display, and none is set (DISPLAY is empty); use "
-                "render_mode='rgb_array' and save the frames (python -m sb3_robust.record_video: an mp4)"
-            )
         if self._renderer is None:
             from gym_quad_adv.rendering import QuadRenderer
 
             (width, height), distance = self._render_options
-            self._renderer = QuadRenderer(width=width, height=height, camera_distance=distance)
-        assert self.current_trajectory is not None
+            window = self.render_mode == "human"  # needs a display
+            self._renderer = QuadRenderer(width=width, height=height, camera_distance=distance, window=window)
         k = self._step_index
-        ahead = self.current_trajectory.sample((k + np.arange(0, 97, 4)) * self.dt)[0]  # the next 2 s
         frame = self._renderer.render(
             self.state,
             target=np.asarray(self._target(k)[:3]),
-            path_ahead=ahead,
+            path_ahead=self.current_trajectory.sample((k + np.arange(0, 97, 4)) * self.dt)[0],  # next 2 s
             flown=np.asarray(self._flown) if self._flown else None,
             disturbance=np.asarray(self._last_force),
             title=f"t = {k * self.dt:.2f} s",
         )
         if self.render_mode == "rgb_array":
             return frame
-        import matplotlib.pyplot as plt
-
-        if self._window is None:
-            self._window = plt.imshow(frame)
-            plt.axis("off")
-        else:
-            self._window.set_data(frame)
-        plt.pause(self.dt)
+        self._renderer.show(frame, pause=self.dt)
         return None
 
     def close(self) -> None:
@@ -431,14 +372,8 @@ class QuadTrackEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
 
-    # -- the target -----------------------------------------------------------------------------------
     def _draw_random(self) -> tuple[Trajectory, list[float]]:
-        """The next random target and its first rows, from a pool drawn ``_POOL`` at a time.
-
-        The same i.i.d. draws as :func:`~gym_quad_adv.trajectories.random_trajectories`, in a seeded order;
-        one batched draw and evaluation costs about as much as a single one, and random actions end
-        episodes within a second.
-        """
+        """The next random target and its first rows, from a pool drawn and evaluated ``_POOL`` at a time."""
         if not self._random_pool:
             batch = random_trajectories(self.np_random, n=_POOL, hover_probability=self.hover_probability)
             tables = batch.table(_POOL_FIRST_STEPS * self.dt)

@@ -15,7 +15,9 @@ the axes span ``camera_distance`` metres on each side of it. ``follow=False`` ke
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -43,6 +45,7 @@ class QuadRenderer:
     :param azimuth: camera azimuth (degrees).
     :param follow: centre the view on the drone (``False``: on ``center``).
     :param center: the view's centre when ``follow`` is ``False`` (m).
+    :param window: frames are for :meth:`show` in a window (``render_mode="human"``), which needs a display.
     """
 
     def __init__(
@@ -55,7 +58,13 @@ class QuadRenderer:
         azimuth: float = -60.0,
         follow: bool = True,
         center: Sequence[float] = (0.0, 0.0, 1.0),
+        window: bool = False,
     ) -> None:
+        if window and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            raise RuntimeError(
+                "render_mode='human' needs a display, and none is set (DISPLAY is empty); use "
+                "render_mode='rgb_array' and save the frames (python -m sb3_robust.record_video: an mp4)"
+            )
         for name, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or int(value) != value or not 16 <= value <= 4096:
                 raise ValueError(f"{name} must be an integer number of pixels in [16, 4096], got {value!r}")
@@ -70,6 +79,7 @@ class QuadRenderer:
         self._figure = Figure(figsize=(self.width / 100, self.height / 100), dpi=100)
         self._canvas = FigureCanvasAgg(self._figure)
         self._axes = self._figure.add_axes((0, 0, 1, 1), projection="3d")
+        self._window: Any = None  # the matplotlib image of show()
 
     def render(
         self,
@@ -121,6 +131,17 @@ class QuadRenderer:
             ax.set_title(title, fontsize=9)
         self._canvas.draw()
         return np.asarray(self._canvas.buffer_rgba())[..., :3].copy()
+
+    def show(self, frame: np.ndarray, pause: float) -> None:
+        """Show ``frame`` in a matplotlib window (opened on the first call) for ``pause`` seconds."""
+        import matplotlib.pyplot as plt
+
+        if self._window is None:
+            self._window = plt.imshow(frame)
+            plt.axis("off")
+        else:
+            self._window.set_data(frame)
+        plt.pause(pause)
 
     def close(self) -> None:
         self._figure.clear()

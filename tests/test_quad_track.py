@@ -135,10 +135,8 @@ def test_the_action_mapping_is_piecewise_linear_through_hover():
     np.testing.assert_allclose(rpm_to_action(action_to_rpm(actions)), actions, atol=1e-12)
     np.testing.assert_allclose(action_to_rpm([-3.0, 7.0]), [0.0, MAX_RPM])  # clipped
     np.testing.assert_allclose(rpm_to_action([-5.0, 1e6]), [-1.0, 1.0])
-    base = QuadTrackEnv()
-    np.testing.assert_allclose(base.action_to_rpm(np.zeros(4)), HOVER_RPM)
-    np.testing.assert_allclose(base.rpm_to_action(np.full(4, MAX_RPM)), 1.0)
-    base.close()
+    np.testing.assert_allclose(action_to_rpm(np.zeros(4)), HOVER_RPM)
+    np.testing.assert_allclose(rpm_to_action(np.full(4, MAX_RPM)), 1.0)
 
 
 def test_out_of_range_actions_are_clipped(env):
