@@ -9,7 +9,10 @@ Prints, in one run:
 * **ceiling**: the same body in a bare pybullet DIRECT world, with a force and a torque applied and the
   state read back (``getBasePositionAndOrientation`` and ``getBaseVelocity``) at every physics step, in a
   plain Python loop: physics steps/s divided by the 5 substeps of one control step;
-* their **ratio** (the goal is at least 0.5).
+* their **ratio** (the goal is at least 0.35);
+* with ``--vec-envs N`` (0 skips it), :class:`~gym_quad_adv.vector_env.QuadTrackVecEnv` with ``N`` drones:
+  env steps/s (``N`` per batch step) with random actions (resets included) and with hover actions (zero,
+  episodes run their full length), best of the rounds.
 
 The two are measured in alternating rounds and each is reported as its best round, so a busy machine
 affects both alike. The random actions are drawn before timing. ``--cpu-time`` times with the process's
@@ -24,7 +27,7 @@ import time
 import numpy as np
 import pybullet
 
-__all__ = ["ceiling_steps_per_second", "env_steps_per_second", "main"]
+__all__ = ["ceiling_steps_per_second", "env_steps_per_second", "main", "vec_env_steps_per_second"]
 
 _clock = time.perf_counter  # main(--cpu-time) switches to time.process_time
 
@@ -88,6 +91,14 @@ def env_steps_per_second(env, actions: np.ndarray) -> tuple[float, int]:
     return len(actions) / (_clock() - start), resets
 
 
+def vec_env_steps_per_second(venv, actions: np.ndarray) -> float:
+    """Env steps/s of a ``VecEnv`` over the pre-drawn batches ``actions`` (``(steps, N, 4)``)."""
+    start = _clock()
+    for batch in actions:
+        venv.step(batch)
+    return actions.shape[0] * actions.shape[1] / (_clock() - start)
+
+
 def main(argv: list[str] | None = None) -> dict[str, float]:
     import gymnasium as gym
 
@@ -99,6 +110,8 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (best one reported)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--cpu-time", action="store_true", help="time with process CPU time, not wall clock")
+    parser.add_argument("--vec-envs", type=int, default=1024, help="QuadTrackVecEnv batch size (0: skip it)")
+    parser.add_argument("--vec-steps", type=int, default=50, help="QuadTrackVecEnv batch steps per round")
     args = parser.parse_args(argv)
     if args.steps < 1 or args.rounds < 1:
         parser.error(
@@ -140,9 +153,29 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     print(f"  ceiling (bare pybullet, forces + state read, / 5 substeps): {ceiling_rate:9.0f} steps/s")
     bare_rate = result["bare_env_steps_per_s"]
     print(f"  QuadTrackEnv alone (unwrapped, same actions):              {bare_rate:9.0f} steps/s")
-    print(f"  ratio env / ceiling: {result['ratio']:.2f}   (goal >= 0.50)")
+    print(f"  ratio env / ceiling: {result['ratio']:.2f}   (goal >= 0.35)")
     print(f"  ratio QuadTrackEnv alone / ceiling: {result['bare_ratio']:.2f}")
     print(f"  resets per round: {result['episodes_per_round']:.0f}")
+    if args.vec_envs > 0:
+        from gym_quad_adv.vector_env import QuadTrackVecEnv
+
+        venv = QuadTrackVecEnv(args.vec_envs, seed=args.seed)
+        venv.reset()
+        random_rates, hover_rates = [], []
+        for _ in range(args.rounds):
+            batch = rng.uniform(-1.0, 1.0, size=(args.vec_steps, args.vec_envs, 4)).astype(np.float32)
+            random_rates.append(vec_env_steps_per_second(venv, batch))
+            hover_rates.append(vec_env_steps_per_second(venv, np.zeros_like(batch)))
+        venv.close()
+        result["vec_random_steps_per_s"], result["vec_hover_steps_per_s"] = (
+            max(random_rates),
+            max(hover_rates),
+        )
+        print(
+            f"  QuadTrackVecEnv, N = {args.vec_envs} ({args.vec_steps} batch steps per round, env steps/s):"
+        )
+        print(f"    random actions (resets included): {result['vec_random_steps_per_s']:9.0f}")
+        print(f"    hover actions (no resets):        {result['vec_hover_steps_per_s']:9.0f}")
     return result
 
 

@@ -41,14 +41,16 @@ def fused_substeps(
 ) -> np.ndarray:
     """``substeps`` applications of :func:`reference_substep` to an ``(N, 13)`` batch, fused.
 
-    The forces are :func:`~gym_quad_adv.crazyflie.rotor_wrench` (hoisted: it depends on ``rpm`` alone) and
-    :func:`~gym_quad_adv.crazyflie.rotor_drag`, the rotations :func:`~gym_quad_adv.physics.base.rotate`,
-    on the state's components as ``(N,)`` arrays.
+    The forces are :func:`~gym_quad_adv.crazyflie.rotor_wrench` and
+    :func:`~gym_quad_adv.crazyflie.rotor_drag`, both evaluated once per control step: the wrench depends on ``rpm`` alone, and the drag is linear in the
+    body velocity, so ``rotor_drag(rpm, (1, 1, 1))`` is its per-axis gain. The rotations are
+    :func:`~gym_quad_adv.physics.base.rotate`, on the state's components as ``(N,)`` arrays.
 
     :return: the new ``(N, 13)`` state (quaternion normalized, sign not canonicalized).
     """
     rotor_force, torque = rotor_wrench(rpm, params)  # body frame, constant over the control step
     force_x, force_y, force_z = (rotor_force + w_body).T  # + the disturbance
+    gain_x, gain_y, gain_z = rotor_drag(rpm, np.ones(3), params).T  # drag = gain * v_body, per axis
     ix, iy, iz = params.inertia
     tx, ty, tz = torque[:, 0] / ix, torque[:, 1] / iy, torque[:, 2] / iz
     inv_mass, gravity = 1.0 / params.mass, params.gravity
@@ -57,9 +59,8 @@ def fused_substeps(
         q = (qw, qx, qy, qz)
         fx, fy, fz = force_x, force_y, force_z
         if drag:  # + rotor drag at the body-frame velocity R^T v
-            velocity_body = np.stack(rotate(q, (vx, vy, vz), inverse=True), axis=1)
-            dx, dy, dz = rotor_drag(rpm, velocity_body, params).T
-            fx, fy, fz = fx + dx, fy + dy, fz + dz
+            bx, by, bz = rotate(q, (vx, vy, vz), inverse=True)
+            fx, fy, fz = fx + gain_x * bx, fy + gain_y * by, fz + gain_z * bz
         # v <- v + h (R F / m - g e_z);  omega <- omega + h J^-1 (tau - omega x J omega)
         ax, ay, az = rotate(q, (fx, fy, fz))
         vx, vy, vz = vx + h * inv_mass * ax, vy + h * inv_mass * ay, vz + h * (inv_mass * az - gravity)
