@@ -42,9 +42,10 @@ def fused_substeps(
     """``substeps`` applications of :func:`reference_substep` to an ``(N, 13)`` batch, fused.
 
     The forces are :func:`~gym_quad_adv.crazyflie.rotor_wrench` and
-    :func:`~gym_quad_adv.crazyflie.rotor_drag`, both evaluated once per control step: the wrench depends on ``rpm`` alone, and the drag is linear in the
-    body velocity, so ``rotor_drag(rpm, (1, 1, 1))`` is its per-axis gain. The rotations are
-    :func:`~gym_quad_adv.physics.base.rotate`, on the state's components as ``(N,)`` arrays.
+    :func:`~gym_quad_adv.crazyflie.rotor_drag`, both evaluated once per control step: the wrench
+    depends on ``rpm`` alone, and the drag is linear in the body velocity, so ``rotor_drag(rpm, (1, 1,
+    1))`` is its per-axis gain. The rotations are :func:`~gym_quad_adv.physics.base.rotate`, on the
+    state's components as ``(N,)`` arrays.
 
     :return: the new ``(N, 13)`` state (quaternion normalized, sign not canonicalized).
     """
