@@ -72,7 +72,9 @@ def user_cost(e_p, e_v, rpy, weights: CostWeights = PAPER_COST) -> dict:
     :return: ``cost_position``, ``cost_velocity``, ``cost_angle``, ``cost_penalty``, ``cost_user`` (their
         sum) and ``failure``: floats and a bool for one state, arrays of shape ``(...)`` for a batch.
     """
-    (ex, ey, ez), (vx, vy, vz), (roll, pitch, yaw) = (_components(x) for x in (e_p, e_v, rpy))
+    ex, ey, ez = _components(e_p)
+    vx, vy, vz = _components(e_v)
+    roll, pitch, yaw = _components(rpy)
     position_sq = ex * ex + ey * ey + ez * ez
     failure = (
         (position_sq**0.5 >= weights.max_position_error)

@@ -24,8 +24,7 @@ __all__ = ["DEFAULT_EPISODE_STEPS", "RESET_OPTIONS", "QuadTrackEnv", "action_to_
 RESET_OPTIONS = ("trajectory", "position", "velocity", "attitude", "body_rates")
 _NO_FORCE = (0.0, 0.0, 0.0)
 _CHUNK_STEPS = np.arange(48)  # the target is evaluated 1 s of control steps at a time
-_POOL = 64  # random targets drawn at once, their first 0.5 s evaluated together (most random episodes)
-_POOL_FIRST_STEPS = np.arange(24)
+_POOL, _POOL_FIRST_STEPS = 64, np.arange(24)  # random targets drawn at once, their first 0.5 s evaluated
 
 
 def action_to_rpm(action: np.ndarray) -> np.ndarray:
@@ -34,7 +33,8 @@ def action_to_rpm(action: np.ndarray) -> np.ndarray:
     ``-1 -> 0``, ``0 -> HOVER_RPM`` (14475.8), ``1 -> MAX_RPM`` (21713.7): ``rpm = H (1 + a)`` for
     ``a <= 0`` and ``rpm = H + a (MAX - H)`` for ``a > 0``. Works on any shape.
     """
-    return np.interp(action, (-1.0, 0.0, 1.0), (0.0, HOVER_RPM, MAX_RPM))
+    a = np.minimum(np.maximum(action, -1.0), 1.0)
+    return np.where(a <= 0.0, HOVER_RPM * (1.0 + a), HOVER_RPM + a * (MAX_RPM - HOVER_RPM))
 
 
 def rpm_to_action(rpm: np.ndarray) -> np.ndarray:

@@ -207,11 +207,12 @@ class QuadTrackVecEnv(VecEnv):
         """``w`` of this step and its source, clipped to ``disturbance_space`` as the channel clips it."""
         if self._actions.shape[1] == 7:
             return clip_disturbance(self._actions[:, 4:], self._bound), "adversary"
-        w, replay = self._model.sample(self._rng), self._replay.sample(self._rng)
+        w = self._model.sample(self._rng)
         if not (self._model.draws_inside_bound and self._model.bound <= self._bound):
             w = clip_disturbance(w, self._bound)
-        if self._has_sequence.any():
-            w = np.where(self._has_sequence[:, None], clip_disturbance(replay, self._bound), w)
+        if self._has_sequence.any():  # the replay's step counts matter only from a slot's reset with one
+            replay = clip_disturbance(self._replay.sample(self._rng), self._bound)
+            w = np.where(self._has_sequence[:, None], replay, w)
         return w, "model"
 
     def _observe(self, index: np.ndarray | slice | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
