@@ -26,7 +26,7 @@ applied, taking ``u`` and ``w`` as lists of floats that the channel has already 
 right lengths, ``w`` clipped), and returning ``info["disturbance"]``, ``w`` as an array. When the channel
 wraps such an environment directly and uses its default hook, it calls that method instead of ``hook(w)``
 followed by ``step(u)``, with the same result: it saves the second round of checks and the numpy
-conversions per step (``QuadTrackEnv`` offers it).
+conversions per step (``tests/test_wrappers.py`` checks it on a small environment).
 
 The channel clips ``w`` to ``disturbance_space``: always an adversary's, and a model's only when the model
 does not declare ``draws_inside_bound`` (the built-in models do; a replayed sequence does not).
