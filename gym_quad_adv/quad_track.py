@@ -23,6 +23,7 @@ __all__ = ["DEFAULT_EPISODE_STEPS", "RESET_OPTIONS", "QuadTrackEnv", "action_to_
 #: the keys ``reset(options=...)`` accepts
 RESET_OPTIONS = ("trajectory", "position", "velocity", "attitude", "body_rates")
 _NO_FORCE = (0.0, 0.0, 0.0)
+_ACTION_KNOTS, _RPM_KNOTS = np.array([-1.0, 0.0, 1.0]), np.array([0.0, HOVER_RPM, MAX_RPM])  # action_to_rpm
 _CHUNK_STEPS = np.arange(48)  # the target is evaluated 1 s of control steps at a time
 _POOL, _POOL_FIRST_STEPS = 64, np.arange(24)  # random targets drawn at once, their first 0.5 s evaluated
 
@@ -31,10 +32,10 @@ def action_to_rpm(action: np.ndarray) -> np.ndarray:
     """Map normalized actions in ``[-1, 1]`` to motor speeds, piecewise linearly (out-of-range is clipped).
 
     ``-1 -> 0``, ``0 -> HOVER_RPM`` (14475.8), ``1 -> MAX_RPM`` (21713.7): ``rpm = H (1 + a)`` for
-    ``a <= 0`` and ``rpm = H + a (MAX - H)`` for ``a > 0``. Works on any shape.
+    ``a <= 0`` and ``rpm = H + a (MAX - H)`` for ``a > 0``, any shape (numpy's ``interp`` computes exactly
+    these two pieces).
     """
-    a = np.minimum(np.maximum(action, -1.0), 1.0)
-    return np.where(a <= 0.0, HOVER_RPM * (1.0 + a), HOVER_RPM + a * (MAX_RPM - HOVER_RPM))
+    return np.interp(action, _ACTION_KNOTS, _RPM_KNOTS)
 
 
 def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
@@ -205,8 +206,7 @@ class QuadTrackEnv(gym.Env):
         self.trajectory = trajectory
         self.reset_noise_scale = float(reset_noise_scale)
         self.hover_probability = float(hover_probability)
-        self.params = params
-        self.dt = 1.0 / CONTROL_HZ
+        self.params, self.dt = params, 1.0 / CONTROL_HZ
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(STATE_DIM,), dtype=np.float32)
         self.backend: PhysicsBackend = make_backend(backend, params=params, drag=drag)
