@@ -47,19 +47,19 @@ def rpm_to_action(rpm: np.ndarray) -> np.ndarray:
 def _start_option(name: str, value: Any) -> list[float]:
     """A start reset option as floats: a finite ``(3,)`` vector, or an ``attitude`` as a unit quaternion."""
     array = np.asarray(value, dtype=np.float64)
-    if name == "attitude" and array.shape in ((3,), (4,)) and np.all(np.isfinite(array)):
-        if array.shape == (3,):
-            return euler_to_quat(array).tolist()  # (roll, pitch, yaw)
-        if np.linalg.norm(array) > 1e-9:
-            return (array / np.linalg.norm(array)).tolist()  # (w, x, y, z)
-    elif name != "attitude" and array.shape == (3,) and np.all(np.isfinite(array)):
+    finite = bool(np.all(np.isfinite(array)))
+    if name != "attitude" and array.shape == (3,) and finite:
         return array.tolist()
-    expected = (
-        "(roll, pitch, yaw) in rad or a nonzero quaternion (w, x, y, z)"
-        if name == "attitude"
-        else ("a finite vector of shape (3,)")
+    if name == "attitude" and array.shape == (3,) and finite:
+        return euler_to_quat(array).tolist()  # (roll, pitch, yaw)
+    if name == "attitude" and array.shape == (4,) and finite and np.linalg.norm(array) > 1e-9:
+        return (array / np.linalg.norm(array)).tolist()  # (w, x, y, z)
+    if name != "attitude":
+        raise ValueError(f"reset option {name!r} must be a finite vector of shape (3,), got {value!r}")
+    raise ValueError(
+        f"reset option 'attitude' must be (roll, pitch, yaw) in rad or a nonzero quaternion (w, x, y, z), "
+        f"got {value!r}"
     )
-    raise ValueError(f"reset option {name!r} must be {expected}, got {value!r}")
 
 
 class QuadTrackEnv(gym.Env):
@@ -279,7 +279,7 @@ class QuadTrackEnv(gym.Env):
         start = {
             "position": [target[i] + u[i] for i in range(3)],
             "velocity": [target[3 + i] + u[3 + i] for i in range(3)],
-            "attitude": euler_to_quat(u[6:9]).tolist(),
+            "attitude": euler_to_quat(u[6:9]),
             "body_rates": u[9:12],
         }
         start.update({name: _start_option(name, options[name]) for name in start if name in options})

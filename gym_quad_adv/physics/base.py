@@ -185,25 +185,22 @@ def quat_to_euler(q: np.ndarray) -> np.ndarray:
 
 
 def euler_to_quat(rpy: np.ndarray) -> np.ndarray:
-    """Unit ``(w, x, y, z)`` quaternion of ``(roll, pitch, yaw)``, the inverse of :func:`quat_to_euler`."""
-    roll, pitch, yaw = np.moveaxis(np.asarray(rpy, dtype=np.float64) * 0.5, -1, 0)
-    cr, sr, cp, sp, cy, sy = (
-        np.cos(roll),
-        np.sin(roll),
-        np.cos(pitch),
-        np.sin(pitch),
-        np.cos(yaw),
-        np.sin(yaw),
-    )
-    return np.stack(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ],
-        axis=-1,
-    )
+    """Unit ``(w, x, y, z)`` quaternion of ``(roll, pitch, yaw)``, the inverse of :func:`quat_to_euler`.
+
+    An array of shape ``(..., 3)`` gives an array of shape ``(..., 4)``; a list or tuple of three floats
+    gives a list, computed with :mod:`math`'s functions (as :func:`euler_angles` does for one quaternion).
+    """
+    one = isinstance(rpy, (list, tuple))
+    cos, sin = (math.cos, math.sin) if one else (np.cos, np.sin)
+    roll, pitch, yaw = (0.5 * a for a in rpy) if one else np.moveaxis(0.5 * np.asarray(rpy, float), -1, 0)
+    cr, sr, cp, sp, cy, sy = cos(roll), sin(roll), cos(pitch), sin(pitch), cos(yaw), sin(yaw)
+    q = [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]
+    return q if one else np.stack(q, axis=-1)
 
 
 def make_state(
