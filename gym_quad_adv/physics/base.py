@@ -135,11 +135,12 @@ def rotate(q: tuple, v: tuple, inverse: bool = False) -> tuple:
     :param q: the unit quaternion's components ``(w, x, y, z)``: floats for one vector, arrays for a batch.
     :param v: the vector's components ``(v_x, v_y, v_z)``, likewise.
     :return: the rotated vector's three components. With ``r = (x, y, z)`` and ``t = 2 r x v``:
-        ``R v = v + w t + r x t``; the inverse rotation negates ``r``.
+        ``R v = v + w t + r x t``; the inverse rotation is the conjugate ``(w, -r)``, the same rotation as
+        ``(-w, r)``: ``R^T v = v - w t + r x t``.
     """
     w, x, y, z = q
     if inverse:
-        x, y, z = -x, -y, -z
+        w = -w
     vx, vy, vz = v
     tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
     return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
