@@ -37,13 +37,10 @@ def test_sb3_and_gymnasium_env_checkers_pass():
     env = gym.make("QuadTrack-v0")  # with gymnasium's passive checker and OrderEnforcing
     assert env.spec.max_episode_steps == 480 and not env.spec.disable_env_checker
     sb3_check_env(env)
-    with pytest.warns(UserWarning, match="infinity"):
-        gym_check_env(env.unwrapped, skip_render_check=True)
+    for checked in (env, env.unwrapped):  # the whole stack and the environment alone
+        with pytest.warns(UserWarning, match="infinity"):  # only the unbounded-Box remarks
+            gym_check_env(checked, skip_render_check=True)
     env.close()
-    base = QuadTrackEnv()
-    with pytest.warns(UserWarning, match="infinity"):  # only the unbounded-Box remarks
-        gym_check_env(base, skip_render_check=True)
-    base.close()
 
 
 def test_spaces_and_the_default_frame_stack(env):
