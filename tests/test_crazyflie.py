@@ -9,11 +9,13 @@ from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, rotor_drag, rotor_w
 from gym_quad_adv.physics import make_backend, make_state, reference_substep
 from gym_quad_adv.physics.base import (
     canonical_quaternion,
+    euler_angles,
     euler_to_quat,
     quat_to_euler,
     quat_to_matrix,
     quat_wxyz_to_xyzw,
     quat_xyzw_to_wxyz,
+    rotate,
 )
 from gym_quad_adv.physics.pybullet_backend import _drag_gain, _rotor_mixer
 
@@ -186,3 +188,22 @@ def test_quaternion_helpers_agree_with_scipy():
     rpy = rng.uniform([-3, -1.5, -3], [3, 1.5, 3], size=(20, 3))
     np.testing.assert_allclose(quat_to_euler(euler_to_quat(rpy)), rpy, atol=1e-9)
     assert np.all(canonical_quaternion(-q)[:, 0] >= 0)
+
+
+def test_rotate_and_the_angles_agree_with_scipy_on_arrays_and_on_floats():
+    rotations = Rotation.random(20, random_state=4)
+    q = quat_xyzw_to_wxyz(rotations.as_quat())
+    v = np.random.default_rng(5).normal(size=(20, 3))
+    for inverse, expected in ((False, rotations.apply(v)), (True, rotations.apply(v, inverse=True))):
+        np.testing.assert_allclose(
+            np.stack(rotate(tuple(q.T), tuple(v.T), inverse), axis=1), expected, atol=1e-12
+        )
+        for i in range(20):  # one vector as plain floats: the pybullet backend's path
+            np.testing.assert_allclose(rotate(q[i].tolist(), v[i].tolist(), inverse), expected[i], atol=1e-12)
+    for i in range(20):
+        angles = euler_angles(*q[i].tolist())
+        assert all(type(a) is float for a in angles)
+        np.testing.assert_allclose(angles, rotations[i].as_euler("xyz"), atol=1e-9)
+        np.testing.assert_allclose(
+            canonical_quaternion(euler_to_quat(list(angles))), canonical_quaternion(q[i]), atol=1e-12
+        )
