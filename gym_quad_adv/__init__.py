@@ -56,6 +56,12 @@ def make_quad_track(
         raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
     if episode_steps is not None and (int(episode_steps) != episode_steps or episode_steps < 1):
         raise ValueError(f"episode_steps must be a positive integer, got {episode_steps!r}")
+    if episode_steps is not None and episode_steps > DEFAULT_EPISODE_STEPS:
+        gym.logger.warn(
+            f"episode_steps={episode_steps} only shortens episodes; gymnasium's TimeLimit ends them at "
+            f"max_episode_steps ({DEFAULT_EPISODE_STEPS} unless given): pass max_episode_steps="
+            f"{episode_steps}"
+        )
     env: gym.Env = QuadTrackEnv(**kwargs)
     try:
         if frame_stack > 1:
