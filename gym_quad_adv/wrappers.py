@@ -26,7 +26,7 @@ applied, taking ``u`` and ``w`` as lists of floats that the channel has already 
 right lengths, ``w`` clipped), and returning ``info["disturbance"]``, ``w`` as an array. When the channel
 wraps such an environment directly and uses its default hook, it calls that method instead of ``hook(w)``
 followed by ``step(u)``, with the same result: it saves the second round of checks and the numpy
-conversions per step (``QuadTrackEnv`` offers it).
+conversions per step (``tests/test_wrappers.py`` checks it on a small environment).
 
 The channel clips ``w`` to ``disturbance_space``: always an adversary's, and a model's only when the model
 does not declare ``draws_inside_bound`` (the built-in models do; a replayed sequence does not).
@@ -44,7 +44,7 @@ from gymnasium import spaces
 from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
 
-__all__ = ["DisturbanceChannel", "split_joint_action"]
+__all__ = ["DisturbanceChannel", "FlatFrameStack", "clip_disturbance", "split_joint_action"]
 
 
 def _joint_shape_error(shape: tuple[int, ...], user_dim: int, disturbance_dim: int) -> ValueError:
@@ -66,6 +66,19 @@ def _real_array(action: Any) -> np.ndarray:
         return np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"action must be an array of real numbers, got {action!r}") from None
+
+
+def clip_disturbance(w: Any, bound: float) -> Any:
+    """``w`` clipped to the channel's box ``[-bound, bound]`` per component: a list of floats, or an array.
+
+    The channel clips an adversary's ``w`` always, and a model's when the model does not declare
+    ``draws_inside_bound`` (a replayed sequence); ``bound`` is the float32 ``disturbance_space``'s.
+    """
+    if isinstance(w, np.ndarray):
+        return np.clip(w, -bound, bound)
+    if all(-bound <= x <= bound for x in w):  # the usual case: no new list
+        return w
+    return [-bound if x < -bound else bound if x > bound else x for x in w]
 
 
 def split_joint_action(
@@ -192,12 +205,8 @@ class DisturbanceChannel(gym.Wrapper):
             check = self._check_model  # the built-in models draw inside the box; a replayed sequence may not
         else:
             w, source, user, check = values[n_user:], "adversary", values[:n_user], True
-        if check:  # clip to disturbance_space
-            bound = self._bound
-            for x in w:
-                if not -bound <= x <= bound:  # rare: check first, build a clipped list only when needed
-                    w = [-bound if x < -bound else bound if x > bound else x for x in w]
-                    break
+        if check:
+            w = clip_disturbance(w, self._bound)
         if self._fused_step is not None:  # its info holds w as "disturbance" (see the module docstring)
             obs, reward, terminated, truncated, info = self._fused_step(user, w)
             if "disturbance" not in info:  # an env written to the earlier contract
@@ -209,3 +218,45 @@ class DisturbanceChannel(gym.Wrapper):
             info["disturbance"] = applied
         info["disturbance_source"] = source
         return obs, reward, terminated, truncated, info
+
+
+class FlatFrameStack(gym.Wrapper):
+    """The last ``stack_size`` observations, oldest first, flattened into one vector.
+
+    The same observations as gymnasium's ``FlattenObservation(FrameStackObservation(env, stack_size,
+    padding_type="reset"))`` (``tests/test_quad_track.py`` checks it): at reset every slot holds the
+    first observation. One shift of a buffer instead of gymnasium's deque, ``concatenate``, ``deepcopy``
+    and ``flatten``, which cost ``QuadTrack-v0`` more per step than its whole environment minus the
+    physics. Works for flat ``Box`` observation spaces.
+
+    :param env: an environment with a 1-D ``Box`` observation space.
+    :param stack_size: number of frames (the paper uses 4).
+    """
+
+    def __init__(self, env: gym.Env, stack_size: int = 4) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"FlatFrameStack needs a 1-D Box observation space, got {space}")
+        if int(stack_size) != stack_size or stack_size < 1:
+            raise ValueError(f"stack_size must be a positive integer, got {stack_size!r}")
+        self.stack_size = int(stack_size)
+        self._frame = space.shape[0]
+        self.observation_space = spaces.Box(
+            np.tile(space.low, self.stack_size), np.tile(space.high, self.stack_size), dtype=space.dtype
+        )
+        self._buffer = np.zeros(self.observation_space.shape, dtype=space.dtype)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        observation, info = self.env.reset(seed=seed, options=options)
+        self._buffer.reshape(self.stack_size, self._frame)[:] = observation
+        return self._buffer.copy(), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        buffer, frame = self._buffer, self._frame
+        buffer[:-frame] = buffer[frame:]
+        buffer[-frame:] = observation
+        return buffer.copy(), reward, terminated, truncated, info
