@@ -306,7 +306,7 @@ def l2_defaults(env_id: str) -> dict[str, Any]:
     """The env kwargs of ``env_id``'s equilibrium, from which the L2 gain is measured."""
     if env_id == "QuadTrack-v0":
         # Hover at the target with no start perturbation, long enough for every window.
-        return {"trajectory": "hover", "reset_noise_scale": 0.0, "episode_steps": 100_000}
+        return {"trajectory": "hover", "reset_noise_scale": 0.0, "max_episode_steps": 100_000}
     return {}
 
 
