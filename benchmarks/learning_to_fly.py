@@ -60,7 +60,7 @@ ABLATION: dict[str, tuple[str, list[str]]] = {
 
 def _reward(**kwargs: float) -> list[str]:
     """``-params`` flags that set ``FlightReward``'s arguments (the others at the recipe's values)."""
-    arguments = {"bonus": 0.5, "cost_scale": 1.0, "position_weight": 0.0, "shape": "exp", **kwargs}
+    arguments = {"bonus": 0.5, "cost_scale": 2.0, "position_weight": 0.0, "shape": "exp", **kwargs}
     return ["-params", f"env_wrapper:[{{'gym_quad_adv.training.FlightReward': {arguments!r}}}]"]
 
 
@@ -75,6 +75,7 @@ EXPLORE: dict[str, tuple[str, tuple[int, ...], list[str]]] = {
         ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5", *_reward(cost_scale=2.0)],
     ),
     "rddpg_cost2": ("rddpg", (2,), _reward(cost_scale=2.0)),
+    "rddpg_cost1": ("rddpg", (1, 2, 3), _reward(cost_scale=1.0)),
     "rddpg_cost2_eta20": ("rddpg", (2,), [*_reward(cost_scale=2.0), "eta:20.0"]),
 }  # fmt: skip
 

@@ -16,10 +16,10 @@ QuadTrack-v0:
     # the box RDDPG's adversary acts in; disturbance_bound is left at the env's default on purpose)
     disturbance: 'uniform'
   env_wrapper:
-    # r = 0.5 + exp(-c_user) while flying, 0 on the failing step: flying always beats crashing
+    # r = 0.5 + exp(-2 c_user) while flying, 0 on the failing step: flying always beats crashing
     - gym_quad_adv.training.FlightReward:
         bonus: 0.5
-        cost_scale: 1.0
+        cost_scale: 2.0
         position_weight: 0.0
         shape: exp
   callback:
