@@ -76,6 +76,8 @@ EXPLORE: dict[str, tuple[str, tuple[int, ...], list[str]]] = {
     ),
     "rddpg_cost2": ("rddpg", (2,), _reward(cost_scale=2.0)),
     "rddpg_cost1": ("rddpg", (1, 2, 3), _reward(cost_scale=1.0)),
+    "rddpg_bound0.05": ("rddpg", (2,), ["--env-kwargs", "max_position_error:1.0", "disturbance_bound:0.05"]),
+    "rddpg_eta5": ("rddpg", (2,), ["-params", "eta:5.0"]),
     "rddpg_cost2_eta20": ("rddpg", (2,), [*_reward(cost_scale=2.0), "eta:20.0"]),
 }  # fmt: skip
 

@@ -61,7 +61,8 @@ class FlightReward(gym.Wrapper):
 
     The robust algorithms' replay buffer adds the game's ``eta^2 ||w||^2`` to this reward, so the cost
     scale ``s`` scales the user's side of the game alone: train with ``eta * sqrt(s)`` to keep the paper's
-    game ``c_user - eta^2 ||w||^2`` up to the factor ``s`` (``s = 1`` in the recipe keeps eta as it is).
+    game ``c_user - eta^2 ||w||^2`` up to the factor ``s`` (the recipe trains at ``s = 2`` with the
+    paper's eta = 10, the game of eta = 7.1).
 
     :param env: a ``QuadTrack-v0`` env (its ``info`` carries the cost terms and ``failure``).
     :param bonus: ``b``, the reward of surviving a step, whatever its cost.
