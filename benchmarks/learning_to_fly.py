@@ -75,9 +75,11 @@ EXPLORE: dict[str, tuple[str, tuple[int, ...], list[str]]] = {
         ["--env-kwargs", "max_position_error:1.0", "reset_noise_scale:2.5", *_reward(cost_scale=2.0)],
     ),
     "rddpg_cost2": ("rddpg", (2,), _reward(cost_scale=2.0)),
-    "rddpg_cost1": ("rddpg", (1, 2, 3), _reward(cost_scale=1.0)),
+    "rddpg_cost1": ("rddpg", (1, 2), _reward(cost_scale=1.0)),
     "rddpg_bound0.05": ("rddpg", (2,), ["--env-kwargs", "max_position_error:1.0", "disturbance_bound:0.05"]),
-    "rddpg_eta5": ("rddpg", (2,), ["-params", "eta:5.0"]),
+    "rddpg_eta10": ("rddpg", (1, 2, 3), ["-params", "eta:10.0"]),
+    # run as explore/rddpg_eta5_s<seed> with [*_reward(cost_scale=2.0), "eta:5.0"], the recipe itself since:
+    # its runs are the seeds group's RDDPG runs (runs/learning_to_fly/seeds/rddpg_<seed>)
     "rddpg_cost2_eta20": ("rddpg", (2,), [*_reward(cost_scale=2.0), "eta:20.0"]),
 }  # fmt: skip
 
@@ -247,20 +249,29 @@ def report() -> None:
             )
         (DOCS / "comparison.md").write_text(lines)
 
+    # the ablation switched parts off the earlier recipe (cost scale 1), whose seed-1 runs are seeds_v1/
     table = header
-    for folder, algo, _seed, _flags in [runs("seeds")[0], runs("seeds")[3], *runs("ablation")]:
+    earlier = [("seeds_v1/td3_1", "td3", 1, []), ("seeds_v1/rddpg_1", "rddpg", 1, [])]
+    for folder, algo, _seed, _flags in [*earlier, *runs("ablation")]:
         row = summary_row(run_folder(folder, algo))
         if row is None:
             continue
         table += _run_line(folder.split("/")[1], row, keys)
     (DOCS / "ablation.md").write_text(table)
 
+    table = header
+    for folder, algo, _seed, _flags in runs("explore"):
+        row = summary_row(run_folder(folder, algo))
+        if row is not None:
+            table += _run_line(folder.split("/")[1], row, keys)
+    (DOCS / "explore_runs.md").write_text(table)
+
     curves = load_curves([ROOT / "trained_agents"])
     references = {0.0: np.mean([controller["nominal traj1"], controller["nominal traj2"]]),
                   0.2: np.mean([controller["+-0.2 N traj1"], controller["+-0.2 N traj2"]])}  # fmt: skip
     for path in plot_learning_curves(curves, DOCS / "curves", references=references):
         print(f"wrote {path}")
-    print(f"wrote {DOCS}/seeds.md, comparison.md, ablation.md")
+    print(f"wrote {DOCS}/seeds.md, comparison.md, ablation.md, explore_runs.md")
 
 
 def main() -> None:

@@ -505,9 +505,10 @@ def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(al
     assert {"QuadTrack-v0", "LinearGame-v0", "default"} <= set(config)
     quad = config["QuadTrack-v0"]
     if algo in RECIPE:
-        # the recipe keeps the paper's batch, gamma and eta, and trains behind the named training options
+        # the recipe keeps the paper's batch and gamma, and trains behind the named training options; the
+        # game's eta is 5 (the eta^2 |w|^2 term of 10 swamps the flight reward: learning_to_fly.md)
         assert {k: quad[k] for k in PAPER} == PAPER
-        assert quad.get("eta", 10.0) == 10.0
+        assert quad.get("eta", 5.0) == 5.0
         # TD3-DR's one own setting is its training disturbance
         own = {"disturbance": "uniform"} if algo == "td3_dr" else {}
         assert quad["env_kwargs"] == {"max_position_error": 1.0, **own}

@@ -27,7 +27,10 @@ QuadTrack-v0:
   learning_rate: lin_1e-3
   adversary_learning_rate: lin_1e-3
   critic_learning_rate: lin_1e-3
-  eta: 10.0
+  # Deviation: eta = 5 instead of 10. The buffer adds eta^2 |w|^2 to a flight reward in (0.5, 1.5]: at
+  # eta = 10 an adversary at its bound adds up to 3 per step and swamps the user's signal (eta 20 hardly
+  # flew, eta 10 flew at 2.4x the controller, eta 5 at TD3's cost; docs/guide/learning_to_fly.md)
+  eta: 5.0
   # Deviation: TD3's clipped double Q (in reward terms); the paper's min_cost never flew
   target_aggregation: 'max_cost'
   batch_size: 256

@@ -30,7 +30,10 @@ QuadTrack-v0:
   learning_rate: lin_1e-3
   adversary_learning_rate: lin_1e-3
   critic_learning_rate: lin_1e-3
-  eta: 10.0
+  # Deviation: eta = 5 instead of 10. The buffer adds eta^2 |w|^2 to a flight reward in (0.5, 1.5]: at
+  # eta = 10 an adversary at its bound adds up to 3 per step and swamps the user's signal (eta 20 hardly
+  # flew, eta 10 flew at 2.4x the controller, eta 5 at TD3's cost; docs/guide/learning_to_fly.md)
+  eta: 5.0
   # RDPG's own setting: one critic, so no target_aggregation, and no policy_delay (both actors step at
   # every critic update, 0.1 actor updates per env step where rddpg.yml's delay gives 0.05).
   batch_size: 256

@@ -14,13 +14,19 @@
   - - eval_episodes
     - 5
   - - eval_freq
-    - 25000
+    - -1
   - - gym_packages
     - []
   - - hyperparams
-    - null
+    - env_wrapper:
+      - gym_quad_adv.training.FlightReward:
+          bonus: 0.5
+          cost_scale: 2.0
+          position_weight: 0.0
+          shape: exp
+      eta: 5.0
   - - log_folder
-    - /work/main/runs/learning_to_fly/seeds/rddpg_1
+    - /work/main/runs/learning_to_fly/explore/rddpg_eta5_s1
   - - log_interval
     - -1
   - - max_total_trials

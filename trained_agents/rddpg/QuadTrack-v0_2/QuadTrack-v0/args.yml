@@ -14,13 +14,13 @@
   - - eval_episodes
     - 5
   - - eval_freq
-    - 25000
+    - -1
   - - gym_packages
     - []
   - - hyperparams
-    - null
+    - eta: 5.0
   - - log_folder
-    - /work/main/runs/learning_to_fly/seeds/rddpg_2
+    - /work/main/runs/learning_to_fly/explore/rddpg_eta5_s2
   - - log_interval
     - -1
   - - max_total_trials

@@ -14,7 +14,7 @@
   - - eval_episodes
     - 5
   - - eval_freq
-    - 25000
+    - -1
   - - gym_packages
     - []
   - - hyperparams

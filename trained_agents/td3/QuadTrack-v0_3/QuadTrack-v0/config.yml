@@ -10,7 +10,7 @@
   - - env_wrapper
     - - gym_quad_adv.training.FlightReward:
           bonus: 0.5
-          cost_scale: 1.0
+          cost_scale: 2.0
           position_weight: 0.0
           shape: exp
   - - gamma
