@@ -2,10 +2,11 @@ r"""``python -m sb3_robust.results`` (``make results``): the results page from t
 
 It reads what exists and writes ``docs/guide/results.md`` and its figures under ``docs/_static/results/``:
 
-* the trials of the ``make reproduce`` study (:mod:`sb3_robust.reproduce`): each complete trial's user
-  attributes hold its benchmark numbers, per condition and trajectory, and its run folder;
-* the shipped models, ``trained_agents/<algo>/QuadTrack-v0_<seed>/benchmark/{protocol,nominal}/``, for the
-  (algorithm, seed) pairs the study has not run at the full budget.
+* the shipped models, ``trained_agents/<algo>/QuadTrack-v0_<seed>/benchmark/{protocol,nominal}/`` (the
+  models a user has, so they come first);
+* the trials of the ``make reproduce`` study (:mod:`sb3_robust.reproduce`), for the (algorithm, seed) pairs
+  not shipped: each complete trial's user attributes hold its benchmark numbers, per condition and
+  trajectory, and its run folder.
 
 Per algorithm, condition and trajectory it reports the pooled mean and std of the episode cost, the
 failure rate and the distribution over episodes (the paper's figure); across seeds, the mean of the
@@ -98,10 +99,31 @@ def full_budget(attrs: dict[str, Any]) -> bool:
 
 
 def load_per_seed(trials: Sequence[Any], shipped: Path | None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The per-seed table (full-budget study trials first, shipped models for the rest) and the trials."""
+    """The per-seed table (the shipped models first, full-budget study trials for the rest) and the trials.
+
+    A shipped model is the one a user has: where the study also trained its (algorithm, seed), the page
+    keeps the shipped model's numbers, so that they are the repository's models' own.
+    """
     from optuna.trial import TrialState
 
     rows, listing, have = [], [], set()
+    if shipped is not None and shipped.is_dir():
+        for run in sorted(shipped.glob(f"*/{ENV}_*")):
+            algo, seed = run.parent.name, int(run.name.rsplit("_", 1)[1])
+            if (algo, seed) in have or not (run / "benchmark" / "nominal" / "summary.csv").is_file():
+                continue
+            have.add((algo, seed))
+            for record in summary_records(run / "benchmark"):
+                rows.append(
+                    {
+                        "algo": algo,
+                        "seed": seed,
+                        **record,
+                        "source": "shipped",
+                        "run": str(run),
+                        "train_wall_s": np.nan,
+                    }
+                )
     for t in trials:
         algo, seed = t.params.get("algo"), t.params.get("seed")
         attrs = t.user_attrs
@@ -131,23 +153,6 @@ def load_per_seed(trials: Sequence[Any], shipped: Path | None) -> tuple[pd.DataF
                     "train_wall_s": attrs.get("train_wall_s"),
                 }
             )
-    if shipped is not None and shipped.is_dir():
-        for run in sorted(shipped.glob(f"*/{ENV}_*")):
-            algo, seed = run.parent.name, int(run.name.rsplit("_", 1)[1])
-            if (algo, seed) in have or not (run / "benchmark" / "nominal" / "summary.csv").is_file():
-                continue
-            have.add((algo, seed))
-            for record in summary_records(run / "benchmark"):
-                rows.append(
-                    {
-                        "algo": algo,
-                        "seed": seed,
-                        **record,
-                        "source": "shipped",
-                        "run": str(run),
-                        "train_wall_s": np.nan,
-                    }
-                )
     columns = [
         "algo",
         "seed",
