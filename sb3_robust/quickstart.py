@@ -56,7 +56,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     parser.add_argument("--timesteps", type=int, default=150_000, help="training env steps (default 150000)")
     parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes per trajectory")
-    parser.add_argument("--seed", type=int, default=0)
+    # seed 1 is the shipped seed 1's: its best in-training model came at 150 000 steps (seed 0 does not
+    # fly yet at this budget; docs/guide/learning_to_fly.md, the quickstart)
+    parser.add_argument("--seed", type=int, default=1, help="training seed (default 1)")
     parser.add_argument("--out", type=Path, default=Path("runs/quickstart"), help="output folder")
     args = parser.parse_args(argv)
     if args.timesteps < 1 or args.episodes < 1:
