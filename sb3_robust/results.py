@@ -462,8 +462,8 @@ def _table(header: str, rows: Sequence[Sequence[Any]]) -> str:
 
 def status(per_seed: pd.DataFrame, trials: pd.DataFrame) -> tuple[bool, str]:
     """Whether the full grid (every algorithm, seeds 1-5, full budget) is in, and what the page shows."""
-    study_pairs = set(map(tuple, per_seed.loc[per_seed["source"] == "study", ["algo", "seed"]].to_numpy()))
-    complete = all((a, s) in study_pairs for a in ALGORITHMS for s in SEEDS)
+    pairs = {(a, int(s)) for a, s in per_seed[["algo", "seed"]].to_numpy()}
+    complete = all((a, s) in pairs for a in ALGORITHMS for s in SEEDS)
     shown = []
     for algo in ALGORITHMS:
         g = per_seed[per_seed["algo"] == algo].drop_duplicates("seed")
@@ -479,9 +479,11 @@ def status(per_seed: pd.DataFrame, trials: pd.DataFrame) -> tuple[bool, str]:
         ""
         if complete
         else (
-            "```{important}\n**The full grid has not been run.** Issue #16 starts the 7 algorithms x 5 seeds "
-            f"only once the recipe meets {BAR}. Until then this page shows what exists, and every verdict "
-            "below is computed from it alone.\n```\n\n"
+            "```{important}\n**The full grid is not complete**: "
+            f"{sum((a, s) in pairs for a in ALGORITHMS for s in SEEDS)} of {len(ALGORITHMS) * len(SEEDS)} "
+            f"(algorithm, seed) pairs are in. Issue #16 runs the 7 algorithms x 5 seeds once the recipe "
+            f"meets {BAR}; `make reproduce` resumes the grid where it stopped. This page shows what exists, "
+            "and every verdict below is computed from it alone.\n```\n\n"
         )
     )
     text += "What the numbers below are computed from, per algorithm: " + "; ".join(shown) + ".\n"

@@ -149,7 +149,7 @@ def test_the_tiny_trials_are_listed_but_not_used_by_the_results_page(grid: dict,
     )
     assert code == 0
     text = page.read_text()
-    assert "**The full grid has not been run.**" in text
+    assert "**The full grid is not complete**: 0 of 35" in text
     assert "2 complete study trial(s) at a reduced budget" in text
     assert "No evaluated model was found" in text
 
@@ -360,7 +360,7 @@ def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
     assert results.main(argv) == 0
     text = page.read_text()
     # 5 of 7 algorithms, 3 of 5 seeds: the page says so plainly
-    assert "**The full grid has not been run.**" in text and "TD3-DR: none" in text
+    assert "**The full grid is not complete**: 15 of 35" in text and "TD3-DR: none" in text
     assert "RDDPG: study seeds 1, 2, 3" in text
     claims = {
         line.split("|")[1].strip(): line.split("|")[2].strip()
@@ -380,4 +380,4 @@ def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
     full = {algo: [100.0 + 10 * k + s for s in range(5)] for k, algo in enumerate(reproduce.ALGORITHMS)}
     storage = _stored_study(tmp_path / "full", full)
     assert results.main([*argv[:1], storage, *argv[2:]]) == 0
-    assert "has not been run" not in page.read_text()
+    assert "is not complete" not in page.read_text()
