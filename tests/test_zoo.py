@@ -344,7 +344,9 @@ def test_killed_worker_keeps_finished_trials_and_restart_continues(postgres_url:
     assert after[zombie.number].state == TrialState.FAIL
     retry = [t for t in after if t.system_attrs.get("failed_trial") == zombie.number]  # set by the retry
     assert len(retry) == 1 and retry[0].state in (TrialState.COMPLETE, TrialState.PRUNED)
-    assert retry[0].params == zombie.params  # the interrupted configuration is rerun, in the same study
+    # the interrupted configuration is rerun, in the same study; a worker killed while its trial was still
+    # sampling leaves only the parameters drawn so far, and the retry draws the rest
+    assert zombie.params.items() <= retry[0].params.items()
 
 
 def test_journal_recovery_fails_trials_of_dead_local_workers(tmp_path: Path) -> None:
