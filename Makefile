@@ -41,10 +41,13 @@ bench: $(STAMP)
 
 # The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 as one resumable Optuna study.
 # make reproduce WORKERS=2; more options (--storage postgresql://..., a tiny grid) through REPRODUCE_ARGS.
+# The models shipped in SHIPPED count as their grid points' trials, and each new one is shipped there;
+# make reproduce SHIPPED= trains every grid point again and ships nothing.
 WORKERS ?= 1
+SHIPPED ?= trained_agents
 REPRODUCE_ARGS ?=
 reproduce: $(STAMP)
-	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(REPRODUCE_ARGS)
+	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(if $(SHIPPED),--reuse-shipped $(SHIPPED) --ship $(SHIPPED)) $(REPRODUCE_ARGS)
 
 # Regenerates docs/guide/results.md and its figures from the stored study and the shipped models.
 RESULTS_ARGS ?=

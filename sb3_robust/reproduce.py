@@ -43,7 +43,7 @@ from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
 
-__all__ = ["ALGORITHMS", "SEEDS", "grid_trials", "main", "run_trial"]
+__all__ = ["ALGORITHMS", "SEEDS", "grid_trials", "main", "reuse_shipped", "run_trial", "shipped_folder"]
 
 ENV = "QuadTrack-v0"
 #: the paper's comparison: its baselines, TD3 with domain randomisation, and its two methods
@@ -154,11 +154,16 @@ def run_trial(algo: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     model = run / "best_model.zip" if (run / "best_model.zip").is_file() else run / f"{ENV}.zip"
     start = time.monotonic()
     _run(benchmark_command(algo, model, run / "benchmark", args), folder / "benchmark.log")
+    eval_seconds = time.monotonic() - start
+    if args.ship is not None:
+        from sb3_robust.zoo.ship import ship_run
+
+        print(f"sb3_robust.reproduce: shipped {algo} seed {seed} to {ship_run(run, args.ship)}", flush=True)
     return {
         "run": str(run),
         "model": model.name,
         "train_wall_s": round(train_seconds, 1),
-        "eval_wall_s": round(time.monotonic() - start, 1),
+        "eval_wall_s": round(eval_seconds, 1),
         "n_timesteps": args.n_timesteps,
         "episodes": args.episodes,
         "summary": summary_records(run / "benchmark"),
@@ -171,15 +176,85 @@ def _params(trial: optuna.trial.FrozenTrial) -> tuple[str, int] | None:
     return str(trial.params["algo"]), int(trial.params["seed"])
 
 
+def _distributions(args: argparse.Namespace) -> dict[str, optuna.distributions.CategoricalDistribution]:
+    return {
+        "algo": optuna.distributions.CategoricalDistribution(list(args.algos)),
+        "seed": optuna.distributions.CategoricalDistribution(list(args.seeds)),
+    }
+
+
 def _open_study(args: argparse.Namespace) -> optuna.Study:
     grid = {"algo": list(args.algos), "seed": list(args.seeds)}
-    return optuna.create_study(
+    study = optuna.create_study(
         study_name=args.study_name,
         storage=zoo_study.make_storage(args.storage),
         sampler=optuna.samplers.GridSampler(grid),
         direction="minimize",
         load_if_exists=True,
     )
+    # Optuna refuses a trial whose categorical choices differ from the study's: say so before any trial
+    wanted = _distributions(args)
+    for trial in study.get_trials(deepcopy=False):
+        for name, distribution in trial.distributions.items():
+            if name in wanted and distribution != wanted[name]:
+                raise SystemExit(
+                    f"sb3_robust.reproduce: the study {args.study_name!r} in {args.storage} is a grid over "
+                    f"{name} {list(distribution.choices)}, not {list(wanted[name].choices)}: run it with the "
+                    f"same --algos and --seeds, or start another grid with --study-name or --out"
+                )
+    return study
+
+
+def shipped_folder(shipped: Path, algo: str, seed: int) -> Path:
+    """Where ``python -m sb3_robust.zoo.ship`` puts a grid point: ``<shipped>/<algo>/QuadTrack-v0_<seed>``."""
+    return shipped / algo / f"{ENV}_{seed}"
+
+
+def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str, int]]:
+    """Record each shipped model with its benchmark tables as its grid point's finished trial.
+
+    For a grid point with no complete, running or queued trial, the shipped model's own tables (the protocol
+    and nominal, 500 episodes each) become a complete trial's numbers, so that no worker trains it again.
+    """
+    trials = study.get_trials(deepcopy=False)
+    live = (TrialState.COMPLETE, TrialState.RUNNING, TrialState.WAITING)
+    covered = {_params(t) for t in trials if t.state in live}
+    sampler = study.sampler
+    reused = []
+    for algo in args.algos:
+        for seed in args.seeds:
+            folder = shipped_folder(Path(args.reuse_shipped), algo, seed)
+            if (algo, seed) in covered or not (folder / "benchmark" / "nominal" / "summary.csv").is_file():
+                continue
+            summary = summary_records(folder / "benchmark")
+            under_forces = [r["mean"] for r in summary if r["condition"] == CONDITIONS["protocol"]]
+            system_attrs = {}
+            if isinstance(sampler, optuna.samplers.GridSampler):  # see _claim_grid_point
+                system_attrs = {
+                    "search_space": sampler._search_space,
+                    "grid_id": sampler._all_grids.index((algo, seed)),
+                }
+            attrs = {
+                "run": str(folder.resolve()),
+                "model": f"{ENV}.zip",
+                "reused": True,
+                "n_timesteps": None,
+                "episodes": int(summary[0]["n_episodes"]),
+                "summary": summary,
+            }
+            study.add_trial(
+                optuna.trial.create_trial(
+                    params={"algo": algo, "seed": seed},
+                    distributions=_distributions(args),
+                    value=float(sum(under_forces) / len(under_forces)),
+                    user_attrs=attrs,
+                    system_attrs=system_attrs,
+                )
+            )
+            reused.append((algo, seed))
+    if reused:
+        print(f"sb3_robust.reproduce: recorded the shipped models of {reused} from {args.reuse_shipped}")
+    return reused
 
 
 def _requeue_failed(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str, int]]:
@@ -280,6 +355,8 @@ def work(args: argparse.Namespace) -> int:
     Path(args.out).mkdir(parents=True, exist_ok=True)
     study = _open_study(args)
     zoo_study.recover_study(args.storage, args.study_name)
+    if args.reuse_shipped is not None:
+        reuse_shipped(study, args)
     _requeue_failed(study, args)
     failures = []
 
@@ -318,6 +395,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--study-name", default=STUDY_NAME)
     parser.add_argument("--workers", type=int, default=1, help="local worker processes")
+    parser.add_argument(
+        "--reuse-shipped",
+        metavar="DIR",
+        default=None,
+        help="record the models shipped under DIR (with their benchmark tables) as their grid points' "
+        "trials instead of training them again",
+    )
+    parser.add_argument(
+        "--ship", metavar="DIR", default=None, help="ship each finished trial's model to DIR (rl-zoo3 layout)"
+    )
     parser.add_argument("--heartbeat-interval", type=float, default=zoo_study.DEFAULT_HEARTBEAT_INTERVAL)
     tiny = parser.add_argument_group("budgets (defaults: the yml's recipe and the paper's protocol)")
     tiny.add_argument("--n-timesteps", type=int, default=None, help="training steps (default: the yml's)")

@@ -39,8 +39,9 @@ def _env() -> dict[str, str]:
 
 def _worker(out: Path) -> subprocess.Popen:
     # its own process group, so that the kill takes its training subprocess too (a lost node)
+    ship = ["--ship", str(out.parent / "shipped")]
     return subprocess.Popen(
-        [sys.executable, "-m", "sb3_robust.reproduce", *TINY, "--out", str(out)],
+        [sys.executable, "-m", "sb3_robust.reproduce", *TINY, "--out", str(out), *ship],
         cwd=out.parent, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         start_new_session=True,
     )  # fmt: skip
@@ -129,6 +130,16 @@ def test_each_trial_stores_its_numbers_and_run_folder(grid: dict) -> None:
         assert attrs["train_wall_s"] > 0 and attrs["eval_wall_s"] > 0
         assert attrs["n_timesteps"] == 300 and attrs["episodes"] == 2
         assert attrs[zoo_study.WORKER_ATTR].rpartition(":")[2].isdigit()
+
+
+def test_each_finished_trial_is_shipped_with_its_benchmark_tables(grid: dict) -> None:
+    shipped = grid["out"].parent / "shipped"
+    for trial in grid["after"]:
+        if trial.state != TrialState.COMPLETE:
+            continue
+        folder = reproduce.shipped_folder(shipped, trial.params["algo"], trial.params["seed"])
+        assert (folder / f"{reproduce.ENV}.zip").is_file()
+        assert reproduce.summary_records(folder / "benchmark") == trial.user_attrs["summary"]
 
 
 def test_the_tiny_trials_are_listed_but_not_used_by_the_results_page(grid: dict, tmp_path: Path) -> None:
@@ -381,3 +392,44 @@ def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
     storage = _stored_study(tmp_path / "full", full)
     assert results.main([*argv[:1], storage, *argv[2:]]) == 0
     assert "is not complete" not in page.read_text()
+
+
+def _shipped(tmp_path: Path, algo: str, seed: int) -> Path:
+    """A shipped folder holding only a real shipped model's benchmark tables."""
+    source = REPO / "trained_agents" / "td3" / f"{reproduce.ENV}_1" / "benchmark"
+    target = reproduce.shipped_folder(tmp_path / "shipped", algo, seed) / "benchmark"
+    for condition in ("protocol", "nominal"):
+        (target / condition).mkdir(parents=True)
+        (target / condition / "summary.csv").write_text((source / condition / "summary.csv").read_text())
+    return tmp_path / "shipped"
+
+
+def test_shipped_models_become_finished_grid_points_that_no_worker_trains_again(tmp_path: Path) -> None:
+    shipped = _shipped(tmp_path, "td3", 1)
+    argv = ["--algos", "td3", "rddpg", "--seeds", "1", "--out", str(tmp_path / "grid")]
+    args = reproduce.parse_args([*argv, "--reuse-shipped", str(shipped)])
+    (tmp_path / "grid").mkdir()
+    study = reproduce._open_study(args)
+
+    assert reproduce.reuse_shipped(study, args) == [("td3", 1)]
+    assert reproduce.reuse_shipped(study, args) == []  # once only
+    (trial,) = study.get_trials()
+    protocol = pd.read_csv(shipped / "td3" / f"{reproduce.ENV}_1" / "benchmark" / "protocol" / "summary.csv")
+    assert trial.state == TrialState.COMPLETE
+    assert trial.params == {"algo": "td3", "seed": 1}
+    assert trial.value == pytest.approx(protocol["mean"].mean(), rel=1e-12)
+    assert results.full_budget(trial.user_attrs)  # so the results page would use it
+    # the grid sampler counts it: the one point left is RDDPG's
+    (left,) = study.sampler._get_unvisited_grid_ids(study)
+    assert study.sampler._all_grids[left] == ("rddpg", 1)
+
+
+def test_a_study_started_again_over_another_grid_is_refused_with_both_grids_named(tmp_path: Path) -> None:
+    out = tmp_path / "grid"
+    out.mkdir()
+    args = reproduce.parse_args(["--algos", "td3", "rddpg", "--seeds", "1", "--out", str(out),
+                                 "--reuse-shipped", str(_shipped(tmp_path, "td3", 1))])  # fmt: skip
+    reproduce.reuse_shipped(reproduce._open_study(args), args)
+    other = reproduce.parse_args(["--algos", "td3", "--seeds", "1", "--out", str(out)])
+    with pytest.raises(SystemExit, match=r"\['td3', 'rddpg'\], not \['td3'\].*--study-name"):
+        reproduce._open_study(other)
