@@ -95,6 +95,7 @@ def _default_config(algo: str, env_id: str) -> str | None:
 def _bridge_parser(prog: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=prog, add_help=False)
     parser.add_argument("--heartbeat-interval", type=float, default=study.DEFAULT_HEARTBEAT_INTERVAL)
+    parser.add_argument("--search-space", default="full")
     return parser
 
 
@@ -271,6 +272,10 @@ def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
         return rest  # let rl-zoo3 print its help
     _check_algo(parser, known.algo)
     _check_env(parser, known.env, rest)
+    try:
+        registry.use_search_space(known.algo, own.search_space)
+    except ValueError as error:
+        _fail(parser, str(error))
     out = list(rest)
     if command != "train":
         if command == "record_video":

@@ -19,7 +19,16 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_robust.zoo import samplers, study
 
-__all__ = ["ALGORITHMS", "ZooAlgorithm", "available_algorithms", "load_algorithm", "register", "unavailable"]
+__all__ = [
+    "ALGORITHMS",
+    "SEARCH_SPACES",
+    "ZooAlgorithm",
+    "available_algorithms",
+    "load_algorithm",
+    "register",
+    "unavailable",
+    "use_search_space",
+]
 
 Sampler = Callable[[optuna.Trial, int, int, dict], dict[str, Any]]
 Converter = Callable[[dict[str, Any]], dict[str, Any]]
@@ -32,11 +41,14 @@ class ZooAlgorithm:
     :param target: ``"module:attribute"`` of the algorithm class, imported lazily.
     :param sampler: ``sampler(trial, n_actions, n_envs, additional_args) -> kwargs`` (rl-zoo3's signature).
     :param converter: ``converter(trial.params) -> hyperparameters`` for ``--trial-id`` reloads.
+    :param exploration: the sampler of ``--search-space exploration`` (its converter is
+        :func:`~sb3_robust.zoo.samplers.convert_exploration_params`); ``None`` where it has none.
     """
 
     target: str
     sampler: Sampler
     converter: Converter
+    exploration: Sampler | None = None
 
 
 # The algorithms the bridge adds to rl-zoo3 (stock ``td3`` is already there and keeps its own sampler).
@@ -44,17 +56,38 @@ class ZooAlgorithm:
 ALGORITHMS: dict[str, ZooAlgorithm] = {
     "td3_dr": ZooAlgorithm("stable_baselines3:TD3", samplers.sample_td3_params, samplers.convert_td3_params),
     "rddpg": ZooAlgorithm(
-        "sb3_robust.rddpg:RDDPG", samplers.sample_rddpg_params, samplers.convert_rddpg_params
+        "sb3_robust.rddpg:RDDPG",
+        samplers.sample_rddpg_params,
+        samplers.convert_rddpg_params,
+        samplers.sample_game_exploration,
     ),
-    "rdpg": ZooAlgorithm("sb3_robust.rddpg:RDPG", samplers.sample_rdpg_params, samplers.convert_rdpg_params),
-    "rarl": ZooAlgorithm("sb3_robust.rarl:RARL", samplers.sample_rarl_params, samplers.convert_rarl_params),
+    "rdpg": ZooAlgorithm(
+        "sb3_robust.rddpg:RDPG",
+        samplers.sample_rdpg_params,
+        samplers.convert_rdpg_params,
+        samplers.sample_game_exploration,
+    ),
+    "rarl": ZooAlgorithm(
+        "sb3_robust.rarl:RARL",
+        samplers.sample_rarl_params,
+        samplers.convert_rarl_params,
+        samplers.sample_two_player_exploration,
+    ),
     "prmdp": ZooAlgorithm(
-        "sb3_robust.ar_mdp:PRMDP", samplers.sample_armdp_params, samplers.convert_armdp_params
+        "sb3_robust.ar_mdp:PRMDP",
+        samplers.sample_armdp_params,
+        samplers.convert_armdp_params,
+        samplers.sample_two_player_exploration,
     ),
     "nrmdp": ZooAlgorithm(
-        "sb3_robust.ar_mdp:NRMDP", samplers.sample_armdp_params, samplers.convert_armdp_params
+        "sb3_robust.ar_mdp:NRMDP",
+        samplers.sample_armdp_params,
+        samplers.convert_armdp_params,
+        samplers.sample_two_player_exploration,
     ),
 }
+#: ``--search-space`` values: every algorithm's full space, or eta and the exploration scales only
+SEARCH_SPACES = ("full", "exploration")
 
 # Algorithms whose module is not in this installation yet (name -> reason), filled by :func:`register`.
 _UNAVAILABLE: dict[str, str] = {}
@@ -133,6 +166,31 @@ def register() -> list[str]:
         if not getattr(sampler, "_sb3_robust_tracked", False):
             hyperparams_opt.HYPERPARAMS_SAMPLER[name] = study.track_workers(sampler)
     return registered
+
+
+def use_search_space(name: str, space: str) -> None:
+    """Make rl-zoo3 sample (and reload ``--trial-id``) ``name``'s trials from ``space``.
+
+    :raises ValueError: for an unknown space, or ``exploration`` for an algorithm without one.
+    """
+    from rl_zoo3 import hyperparams_opt
+
+    if space not in SEARCH_SPACES:
+        raise ValueError(f"--search-space {space!r}: choose from {list(SEARCH_SPACES)}")
+    entry = ALGORITHMS.get(name)
+    if space == "full":
+        if entry is not None:
+            hyperparams_opt.HYPERPARAMS_SAMPLER[name] = study.track_workers(entry.sampler)
+            hyperparams_opt.HYPERPARAMS_CONVERTER[name] = entry.converter
+        return
+    if entry is None or entry.exploration is None:
+        having = [n for n, e in ALGORITHMS.items() if e.exploration is not None]
+        raise ValueError(
+            f"--search-space exploration has no space for --algo {name}: it is for {having}, whose "
+            "exploration scales (and eta) it tunes; use --search-space full"
+        )
+    hyperparams_opt.HYPERPARAMS_SAMPLER[name] = study.track_workers(entry.exploration)
+    hyperparams_opt.HYPERPARAMS_CONVERTER[name] = samplers.convert_exploration_params
 
 
 def available_algorithms() -> list[str]:

@@ -184,3 +184,39 @@ def convert_armdp_params(params: dict[str, Any]) -> dict[str, Any]:
 
 
 sample_armdp_params = _make_sampler(_suggest_armdp, convert_armdp_params)
+
+
+# ---- The exploration space: eta and the two players' exploration scales, the yml's recipe for the rest ----
+# ``--search-space exploration`` (sb3_robust.zoo.cli) tunes only what the game adds on top of a recipe that
+# flies: every other hyperparameter stays the yml's, since rl-zoo3 updates the yml's with the sampled ones.
+
+
+def convert_exploration_params(params: dict[str, Any]) -> dict[str, Any]:
+    """Raw trial parameters of the exploration space -> the two-player algorithms' hyperparameters."""
+    _require(params, ("noise_std", "adversary_noise_std"), "exploration-space")
+    hyperparams = {
+        "action_noise": float(params["noise_std"]),
+        "adversary_noise": float(params["adversary_noise_std"]),
+    }
+    if "eta" in params:
+        hyperparams["eta"] = float(params["eta"])
+    return hyperparams
+
+
+def sample_game_exploration(
+    trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict
+) -> dict[str, Any]:
+    """RDDPG and RDPG: eta (log-uniform) and both exploration standard deviations."""
+    trial.suggest_float("eta", *ETA_RANGE, log=True)
+    trial.suggest_float("noise_std", *NOISE_STD_RANGE)
+    trial.suggest_float("adversary_noise_std", *NOISE_STD_RANGE)
+    return convert_exploration_params(trial.params)
+
+
+def sample_two_player_exploration(
+    trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict
+) -> dict[str, Any]:
+    """RARL, PR-MDP and NR-MDP: both exploration standard deviations."""
+    trial.suggest_float("noise_std", *NOISE_STD_RANGE)
+    trial.suggest_float("adversary_noise_std", *NOISE_STD_RANGE)
+    return convert_exploration_params(trial.params)
