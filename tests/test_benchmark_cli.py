@@ -180,3 +180,19 @@ def test_the_mismatch_and_gain_figures_are_written(tmp_path):
     sweep = pd.DataFrame({"policy": "a", "frequency": [0.0, 1.0, 2.0], "gain": np.array([1.0, 3.0, 2.0])})
     paths = report.plot_gain(sweep, tmp_path / "gain", [0.0, 1.0, 2.0], dt=1 / 48, eta=2.5)
     assert all(p.stat().st_size > 0 for p in paths)
+
+
+def test_every_zoo_algorithm_name_loads_in_the_benchmark(tmp_path):
+    """A zoo run's ``algo:path`` spec (``td3_dr:.../best_model.zip``) loads with the class the zoo trains."""
+    from stable_baselines3 import TD3
+
+    from sb3_robust.evaluation.policy_specs import _load_model, algorithms
+    from sb3_robust.zoo.registry import ALGORITHMS, load_algorithm
+
+    algos = algorithms()
+    for name in ALGORITHMS:
+        assert algos[name] is load_algorithm(name), name
+    env = gym.make("QuadTrack-v0")
+    TD3("MlpPolicy", env, learning_starts=0).save(tmp_path / "dr.zip")
+    name, model = _load_model("td3_dr", tmp_path / "dr.zip", env)
+    assert name == "td3_dr" and isinstance(model, TD3)

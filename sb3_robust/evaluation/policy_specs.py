@@ -80,8 +80,12 @@ def parse_spec(text: str) -> PolicySpec:
     return PolicySpec(source="path", label=label, algo=algo.lower(), path=Path(path_text))
 
 
+#: zoo algorithm names that are a configuration of another's class (``sb3_robust.zoo.registry``)
+CONFIGURATIONS = {"td3_dr": "td3"}  # TD3 trained under random forces
+
+
 def algorithms() -> dict[str, type]:
-    """Stock SB3 algorithms plus every BaseAlgorithm class exported by ``sb3_robust``."""
+    """Stock SB3 algorithms, every BaseAlgorithm class exported by ``sb3_robust`` and the configurations."""
     import stable_baselines3 as sb3
     from stable_baselines3.common.base_class import BaseAlgorithm
 
@@ -92,6 +96,8 @@ def algorithms() -> dict[str, type]:
         obj = getattr(sb3_robust, name)
         if isinstance(obj, type) and issubclass(obj, BaseAlgorithm):
             algos[name.lower()] = obj
+    for name, cls_name in CONFIGURATIONS.items():
+        algos[name] = algos[cls_name]
     return algos
 
 
