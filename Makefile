@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 
-.PHONY: quickstart test pytest lint format docs bench reproduce results clean
+.PHONY: quickstart test pytest lint format docs bench reproduce robustness results clean
 
 $(STAMP): requirements.txt constraints.txt setup.cfg
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -48,6 +48,12 @@ SHIPPED ?= trained_agents
 REPRODUCE_ARGS ?=
 reproduce: $(STAMP)
 	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(if $(SHIPPED),--reuse-shipped $(SHIPPED) --ship $(SHIPPED)) $(REPRODUCE_ARGS)
+
+# The robustness studies (force sweep, fresh attacker, L2 gain, mismatch) on the shipped models' seed 1
+# and the controller, into trained_agents/robustness/; more options through ROBUSTNESS_ARGS.
+ROBUSTNESS_ARGS ?=
+robustness: $(STAMP)
+	$(PY) -m sb3_robust.robustness $(ROBUSTNESS_ARGS)
 
 # Regenerates docs/guide/results.md and its figures from the stored study and the shipped models.
 RESULTS_ARGS ?=

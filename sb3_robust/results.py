@@ -500,8 +500,12 @@ def write_page(
     page: Path,
     figures: Path,
     controller: dict[tuple[str, str], float] | None = None,
+    robustness: Path | None = None,
 ) -> Path:
-    """Compute every number and write the Markdown page and its figures."""
+    """Compute every number and write the Markdown page and its figures.
+
+    ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), if any.
+    """
     from sb3_robust.evaluation.curves import plot_learning_curves
 
     figures.mkdir(parents=True, exist_ok=True)
@@ -677,30 +681,7 @@ def write_page(
             "Median over seeds as a line, their range as a band; dashed: the controller.\n"
         )
 
-    # Robustness studies
-    out.append("\n## Robustness studies\n")
-    for study, what in ROBUSTNESS_STUDIES.items():
-        found = []
-        for algo in ALGORITHMS:
-            runs = sorted(set(per_seed.loc[per_seed["algo"] == algo, "run"]))
-            pngs = [p for run in runs for p in sorted((Path(run) / "benchmark" / study).glob("*.png"))]
-            if pngs:
-                target = figures / f"{study}_{algo}.png"
-                shutil.copyfile(pngs[0], target)
-                found.append(f"![{what}, {_name(algo)}]({rel / target.name})")
-        out.append(f"\n### {what[0].upper() + what[1:]}\n")
-        if found:
-            out.append(
-                "One seed per algorithm, from `python -m sb3_robust.benchmark --studies " + study + "`.\n"
-            )
-            out.append("\n".join(found) + "\n")
-        else:
-            out.append(
-                f"Not run yet: no run has `benchmark/{study}/`. Add it to the grid with "
-                f"`make reproduce REPRODUCE_ARGS='--studies nominal {study}'` before the grid starts, or run "
-                f"`python -m sb3_robust.benchmark <algo>:<run>/best_model.zip --studies {study} --out "
-                "<run>/benchmark` on a finished run.\n"
-            )
+    out.extend(robustness_section(robustness, figures, rel))
 
     # The grid
     out.append("\n## The study's trials\n")
@@ -727,6 +708,80 @@ def write_page(
     return page
 
 
+def _policy_name(label: str) -> str:
+    return "controller" if label == "controller" else _name(label)
+
+
+def _mean_cell(mean: float, failure_rate: float) -> str:
+    return f"{mean:.0f}" + (f" ({100 * failure_rate:.0f} % failed)" if failure_rate > 0 else "")
+
+
+def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
+    """One compact table per study found in ``folder``: the policies as rows, over both trajectories.
+
+    * ``sweep``: the mean episode cost at each force bound (and the failure rate where not 0);
+    * ``attack``: the mean cost under uniform forces and under the fresh attacker, same bound;
+    * ``l2``: the peak gain of the sinusoid sweep and the attacker's gain, from hover;
+    * ``mismatch``: the worst mean cost over the mass and K_F grid, and where it lies.
+    """
+    tables: dict[str, pd.DataFrame] = {}
+    sweep, attack = folder / "sweep" / "summary.csv", folder / "attack" / "summary.csv"
+    for name, path, column in (("sweep", sweep, "bound"), ("attack", attack, "attack")):
+        if not path.is_file():
+            continue
+        summary = pd.read_csv(path)
+        means = summary.groupby(["policy", column], sort=False)[["mean", "failure_rate"]].mean()
+        cells = means.apply(lambda r: _mean_cell(r["mean"], r["failure_rate"]), axis=1).unstack(column)
+        cells.columns = [f"{c:g} N" if name == "sweep" else str(c) for c in cells.columns]
+        tables[name] = cells.rename(index=_policy_name)
+    if (folder / "l2" / "summary.csv").is_file():
+        l2 = pd.read_csv(folder / "l2" / "summary.csv")
+        gains = l2.groupby("policy", sort=False)[
+            [c for c in ("peak_sinusoid_gain", "attack_gain") if c in l2]
+        ]
+        tables["l2"] = gains.mean().round(3).rename(index=_policy_name)
+    if (folder / "mismatch" / "worst_case.csv").is_file():
+        worst = pd.read_csv(folder / "mismatch" / "worst_case.csv")
+        tables["mismatch"] = worst.set_index([c for c in ("policy", "trajectory") if c in worst]).rename(
+            index=_policy_name, level=0
+        )
+    return tables
+
+
+def robustness_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
+    """The page's robustness section: each study's table and figures, copied under ``figures``."""
+    out = ["\n## Robustness studies\n"]
+    if folder is None or not folder.is_dir():
+        out.append(
+            "Not run yet. `make robustness` runs the four studies on the shipped models (seed 1 of every "
+            "algorithm, and the controller) and writes them to `trained_agents/robustness/`.\n"
+        )
+        return out
+    command = (folder / "command.txt").read_text().strip() if (folder / "command.txt").is_file() else ""
+    out.append(
+        f"From `{folder}`, written by `make robustness`"
+        + (f": `{command}`" if command else "")
+        + ". Costs are means over both trajectories.\n"
+    )
+    tables = robustness_tables(folder)
+    for study, what in ROBUSTNESS_STUDIES.items():
+        out.append(f"\n### {what[0].upper() + what[1:]}\n")
+        if study not in tables:
+            out.append(f"Not in `{folder}`: run `make robustness` with `--studies {study}`.\n")
+            continue
+        table = tables[study]
+        index = " / ".join(str(n) for n in table.index.names if n) or "policy"
+        rows = []
+        for key, values in zip(table.index, table.astype(object).fillna("").to_numpy().tolist(), strict=True):
+            rows.append([" / ".join(map(str, key)) if isinstance(key, tuple) else key, *values])
+        out.append(_table(" | ".join([index, *map(str, table.columns)]), rows))
+        for png in sorted((folder / study).glob("*.png")):
+            target = figures / f"robustness_{study}_{png.stem}.png"
+            shutil.copyfile(png, target)
+            out.append(f"\n![{what}: {png.stem}]({rel / target.name})\n")
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_robust.results",
@@ -744,6 +799,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="the controller's benchmark output; evaluated there (a minute or so) when missing",
     )
     parser.add_argument("--no-controller", action="store_true", help="leave the controller out")
+    parser.add_argument(
+        "--robustness", default="trained_agents/robustness", help="the output of make robustness"
+    )
     parser.add_argument("--episodes", type=int, default=500, help="the controller's episodes")
     args = parser.parse_args(argv)
     controller_out = None if args.no_controller else Path(args.controller)
@@ -767,7 +825,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     per_seed, trials = load_per_seed(_study_trials(args.storage, args.study_name), Path(args.shipped))
     page = write_page(
-        per_seed, trials, Path(args.page), Path(args.figures), controller_reference(controller_out)
+        per_seed,
+        trials,
+        Path(args.page),
+        Path(args.figures),
+        controller_reference(controller_out),
+        Path(args.robustness),
     )
     print(f"wrote {page} and {args.figures}/")
     return 0

@@ -1,0 +1,57 @@
+"""``make robustness`` and its section of the results page."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from sb3_robust import results, robustness
+
+
+def _ship(root: Path, algo: str, seed: int) -> Path:
+    model = root / algo / f"QuadTrack-v0_{seed}" / "QuadTrack-v0.zip"
+    model.parent.mkdir(parents=True)
+    model.write_bytes(b"zip")
+    return model
+
+
+def test_policy_specs_label_each_algorithm_s_shipped_seeds_beside_the_controller(tmp_path: Path) -> None:
+    td3_1, td3_2, rddpg_1 = _ship(tmp_path, "td3", 1), _ship(tmp_path, "td3", 2), _ship(tmp_path, "rddpg", 1)
+    _ship(tmp_path, "rarl", 3)  # not among the seeds asked for
+    assert robustness.policy_specs(tmp_path, [1, 2]) == [
+        "controller",
+        f"td3=td3:{td3_1}",
+        f"td3=td3:{td3_2}",  # one label, two models: the benchmark's seeds of one algorithm
+        f"rddpg=rddpg:{rddpg_1}",
+    ]
+    with pytest.raises(FileNotFoundError, match=r"no model of seeds \[4\].*make reproduce"):
+        robustness.policy_specs(tmp_path, [4])
+    assert robustness.main(["--shipped", str(tmp_path), "--seeds", "4"]) == 2
+
+
+def test_sweep_bounds_reach_twice_the_paper_s_bound() -> None:
+    assert robustness.SWEEP_BOUNDS[0] == 0.0 and robustness.SWEEP_BOUNDS[-1] == pytest.approx(0.4)
+
+
+def test_robustness_tables_average_the_trajectories_and_name_failures(tmp_path: Path) -> None:
+    (tmp_path / "sweep").mkdir()
+    pd.DataFrame(
+        {
+            "trajectory": ["traj1", "traj2"] * 4,
+            "bound": [0.0, 0.0, 0.0, 0.0, 0.4, 0.4, 0.4, 0.4],
+            "policy": ["controller", "controller", "rddpg", "rddpg"] * 2,
+            "mean": [10.0, 14.0, 30.0, 50.0, 200.0, 220.0, 900.0, 1000.0],
+            "failure_rate": [0, 0, 0, 0, 0, 0, 0.5, 0.3],
+        }
+    ).to_csv(tmp_path / "sweep" / "summary.csv", index=False)
+    table = results.robustness_tables(tmp_path)["sweep"]
+    assert list(table.columns) == ["0 N", "0.4 N"]
+    assert table.loc["controller", "0 N"] == "12"
+    assert table.loc["RDDPG", "0 N"] == "40"
+    assert table.loc["RDDPG", "0.4 N"] == "950 (40 % failed)"
+
+    section = "\n".join(results.robustness_section(tmp_path, tmp_path / "figures", Path("_static")))
+    assert "| RDDPG | 40 | 950 (40 % failed) |" in section
+    assert "Not in" in section and "--studies attack" in section  # the studies not run are named
