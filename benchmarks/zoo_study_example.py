@@ -17,7 +17,6 @@ import argparse
 import subprocess
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import matplotlib
@@ -25,9 +24,8 @@ import matplotlib
 matplotlib.use("Agg")
 
 import optuna
-from matplotlib import pyplot as plt
 
-from sb3_robust.zoo.study import make_storage
+from sb3_robust.zoo.study import make_storage, save_study_plots
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -66,26 +64,9 @@ def main() -> None:
     print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(f"best trial {study.best_trial.number}: value {study.best_value:.4g}, params {study.best_params}")
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    with warnings.catch_warnings():  # the matplotlib backend is marked experimental
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        # PED-ANOVA: Optuna's own importance evaluator; the default, fANOVA, needs scikit-learn.
-        evaluator = optuna.importance.PedAnovaImportanceEvaluator()
-        for plot, filename in (
-            (optuna.visualization.matplotlib.plot_optimization_history, "zoo_optimization_history.png"),
-            (
-                lambda s: optuna.visualization.matplotlib.plot_param_importances(s, evaluator=evaluator),
-                "zoo_param_importances.png",
-            ),
-        ):
-            ax = plot(study)
-            if filename == "zoo_optimization_history.png":
-                ax.set_yscale("symlog", linthresh=100)  # a diverged trial costs 1000x a learning one
-            ax.figure.set_size_inches(7, 4)
-            ax.figure.tight_layout()
-            ax.figure.savefig(args.out / filename, dpi=100)
-            plt.close(ax.figure)
-            print(f"wrote {args.out / filename}")
+    history, importances = args.out / "zoo_optimization_history.png", args.out / "zoo_param_importances.png"
+    save_study_plots(study, history, importances, symlog=100)  # a diverged trial costs 1000x a learning one
+    print(f"wrote {history} and {importances}")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import optuna
@@ -38,6 +39,7 @@ __all__ = [
     "WORKER_ATTR",
     "make_storage",
     "recover_study",
+    "save_study_plots",
     "set_heartbeat_interval",
     "storage_url",
     "track_workers",
@@ -195,3 +197,33 @@ def recover_study(url: str, study_name: str, heartbeat_interval: float | None = 
             f"sb3_robust: failed the trials {failed} of dead workers in study {study_name!r}; re-queued them"
         )
     return failed
+
+
+def save_study_plots(
+    study: optuna.Study, history: Path, importances: Path, symlog: float | None = None
+) -> None:
+    """Optuna's optimisation history and parameter importances (matplotlib backend) as two PNGs.
+
+    Importances use Optuna's PED-ANOVA evaluator (the default, fANOVA, needs scikit-learn). ``symlog``: a
+    linear threshold for a symmetric-log value axis, where a few diverged trials dwarf the others.
+    """
+    from matplotlib import pyplot as plt
+
+    with warnings.catch_warnings():  # the matplotlib backend is marked experimental
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        evaluator = optuna.importance.PedAnovaImportanceEvaluator()
+        for draw, path in (
+            (optuna.visualization.matplotlib.plot_optimization_history, history),
+            (
+                lambda s: optuna.visualization.matplotlib.plot_param_importances(s, evaluator=evaluator),
+                importances,
+            ),
+        ):
+            ax = draw(study)
+            if symlog is not None and path == history:
+                ax.set_yscale("symlog", linthresh=symlog)
+            ax.figure.set_size_inches(7, 4)
+            ax.figure.tight_layout()
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            ax.figure.savefig(path, dpi=100)
+            plt.close(ax.figure)

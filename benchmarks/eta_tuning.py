@@ -1,0 +1,102 @@
+"""The eta study of the results page: RDDPG's eta and exploration scales tuned on top of the recipe.
+
+1. ``--run`` runs (or resumes: the journal study keeps its finished trials) the Optuna study
+
+       python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 -optimize --search-space exploration ...
+
+   eta log-uniform on [1, 100] and both players' exploration standard deviations on [0.05, 0.5], everything
+   else the yml's recipe; each trial trains 150 000 steps (RDDPG's best checkpoint under the recipe came at
+   150 000 steps on every seed) and is scored by rl-zoo3 on 20 episodes under uniform +-0.2 N forces.
+2. ``--report`` writes to ``trained_agents/eta_tuning/``: the trials (``trials.csv``), Optuna's history and
+   importance plots, the best trial's model, and the paper's protocol (500 episodes per trajectory, common
+   random numbers) on that model beside RDDPG at eta = 10 (the paper's value, three seeds trained with the
+   recipe, ``runs/learning_to_fly/explore/rddpg_eta10_s*``) and the shipped RDDPG at eta = 5 (seeds 1-3).
+
+    MPLBACKEND=Agg OMP_NUM_THREADS=1 .venv/bin/python benchmarks/eta_tuning.py --run --report
+
+``make results`` puts what ``--report`` wrote on the results page.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+
+from sb3_robust.zoo.study import make_storage, save_study_plots
+
+REPO = Path(__file__).resolve().parents[1]
+RUNS = REPO / "runs" / "tune_eta"
+OUT = REPO / "trained_agents" / "eta_tuning"
+STUDY = "rddpg_eta_exploration"
+ETA10 = REPO / "runs" / "learning_to_fly" / "explore"
+FREEZE = (
+    "[{'sb3_robust.common.callbacks.FreezeAdversary': {'until': 100000}}]"  # the yml's, without PaperEval
+)
+
+
+def tuning_command(trials: int) -> list[str]:
+    return [
+        sys.executable, "-m", "sb3_robust.train", "--algo", "rddpg", "--env", "QuadTrack-v0", "-optimize",
+        "--search-space", "exploration", "--max-total-trials", str(trials), "-n", "150000",
+        "--n-evaluations", "3", "--eval-episodes", "20",
+        "--eval-env-kwargs", "disturbance:'uniform'", "disturbance_bound:0.2",
+        "--sampler", "tpe", "--n-startup-trials", "5", "--pruner", "median", "--num-threads", "1",
+        "--seed", "1", "--no-optim-plots", "-f", str(RUNS / "logs"),
+        "--optimization-log-path", str(RUNS / "trials"),
+        "--storage", str(RUNS / "study.log"), "--study-name", STUDY, "-params", f"callback:{FREEZE}",
+    ]  # fmt: skip
+
+
+def report(episodes: int) -> None:
+    study = optuna.load_study(study_name=STUDY, storage=make_storage(str(RUNS / "study.log")))
+    OUT.mkdir(parents=True, exist_ok=True)
+    frame = study.trials_dataframe(attrs=("number", "value", "state", "duration", "params"))
+    frame["value"] = -frame["value"]  # rl-zoo3 minimises minus the mean evaluation reward
+    frame = frame.rename(columns={"value": "mean_eval_reward"})
+    frame.to_csv(OUT / "trials.csv", index=False)
+    print(frame.to_string(index=False))
+    save_study_plots(study, OUT / "history.png", OUT / "importances.png")
+    best = study.best_trial
+    model = RUNS / "trials" / f"trial_{best.number}" / "best_model.zip"
+    shutil.copyfile(model, OUT / "best_trial.zip")
+    (OUT / "best_trial.txt").write_text(f"trial {best.number}: {best.params}\n")
+    eta10 = sorted(ETA10.glob("rddpg_eta10_s*/rddpg/QuadTrack-v0_1/best_model.zip"))
+    eta5 = sorted((REPO / "trained_agents" / "rddpg").glob("QuadTrack-v0_[123]/QuadTrack-v0.zip"))
+    specs = [
+        "controller",
+        f"tuned=rddpg:{OUT / 'best_trial.zip'}",
+        *(f"eta10=rddpg:{path}" for path in eta10),
+        *(f"eta5=rddpg:{path}" for path in eta5),
+    ]
+    command = [sys.executable, "-m", "sb3_robust.benchmark", *specs, "--episodes", str(episodes)]
+    command += ["--out", str(OUT / "benchmark"), "--no-progress"]
+    subprocess.run(command, check=True, cwd=REPO)
+    for heavy in (OUT / "benchmark").rglob("*.svg"):  # the PNGs are on the page
+        heavy.unlink()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", action="store_true", help="run or resume the study")
+    parser.add_argument("--report", action="store_true", help="write trained_agents/eta_tuning/")
+    parser.add_argument(
+        "--trials", type=int, default=10, help="trials in all (a resumed study counts its own)"
+    )
+    parser.add_argument("--episodes", type=int, default=500, help="protocol episodes per trajectory")
+    args = parser.parse_args()
+    if args.run:
+        RUNS.mkdir(parents=True, exist_ok=True)
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+        subprocess.run(tuning_command(args.trials), check=True, cwd=REPO, env=env)
+    if args.report:
+        report(args.episodes)
+
+
+if __name__ == "__main__":
+    main()
