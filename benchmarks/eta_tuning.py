@@ -75,7 +75,7 @@ def report(episodes: int) -> None:
         *(f"eta5=rddpg:{path}" for path in eta5),
     ]
     command = [sys.executable, "-m", "sb3_robust.benchmark", *specs, "--episodes", str(episodes)]
-    command += ["--out", str(OUT / "benchmark"), "--no-progress"]
+    command += ["--studies", "nominal", "--out", str(OUT / "benchmark"), "--no-progress"]
     subprocess.run(command, check=True, cwd=REPO)
     for heavy in (OUT / "benchmark").rglob("*.svg"):  # the PNGs are on the page
         heavy.unlink()

@@ -501,10 +501,12 @@ def write_page(
     figures: Path,
     controller: dict[tuple[str, str], float] | None = None,
     robustness: Path | None = None,
+    eta_tuning: Path | None = None,
 ) -> Path:
     """Compute every number and write the Markdown page and its figures.
 
-    ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), if any.
+    ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), ``eta_tuning`` that
+    of ``benchmarks/eta_tuning.py --report``, if any.
     """
     from sb3_robust.evaluation.curves import plot_learning_curves
 
@@ -682,6 +684,7 @@ def write_page(
         )
 
     out.extend(robustness_section(robustness, figures, rel))
+    out.extend(eta_section(eta_tuning, figures, rel))
 
     # The grid
     out.append("\n## The study's trials\n")
@@ -782,6 +785,72 @@ def robustness_section(folder: Path | None, figures: Path, rel: Path) -> list[st
     return out
 
 
+#: the groups of the eta study's protocol (benchmarks/eta_tuning.py), in the page's order
+ETA_GROUPS = {
+    "controller": "controller",
+    "tuned": "RDDPG, the study's best trial",
+    "eta10": "RDDPG, eta = 10 (the paper's)",
+    "eta5": "RDDPG, eta = 5 (the recipe, shipped)",
+}
+
+
+def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
+    """The page's eta section, from the output of ``benchmarks/eta_tuning.py --report``."""
+    out = ["\n## Eta tuned\n"]
+    if folder is None or not (folder / "trials.csv").is_file():
+        out.append(
+            "Not run yet: `benchmarks/eta_tuning.py --run --report` runs the study and writes "
+            "`trained_agents/eta_tuning/`.\n"
+        )
+        return out
+    trials = pd.read_csv(folder / "trials.csv")
+    done = trials[trials["state"] == "COMPLETE"]
+    best = (folder / "best_trial.txt").read_text().strip() if (folder / "best_trial.txt").is_file() else ""
+    out.append(
+        f"An Optuna study of {len(trials)} trials ({len(done)} complete, "
+        f"{int((trials['state'] == 'PRUNED').sum())} pruned) over eta (log-uniform on [1, 100]) and both "
+        "players' exploration standard deviations, with the rest of the recipe fixed "
+        "(`python -m sb3_robust.train --algo rddpg -optimize --search-space exploration`, 150 000 steps a "
+        "trial, scored by rl-zoo3 on the mean flight reward of 20 episodes under uniform +-0.2 N; "
+        "`benchmarks/eta_tuning.py` holds the command). Best: "
+        f"{best}.\n"
+    )
+    params = [c for c in trials.columns if c.startswith("params_")]
+    out.append(
+        _table(
+            " | ".join(["trial", "state", *(c[len("params_") :] for c in params), "mean eval reward"]),
+            [
+                [r["number"], r["state"], *(_f(r[c], 3) for c in params), _f(r["mean_eval_reward"], 1)]
+                for _, r in trials.iterrows()
+            ],
+        )
+    )
+    for name in ("history", "importances"):
+        if (folder / f"{name}.png").is_file():
+            shutil.copyfile(folder / f"{name}.png", figures / f"eta_{name}.png")
+            out.append(f"\n![The eta study's {name}]({rel / f'eta_{name}.png'})\n")
+    for condition, title in (("protocol", "under uniform +-0.2 N"), ("nominal", "nominal")):
+        path = folder / "benchmark" / condition / "summary.csv"
+        if not path.is_file():
+            continue
+        summary = pd.read_csv(path)
+        out.append(
+            f"\n**On the protocol, {title}** (500 episodes per trajectory, common random numbers):\n\n"
+        )
+        rows = []
+        for group, label in ETA_GROUPS.items():
+            mine = summary[summary["policy"] == group]
+            if mine.empty:
+                continue
+            cells = [
+                f"{r['mean']:.1f} ± {r['std']:.1f} ({100 * r['failure_rate']:.1f} %)"
+                for _, r in mine.set_index("trajectory").loc[list(TRAJECTORIES)].reset_index().iterrows()
+            ]
+            rows.append([label, int(mine["n_models"].iloc[0]), *cells])
+        out.append(_table("policy | models | Traj (1): mean ± std (failures) | Traj (2)", rows))
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_robust.results",
@@ -801,6 +870,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-controller", action="store_true", help="leave the controller out")
     parser.add_argument(
         "--robustness", default="trained_agents/robustness", help="the output of make robustness"
+    )
+    parser.add_argument(
+        "--eta-tuning", default="trained_agents/eta_tuning", help="the output of benchmarks/eta_tuning.py"
     )
     parser.add_argument("--episodes", type=int, default=500, help="the controller's episodes")
     args = parser.parse_args(argv)
@@ -831,6 +903,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         Path(args.figures),
         controller_reference(controller_out),
         Path(args.robustness),
+        Path(args.eta_tuning),
     )
     print(f"wrote {page} and {args.figures}/")
     return 0
