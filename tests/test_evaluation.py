@@ -417,3 +417,19 @@ def test_the_algorithm_is_inferred_from_the_zip_or_asked_for(tmp_path):
         benchmark.load_policy(str(tmp_path / "PRMDP.zip"), env)
     assert type(benchmark.load_policy("prmdp:" + str(tmp_path / "PRMDP.zip"), env)[0]) is sb3_robust.PRMDP
     assert benchmark.parse_policies(["prmdp:" + str(tmp_path / "PRMDP.zip")], env).keys() == {"prmdp"}
+
+
+@pytest.mark.parametrize("bound", [0.2, 0.35, 0.4])
+def test_an_env_at_the_scenarios_bound_is_accepted_at_float32_precision(bound):
+    """0.35 N is 0.34999999 in the float32 disturbance space: that is the same bound, not a smaller one."""
+    from sb3_robust.evaluation.policy_specs import ZeroPolicy
+    from sb3_robust.evaluation.protocol import draw_scenarios, rollout
+
+    env = gym.make("QuadTrack-v0", disturbance="none", disturbance_bound=bound, trajectory="hover")
+    scenarios = draw_scenarios(1, 5, bound=bound)
+    assert rollout(ZeroPolicy(env.action_space), env, scenarios).cost.shape == (1,)
+    smaller = gym.make(
+        "QuadTrack-v0", disturbance="none", disturbance_bound=bound * 0.999, trajectory="hover"
+    )
+    with pytest.raises(ValueError, match="below the scenarios' bound"):
+        rollout(ZeroPolicy(smaller.action_space), smaller, scenarios)

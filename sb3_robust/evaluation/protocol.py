@@ -281,9 +281,11 @@ def rollout(
                 f"the scenarios carry {scenarios.dim} disturbance components per step but the env's "
                 f"disturbance_space has {space.shape[0]}; draw them with dim={space.shape[0]}"
             )
-        if adversary is None and float(np.max(space.high)) + 1e-12 < scenarios.bound:
+        # a float32 space holds 0.35 as 0.34999999: compare at the space's own precision
+        space_bound = float(np.max(space.high))
+        if adversary is None and space_bound < scenarios.bound * (1 - np.finfo(space.dtype).eps):
             raise ValueError(
-                f"the env's disturbance bound {float(np.max(space.high))} is below the scenarios' bound "
+                f"the env's disturbance bound {space_bound} is below the scenarios' bound "
                 f"{scenarios.bound}: the channel would clip the forces; make the env with "
                 f"disturbance_bound={scenarios.bound}"
             )
