@@ -745,8 +745,10 @@ def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
         tables["l2"] = gains.mean().round(3).rename(index=_policy_name)
     if (folder / "mismatch" / "worst_case.csv").is_file():
         worst = pd.read_csv(folder / "mismatch" / "worst_case.csv")
-        tables["mismatch"] = worst.set_index([c for c in ("policy", "trajectory") if c in worst]).rename(
-            index=_policy_name, level=0
+        tables["mismatch"] = (
+            worst.set_index([c for c in ("policy", "trajectory") if c in worst])
+            .rename(index=_policy_name, level=0)
+            .round(1)
         )
     return tables
 
