@@ -64,7 +64,7 @@ ROBUSTNESS_STUDIES = {
     "l2": "the empirical L2 gain against frequency",
     "mismatch": "the mass and K_F mismatch",
 }
-#: the bar of the learning-to-fly issue, before which the full grid is not started
+#: the bar of the learning-to-fly issue, which the grid's recipe met before the grid started
 BAR = (
     "the learning-to-fly bar (0 % failures, and at most 2x the controller's cost under +-0.2 N, for TD3 "
     "and RDDPG over 3 seeds; see {doc}`learning_to_fly`)"
@@ -481,9 +481,9 @@ def status(per_seed: pd.DataFrame, trials: pd.DataFrame) -> tuple[bool, str]:
         else (
             "```{important}\n**The full grid is not complete**: "
             f"{sum((a, s) in pairs for a in ALGORITHMS for s in SEEDS)} of {len(ALGORITHMS) * len(SEEDS)} "
-            f"(algorithm, seed) pairs are in. Issue #16 runs the 7 algorithms x 5 seeds once the recipe "
-            f"meets {BAR}; `make reproduce` resumes the grid where it stopped. This page shows what exists, "
-            "and every verdict below is computed from it alone.\n```\n\n"
+            f"(algorithm, seed) pairs are in. The grid (7 algorithms x 5 seeds) runs the recipe that met "
+            f"{BAR}; `make reproduce` resumes it where it stopped. This page shows what exists, and every "
+            "verdict below is computed from it alone.\n```\n\n"
         )
     )
     text += "What the numbers below are computed from, per algorithm: " + "; ".join(shown) + ".\n"

@@ -384,7 +384,7 @@ def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
     }
     for name in ("costs.png", "seeds.png", "curves.png"):
         assert (figures / name).is_file() and f"(../_static/results/{name})" in text
-    assert "Not run yet: no run has `benchmark/sweep/`" in text  # a study without output: said, not hidden
+    assert "Not run yet. `make robustness` runs the four studies" in text  # no output: said, not hidden
     assert "| TD3 | 3 | 5.0 |" in text  # time to a policy: 300 000 steps at 1000 per second
 
     # the full grid: the warning goes

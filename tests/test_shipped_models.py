@@ -58,7 +58,8 @@ def test_a_shipped_run_carries_what_its_evaluation_needs(path):
     assert model.observation_space == plain.observation_space
     assert model.action_space == plain.action_space  # [-1, 1]^4: the paper's full RPM range
     config = read_run_args(path.parent / "QuadTrack-v0" / "config.yml")
-    assert config["env_kwargs"] == {"max_position_error": 1.0}
+    randomised = {"disturbance": "uniform"} if path.parent.parent.name == "td3_dr" else {}  # TD3-DR's own
+    assert config["env_kwargs"] == {"max_position_error": 1.0, **randomised}
     assert [next(iter(w)) for w in config["env_wrapper"]] == ["gym_quad_adv.training.FlightReward"]
     assert "action_scale" not in str(config)  # trained at full authority: nothing to carry to deployment
     assert read_run_args(path.parent / "QuadTrack-v0" / "args.yml")["seed"] == int(path.parent.name[-1])
