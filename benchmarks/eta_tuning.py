@@ -6,7 +6,8 @@
 
    eta log-uniform on [1, 100] and both players' exploration standard deviations on [0.05, 0.5], everything
    else the yml's recipe; each trial trains 150 000 steps (RDDPG's best checkpoint under the recipe came at
-   150 000 steps on every seed) and is scored by rl-zoo3 on 20 episodes under uniform +-0.2 N forces.
+   150 000 steps on every seed) and is scored by rl-zoo3 on 20 episodes under uniform +-0.2 N forces, by
+   the paper's episode cost (SB3's Monitor, below the yml's FlightReward, records the env's -c_user).
 2. ``--report`` writes to ``trained_agents/eta_tuning/``: the trials (``trials.csv``), Optuna's history and
    importance plots, the best trial's model, and the paper's protocol (500 episodes per trajectory, common
    random numbers) on that model beside RDDPG at eta = 10 (the paper's value, three seeds trained with the
@@ -57,8 +58,10 @@ def report(episodes: int) -> None:
     study = optuna.load_study(study_name=STUDY, storage=make_storage(str(RUNS / "study.log")))
     OUT.mkdir(parents=True, exist_ok=True)
     frame = study.trials_dataframe(attrs=("number", "value", "state", "duration", "params"))
-    frame["value"] = -frame["value"]  # rl-zoo3 minimises minus the mean evaluation reward
-    frame = frame.rename(columns={"value": "mean_eval_reward"})
+    # rl-zoo3 maximises the mean episode reward that SB3's Monitor records, and the Monitor sits below the
+    # yml's FlightReward: that reward is the env's own, -c_user (with the failure penalty)
+    frame["value"] = -frame["value"]
+    frame = frame.rename(columns={"value": "eval_cost"})
     frame.to_csv(OUT / "trials.csv", index=False)
     print(frame.to_string(index=False))
     save_study_plots(study, OUT / "history.png", OUT / "importances.png")

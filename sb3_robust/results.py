@@ -813,16 +813,17 @@ def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
         f"{int((trials['state'] == 'PRUNED').sum())} pruned) over eta (log-uniform on [1, 100]) and both "
         "players' exploration standard deviations, with the rest of the recipe fixed "
         "(`python -m sb3_robust.train --algo rddpg -optimize --search-space exploration`, 150 000 steps a "
-        "trial, scored by rl-zoo3 on the mean flight reward of 20 episodes under uniform +-0.2 N; "
+        "trial, scored by rl-zoo3 at its end on the mean paper cost of 20 episodes under uniform +-0.2 N, "
+        "which SB3's Monitor records below the training reward; "
         "`benchmarks/eta_tuning.py` holds the command). Best: "
         f"{best}.\n"
     )
     params = [c for c in trials.columns if c.startswith("params_")]
     out.append(
         _table(
-            " | ".join(["trial", "state", *(c[len("params_") :] for c in params), "mean eval reward"]),
+            " | ".join(["trial", "state", *(c[len("params_") :] for c in params), "evaluation cost"]),
             [
-                [r["number"], r["state"], *(_f(r[c], 3) for c in params), _f(r["mean_eval_reward"], 1)]
+                [r["number"], r["state"], *(_f(r[c], 3) for c in params), _f(r["eval_cost"], 1)]
                 for _, r in trials.iterrows()
             ],
         )

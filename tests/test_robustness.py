@@ -61,7 +61,7 @@ def test_eta_section_lists_the_trials_and_the_protocol_per_group(tmp_path: Path)
     pd.DataFrame(
         {
             "number": [0, 1],
-            "mean_eval_reward": [254.2, 610.0],
+            "eval_cost": [254.2, 610.0],
             "state": ["COMPLETE", "PRUNED"],
             "params_eta": [6.82, 40.0],
             "params_noise_std": [0.374, 0.1],
