@@ -122,6 +122,7 @@ class QuadTrackVecEnv(VecEnv):
         if seed is not None:
             self.seed(int(seed))
         self._k = np.zeros(n, dtype=np.int64)
+        self._ended = np.zeros(n, dtype=bool)  # without auto-reset: slots whose episode is over
         self._frames = np.zeros((n, self.frame_stack, STATE_DIM), dtype=np.float32)
         self._target_position = np.zeros((n, self.episode_steps + 1, 3))
         self._target_velocity = np.zeros((n, self.episode_steps + 1, 3))
@@ -151,6 +152,7 @@ class QuadTrackVecEnv(VecEnv):
                 sequences[i] = np.asarray(sequence, dtype=np.float64)
         self.backend.reset_drones(np.array(index), np.array(states))
         self._k[index] = 0
+        self._ended[index] = False
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[index] = True
         self._model.reset_where(self._rng, mask)
@@ -229,7 +231,11 @@ class QuadTrackVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         w, source = self._disturbance()
+        # an ended episode's drone holds still: a crashed one would tumble until its state overflows
+        ended = np.flatnonzero(self._ended)
+        held = self.backend._state[ended].copy()
         self.backend.step(action_to_rpm(self.action_scale * np.clip(self._actions[:, :4], -1.0, 1.0)), w)
+        self.backend._state[ended] = held
         self._k += 1
         frame, costs = self._observe()
         self._frames[:, :-1] = self._frames[:, 1:]
@@ -253,6 +259,8 @@ class QuadTrackVecEnv(VecEnv):
             cost_user = costs["cost_user"].tolist()
             infos = [{"disturbance": w[i], "cost_user": cost_user[i]} for i in range(self.num_envs)]
         done_index = np.flatnonzero(dones)
+        if not self.auto_reset:
+            self._ended[done_index] = True
         if done_index.size and self.auto_reset:
             for i in done_index:
                 infos[i]["terminal_observation"] = observations[i].copy()

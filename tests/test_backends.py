@@ -134,3 +134,31 @@ def test_pybullet_body_rates_are_the_world_rates_rotated_by_scipy() -> None:
         np.testing.assert_allclose(world, expected, atol=1e-12)
         np.testing.assert_allclose(backend.state[10:], body_rates, atol=1e-12)
     backend.close()
+
+
+def test_vec_env_without_auto_reset_holds_an_ended_drone_still():
+    """A crashed slot stops integrating (it tumbled until float32 overflowed); the others fly on unchanged."""
+    import warnings
+
+    def run(crash: bool) -> tuple[np.ndarray, np.ndarray]:
+        venv = QuadTrackVecEnv(2, trajectory="hover", episode_steps=3000, auto_reset=False, seed=0)
+        venv.reset()
+        actions = np.zeros((2, 4))
+        actions[0] = -1.0 if crash else 0.0  # rotors off: slot 0 falls out of the failure ball
+        frames, ended_at = [], None
+        for k in range(3000):
+            obs, _, dones, _ = venv.step(actions)
+            frames.append(obs.copy())
+            if dones[0] and ended_at is None:
+                ended_at = k
+        assert not crash or ended_at is not None
+        return np.array(frames), ended_at
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "overflow encountered in cast"
+        crashed, ended_at = run(crash=True)
+    assert np.all(np.isfinite(crashed))
+    held = crashed[ended_at + 1 :, 0, -13:]  # the newest frame of the stack, from the step after the end
+    np.testing.assert_array_equal(held, np.broadcast_to(held[0], held.shape))
+    hovering, _ = run(crash=False)
+    np.testing.assert_array_equal(crashed[:, 1], hovering[:, 1])
