@@ -136,6 +136,8 @@ def load_per_seed(trials: Sequence[Any], shipped: Path | None) -> tuple[pd.DataF
                 "seed": seed,
                 "full_budget": full,
                 "train_min": (attrs.get("train_wall_s") or np.nan) / 60,
+                "eval_min": (attrs.get("eval_wall_s") or np.nan) / 60,
+                "reused": bool(attrs.get("reused", False)),
                 "run": attrs.get("run", ""),
             }
         )
@@ -699,12 +701,22 @@ def write_page(
                         _name(str(r.algo)),
                         r.seed,
                         "yes" if r.full_budget else "no",
-                        _f(r.train_min),
+                        "shipped model" if r.reused else _f(r.train_min),
                     ]
                     for r in trials.itertuples()
                 ],
             )
         )
+        trained = trials[trials["state"].eq("COMPLETE") & trials["full_budget"] & ~trials["reused"]]
+        if len(trained):
+            hours, minutes = trained["train_min"].sum() / 60, trained["eval_min"].sum()
+            out.append(
+                f"\nMeasured: the {len(trained)} full-budget trials the study trained took "
+                f"{hours:.1f} h of training and {minutes:.0f} min "
+                "of evaluation in all (wall clock, one core each, two workers on the 2-core machine, often "
+                "beside other jobs). A trial marked *shipped model* is a model shipped before the grid ran "
+                "(`--reuse-shipped`), counted with its own benchmark tables.\n"
+            )
     else:
         out.append("No `make reproduce` study was found.\n")
     page.write_text("\n".join(out))

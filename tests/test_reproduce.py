@@ -156,6 +156,10 @@ def test_the_tiny_trials_are_listed_but_not_used_by_the_results_page(grid: dict,
             "--figures",
             str(tmp_path / "_static" / "results"),
             "--no-controller",
+            "--robustness",
+            str(tmp_path / "none"),
+            "--eta-tuning",
+            str(tmp_path / "none"),
         ]
     )
     assert code == 0
@@ -367,6 +371,10 @@ def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
         "--figures",
         str(figures),
         "--no-controller",
+        "--robustness",
+        str(tmp_path / "none"),
+        "--eta-tuning",
+        str(tmp_path / "none"),
     ]
     assert results.main(argv) == 0
     text = page.read_text()
