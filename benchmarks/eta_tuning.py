@@ -68,7 +68,8 @@ def report(episodes: int) -> None:
     best = study.best_trial
     model = RUNS / "trials" / f"trial_{best.number}" / "best_model.zip"
     shutil.copyfile(model, OUT / "best_trial.zip")
-    (OUT / "best_trial.txt").write_text(f"trial {best.number}: {best.params}\n")
+    params = ", ".join(f"{key} = {value:.3g}" for key, value in best.params.items())
+    (OUT / "best_trial.txt").write_text(f"trial {best.number} ({params})\n")
     eta10 = sorted(ETA10.glob("rddpg_eta10_s*/rddpg/QuadTrack-v0_1/best_model.zip"))
     eta5 = sorted((REPO / "trained_agents" / "rddpg").glob("QuadTrack-v0_[123]/QuadTrack-v0.zip"))
     specs = [
@@ -80,7 +81,8 @@ def report(episodes: int) -> None:
     command = [sys.executable, "-m", "sb3_robust.benchmark", *specs, "--episodes", str(episodes)]
     command += ["--studies", "nominal", "--out", str(OUT / "benchmark"), "--no-progress"]
     subprocess.run(command, check=True, cwd=REPO)
-    for heavy in (OUT / "benchmark").rglob("*.svg"):  # the PNGs are on the page
+    # the PNGs are on the page, and episodes.csv holds what episodes.json does
+    for heavy in [*(OUT / "benchmark").rglob("*.svg"), *(OUT / "benchmark").rglob("episodes.json")]:
         heavy.unlink()
 
 

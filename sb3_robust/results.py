@@ -827,8 +827,8 @@ def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
         "(`python -m sb3_robust.train --algo rddpg -optimize --search-space exploration`, 150 000 steps a "
         "trial, scored by rl-zoo3 at its end on the mean paper cost of 20 episodes under uniform +-0.2 N, "
         "which SB3's Monitor records below the training reward; "
-        "`benchmarks/eta_tuning.py` holds the command). Best: "
-        f"{best}.\n"
+        "`benchmarks/eta_tuning.py` holds the command). A pruned trial's cost is its last evaluation "
+        f"before it was stopped. Best: {best}.\n"
     )
     params = [c for c in trials.columns if c.startswith("params_")]
     out.append(
@@ -863,6 +863,15 @@ def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
             ]
             rows.append([label, int(mine["n_models"].iloc[0]), *cells])
         out.append(_table("policy | models | Traj (1): mean ± std (failures) | Traj (2)", rows))
+        means = summary.groupby("policy")["mean"].mean()
+        if condition == "protocol" and {"tuned", "eta10", "eta5"} <= set(means.index):
+            out.append(
+                f"\nOver both trajectories the best trial's mean cost under forces is {means['tuned']:.0f}: "
+                f"{means['eta10'] - means['tuned']:+.0f} against eta = 10 and "
+                f"{means['eta5'] - means['tuned']:+.0f} against the recipe's eta = 5 (positive: the best "
+                "trial is lower). It is one seed at half the recipe's budget, chosen from 10 trials on 20 "
+                "episodes, so its edge over eta = 10 is the finding, not its rank against eta = 5.\n"
+            )
     return out
 
 
