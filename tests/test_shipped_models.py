@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
 
 import gym_quad_adv
@@ -40,10 +42,17 @@ def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
     assert len(table) == 8
     assert not table["failed"].any(), table
     assert (table["length"] == 480).all()
-    # below a failing episode's 1000 (the penalty alone); the learning-to-fly models TD3 and RDDPG far
-    # below it, while a baseline of the paper's comparison may fly loosely (RARL's seed 1: about 600)
-    algo = path.parent.parent.name
-    assert table["cost"].max() < (300 if algo in ("td3", "rddpg") else 1000)
+    # the model is the one its shipped tables describe: the same seed gives the same first episodes
+    recorded = pd.read_csv(path.parent / "benchmark" / "nominal" / "episodes.csv")
+    both = table.merge(
+        recorded[recorded["episode"] < 4], on=["trajectory", "episode"], suffixes=("", "_shipped")
+    )
+    assert len(both) == 8
+    np.testing.assert_allclose(both["cost"], both["cost_shipped"], rtol=1e-6)
+    # the learning-to-fly models fly tightly; a baseline of the comparison may fly loosely (RDPG seed 4:
+    # about 1070 a nominal episode, without failing), which its tables and the results page show
+    if path.parent.parent.name in ("td3", "rddpg"):
+        assert table["cost"].max() < 300
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
