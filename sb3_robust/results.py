@@ -728,7 +728,7 @@ def _policy_name(label: str) -> str:
 
 
 def _mean_cell(mean: float, failure_rate: float) -> str:
-    return f"{mean:.0f}" + (f" ({100 * failure_rate:.0f} % failed)" if failure_rate > 0 else "")
+    return f"{mean:.0f}" + (f" ({100 * failure_rate:.1f} % failed)" if failure_rate > 0 else "")
 
 
 def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
@@ -747,7 +747,10 @@ def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
         summary = pd.read_csv(path)
         means = summary.groupby(["policy", column], sort=False)[["mean", "failure_rate"]].mean()
         cells = means.apply(lambda r: _mean_cell(r["mean"], r["failure_rate"]), axis=1).unstack(column)
-        cells.columns = [f"{c:g} N" if name == "sweep" else str(c) for c in cells.columns]
+        attacks = {"uniform": "uniform forces", "td3": "a fresh TD3 attacker"}
+        cells.columns = [
+            f"{c:g} N" if name == "sweep" else attacks.get(str(c), str(c)) for c in cells.columns
+        ]
         tables[name] = cells.rename(index=_policy_name)
     if (folder / "l2" / "summary.csv").is_file():
         l2 = pd.read_csv(folder / "l2" / "summary.csv")

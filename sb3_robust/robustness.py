@@ -87,7 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]  # fmt: skip
     print("python -m sb3_robust.benchmark " + " ".join(command), flush=True)
     code = benchmark.main(command)
-    if code == 0:  # the results page quotes it
+    if code == 0:  # shipped: episodes.csv holds what episodes.json does, and the page shows the PNGs
+        for duplicate in [*Path(args.out).rglob("episodes.json"), *Path(args.out).rglob("*.svg")]:
+            duplicate.unlink()
         given = " ".join(sys.argv[1:] if argv is None else argv)
         (Path(args.out) / "command.txt").write_text(f"python -m sb3_robust.robustness {given}".strip() + "\n")
     return code

@@ -50,10 +50,10 @@ def test_robustness_tables_average_the_trajectories_and_name_failures(tmp_path: 
     assert list(table.columns) == ["0 N", "0.4 N"]
     assert table.loc["controller", "0 N"] == "12"
     assert table.loc["RDDPG", "0 N"] == "40"
-    assert table.loc["RDDPG", "0.4 N"] == "950 (40 % failed)"
+    assert table.loc["RDDPG", "0.4 N"] == "950 (40.0 % failed)"
 
     section = "\n".join(results.robustness_section(tmp_path, tmp_path / "figures", Path("_static")))
-    assert "| RDDPG | 40 | 950 (40 % failed) |" in section
+    assert "| RDDPG | 40 | 950 (40.0 % failed) |" in section
     assert "Not in" in section and "--studies attack" in section  # the studies not run are named
 
 
