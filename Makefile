@@ -50,8 +50,10 @@ reproduce: $(STAMP)
 	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(if $(SHIPPED),--reuse-shipped $(SHIPPED) --ship $(SHIPPED)) $(REPRODUCE_ARGS)
 
 # The robustness studies (force sweep, fresh attacker, L2 gain, mismatch) on the shipped models' seed 1
-# and the controller, into trained_agents/robustness/; more options through ROBUSTNESS_ARGS.
-ROBUSTNESS_ARGS ?=
+# and the controller, into trained_agents/robustness/; more options through ROBUSTNESS_ARGS. The attackers
+# train 10 000 steps, half the benchmark's default, to fit the grid's budget: at 10 000 they already crash
+# every policy, the controller's included.
+ROBUSTNESS_ARGS ?= --attack-steps 10000
 robustness: $(STAMP)
 	$(PY) -m sb3_robust.robustness $(ROBUSTNESS_ARGS)
 
