@@ -777,18 +777,16 @@ def robustness_section(folder: Path | None, figures: Path, rel: Path) -> list[st
             "algorithm, and the controller) and writes them to `trained_agents/robustness/`.\n"
         )
         return out
-    command = (folder / "command.txt").read_text().strip() if (folder / "command.txt").is_file() else ""
-    out.append(
-        f"From `{folder}`, written by `make robustness`"
-        + (f": `{command}`" if command else "")
-        + ". Costs are means over both trajectories.\n"
-    )
+    out.append(f"From `{folder}`, written by `make robustness`. Costs are means over both trajectories.\n")
     tables = robustness_tables(folder)
     for study, what in ROBUSTNESS_STUDIES.items():
         out.append(f"\n### {what[0].upper() + what[1:]}\n")
         if study not in tables:
             out.append(f"Not in `{folder}`: run `make robustness` with `--studies {study}`.\n")
             continue
+        command = folder / study / "command.txt"
+        if command.is_file():
+            out.append(f"`{command.read_text().strip()}`\n\n")
         table = tables[study]
         index = " / ".join(str(n) for n in table.index.names if n) or "policy"
         rows = []

@@ -9,7 +9,8 @@ its shipped models of ``--seeds`` (several models under one label are that algor
 * ``mismatch``: the simulated drone's mass and K_F scaled, at zero disturbance.
 
 It writes the benchmark's tables and figures to ``--out`` (default ``trained_agents/robustness``, shipped
-beside the models), where ``make results`` reads them.
+beside the models), each study's folder with the ``command.txt`` that wrote it, where ``make results``
+reads them. A later run with other ``--studies`` replaces only those studies' folders.
 
     python -m sb3_robust.robustness                          # seed 1 of every algorithm, all four studies
     python -m sb3_robust.robustness --seeds 1 2 3 4 5 --studies sweep mismatch
@@ -91,7 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for duplicate in [*Path(args.out).rglob("episodes.json"), *Path(args.out).rglob("*.svg")]:
             duplicate.unlink()
         given = " ".join(sys.argv[1:] if argv is None else argv)
-        (Path(args.out) / "command.txt").write_text(f"python -m sb3_robust.robustness {given}".strip() + "\n")
+        for study in args.studies:  # each study's folder says what wrote it (a later run may add studies)
+            (Path(args.out) / study / "command.txt").write_text(f"python -m sb3_robust.robustness {given}\n")
     return code
 
 
