@@ -777,7 +777,11 @@ def robustness_section(folder: Path | None, figures: Path, rel: Path) -> list[st
             "algorithm, and the controller) and writes them to `trained_agents/robustness/`.\n"
         )
         return out
-    out.append(f"From `{folder}`, written by `make robustness`. Costs are means over both trajectories.\n")
+    out.append(
+        f"From `{folder}`, written by `make robustness`; each study names the command that ran it. Without "
+        "`--seeds` a study ran on seed 1 of every algorithm; with several seeds an algorithm's row pools the "
+        "episodes of all of them. Costs are means over both trajectories.\n"
+    )
     tables = robustness_tables(folder)
     for study, what in ROBUSTNESS_STUDIES.items():
         out.append(f"\n### {what[0].upper() + what[1:]}\n")
