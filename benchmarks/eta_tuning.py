@@ -29,6 +29,7 @@ from pathlib import Path
 
 import optuna
 
+from sb3_robust.evaluation.report import prune_for_shipping
 from sb3_robust.zoo.study import make_storage, save_study_plots
 
 REPO = Path(__file__).resolve().parents[1]
@@ -81,9 +82,7 @@ def report(episodes: int) -> None:
     command = [sys.executable, "-m", "sb3_robust.benchmark", *specs, "--episodes", str(episodes)]
     command += ["--studies", "nominal", "--out", str(OUT / "benchmark"), "--no-progress"]
     subprocess.run(command, check=True, cwd=REPO)
-    # the PNGs are on the page, and episodes.csv holds what episodes.json does
-    for heavy in [*(OUT / "benchmark").rglob("*.svg"), *(OUT / "benchmark").rglob("episodes.json")]:
-        heavy.unlink()
+    prune_for_shipping(OUT / "benchmark")
 
 
 def main() -> None:

@@ -43,7 +43,16 @@ from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
 
-__all__ = ["ALGORITHMS", "SEEDS", "grid_trials", "main", "reuse_shipped", "run_trial", "shipped_folder"]
+__all__ = [
+    "ALGORITHMS",
+    "SEEDS",
+    "grid_trials",
+    "main",
+    "reuse_shipped",
+    "run_trial",
+    "shipped_folder",
+    "value_of",
+]
 
 ENV = "QuadTrack-v0"
 #: the paper's comparison: its baselines, TD3 with domain randomisation, and its two methods
@@ -170,10 +179,34 @@ def run_trial(algo: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def value_of(summary: list[dict[str, Any]]) -> float:
+    """A trial's value: the mean episode cost under +-0.2 N over both trajectories."""
+    under_forces = [r["mean"] for r in summary if r["condition"] == CONDITIONS["protocol"]]
+    return float(sum(under_forces) / len(under_forces))
+
+
 def _params(trial: optuna.trial.FrozenTrial) -> tuple[str, int] | None:
     if "algo" not in trial.params or "seed" not in trial.params:
         return None
     return str(trial.params["algo"]), int(trial.params["seed"])
+
+
+def _covered(trials: Sequence[optuna.trial.FrozenTrial]) -> set[tuple[str, int] | None]:
+    """The grid points with a complete, running or queued trial."""
+    live = (TrialState.COMPLETE, TrialState.RUNNING, TrialState.WAITING)
+    return {_params(t) for t in trials if t.state in live}
+
+
+def _grid_attrs(sampler: optuna.samplers.BaseSampler, point: tuple[str, int]) -> dict[str, Any]:
+    """The system attributes by which GridSampler counts ``point`` as visited (Optuna 4's internals).
+
+    GridSampler assigns them only to the trials it samples, and its stopping rule reads the grid id of every
+    finished trial: a queued or added trial without one makes it raise ``KeyError``. Empty for a point off
+    the grid, or another sampler.
+    """
+    if not isinstance(sampler, optuna.samplers.GridSampler) or point not in sampler._all_grids:
+        return {}
+    return {"search_space": sampler._search_space, "grid_id": sampler._all_grids.index(point)}
 
 
 def _distributions(args: argparse.Namespace) -> dict[str, optuna.distributions.CategoricalDistribution]:
@@ -216,10 +249,7 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
     For a grid point with no complete, running or queued trial, the shipped model's own tables (the protocol
     and nominal, 500 episodes each) become a complete trial's numbers, so that no worker trains it again.
     """
-    trials = study.get_trials(deepcopy=False)
-    live = (TrialState.COMPLETE, TrialState.RUNNING, TrialState.WAITING)
-    covered = {_params(t) for t in trials if t.state in live}
-    sampler = study.sampler
+    covered = _covered(study.get_trials(deepcopy=False))
     reused = []
     for algo in args.algos:
         for seed in args.seeds:
@@ -227,13 +257,6 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
             if (algo, seed) in covered or not (folder / "benchmark" / "nominal" / "summary.csv").is_file():
                 continue
             summary = summary_records(folder / "benchmark")
-            under_forces = [r["mean"] for r in summary if r["condition"] == CONDITIONS["protocol"]]
-            system_attrs = {}
-            if isinstance(sampler, optuna.samplers.GridSampler):  # see _claim_grid_point
-                system_attrs = {
-                    "search_space": sampler._search_space,
-                    "grid_id": sampler._all_grids.index((algo, seed)),
-                }
             attrs = {
                 "run": str(folder.resolve()),
                 "model": f"{ENV}.zip",
@@ -246,9 +269,9 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
                 optuna.trial.create_trial(
                     params={"algo": algo, "seed": seed},
                     distributions=_distributions(args),
-                    value=float(sum(under_forces) / len(under_forces)),
+                    value=value_of(summary),
                     user_attrs=attrs,
-                    system_attrs=system_attrs,
+                    system_attrs=_grid_attrs(study.sampler, (algo, seed)),
                 )
             )
             reused.append((algo, seed))
@@ -260,9 +283,7 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
 def _requeue_failed(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str, int]]:
     """Queue once each grid point with a failed trial and no complete, running or queued one."""
     trials = study.get_trials(deepcopy=False)
-    live = (TrialState.COMPLETE, TrialState.RUNNING, TrialState.WAITING)
-    covered = {_params(t) for t in trials if t.state in live}
-    failed = {_params(t) for t in trials if t.state == TrialState.FAIL} - covered - {None}
+    failed = {_params(t) for t in trials if t.state == TrialState.FAIL} - _covered(trials) - {None}
     grid = {(a, s) for a in args.algos for s in args.seeds}
     requeued = sorted(p for p in failed if p in grid)
     for algo, seed in requeued:
@@ -278,20 +299,15 @@ _track = zoo_study.track_workers(lambda trial, n_actions, n_envs, additional_arg
 
 
 def _claim_grid_point(trial: optuna.Trial) -> None:
-    """Give a queued trial (a retry, or a failed point queued again) the grid id of its parameters.
-
-    GridSampler assigns grid ids only to the trials it samples, and its stopping rule reads the grid id of
-    every finished trial: without one, a retry that ends while one grid point is left raises ``KeyError``.
-    """
+    """Give a queued trial (a retry, or a failed point queued again) the grid id of its parameters."""
     sampler = trial.study.sampler
     system_attrs = trial.storage.get_trial_system_attrs(trial._trial_id)
     fixed = system_attrs.get("fixed_params")
     if "grid_id" in system_attrs or not fixed or not isinstance(sampler, optuna.samplers.GridSampler):
         return
-    point = tuple(fixed[name] for name in sampler._param_names)  # Optuna 4's GridSampler internals
-    if point in sampler._all_grids:
-        trial.storage.set_trial_system_attr(trial._trial_id, "search_space", sampler._search_space)
-        trial.storage.set_trial_system_attr(trial._trial_id, "grid_id", sampler._all_grids.index(point))
+    point = tuple(fixed[name] for name in sampler._param_names)
+    for key, value in _grid_attrs(sampler, point).items():
+        trial.storage.set_trial_system_attr(trial._trial_id, key, value)
 
 
 def objective(args: argparse.Namespace):
@@ -311,8 +327,7 @@ def objective(args: argparse.Namespace):
         attrs = run_trial(algo, seed, args)
         for key, value in attrs.items():
             trial.set_user_attr(key, value)
-        under_forces = [r["mean"] for r in attrs["summary"] if r["condition"] == CONDITIONS["protocol"]]
-        return float(sum(under_forces) / len(under_forces))
+        return value_of(attrs["summary"])
 
     return run
 

@@ -723,10 +723,6 @@ def write_page(
     return page
 
 
-def _policy_name(label: str) -> str:
-    return "controller" if label == "controller" else _name(label)
-
-
 def _mean_cell(mean: float, failure_rate: float) -> str:
     return f"{mean:.0f}" + (f" ({100 * failure_rate:.1f} % failed)" if failure_rate > 0 else "")
 
@@ -751,18 +747,18 @@ def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
         cells.columns = [
             f"{c:g} N" if name == "sweep" else attacks.get(str(c), str(c)) for c in cells.columns
         ]
-        tables[name] = cells.rename(index=_policy_name)
+        tables[name] = cells.rename(index=_name)
     if (folder / "l2" / "summary.csv").is_file():
         l2 = pd.read_csv(folder / "l2" / "summary.csv")
         gains = l2.groupby("policy", sort=False)[
             [c for c in ("peak_sinusoid_gain", "attack_gain") if c in l2]
         ]
-        tables["l2"] = gains.mean().round(3).rename(index=_policy_name)
+        tables["l2"] = gains.mean().round(3).rename(index=_name)
     if (folder / "mismatch" / "worst_case.csv").is_file():
         worst = pd.read_csv(folder / "mismatch" / "worst_case.csv")
         tables["mismatch"] = (
             worst.set_index([c for c in ("policy", "trajectory") if c in worst])
-            .rename(index=_policy_name, level=0)
+            .rename(index=_name, level=0)
             .round(1)
         )
     return tables
@@ -862,9 +858,10 @@ def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
             mine = summary[summary["policy"] == group]
             if mine.empty:
                 continue
+            by_trajectory = mine.set_index("trajectory")
             cells = [
                 f"{r['mean']:.1f} ± {r['std']:.1f} ({100 * r['failure_rate']:.1f} %)"
-                for _, r in mine.set_index("trajectory").loc[list(TRAJECTORIES)].reset_index().iterrows()
+                for r in (by_trajectory.loc[trajectory] for trajectory in TRAJECTORIES)
             ]
             rows.append([label, int(mine["n_models"].iloc[0]), *cells])
         out.append(_table("policy | models | Traj (1): mean ± std (failures) | Traj (2)", rows))

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sb3_robust import benchmark
+from sb3_robust.evaluation import report
 from sb3_robust.reproduce import ALGORITHMS, ENV, shipped_folder
 
 __all__ = ["STUDIES", "main", "policy_specs"]
@@ -88,9 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]  # fmt: skip
     print("python -m sb3_robust.benchmark " + " ".join(command), flush=True)
     code = benchmark.main(command)
-    if code == 0:  # shipped: episodes.csv holds what episodes.json does, and the page shows the PNGs
-        for duplicate in [*Path(args.out).rglob("episodes.json"), *Path(args.out).rglob("*.svg")]:
-            duplicate.unlink()
+    if code == 0:
+        report.prune_for_shipping(args.out)
         given = " ".join(sys.argv[1:] if argv is None else argv)
         for study in args.studies:  # each study's folder says what wrote it (a later run may add studies)
             (Path(args.out) / study / "command.txt").write_text(f"python -m sb3_robust.robustness {given}\n")

@@ -81,3 +81,21 @@ def test_eta_section_lists_the_trials_and_the_protocol_per_group(tmp_path: Path)
     assert "| 0 | COMPLETE | 6.820 | 0.374 | 254.2 |" in section
     assert "| RDDPG, eta = 10 (the paper's) | 3 | 400.0 ± 10.0 (2.0 %) | 400.0 ± 10.0 (2.0 %) |" in section
     assert "nominal" not in section.split("On the protocol")[-1]  # no nominal table without its file
+
+
+def test_prune_for_shipping_keeps_the_csvs_and_pngs(tmp_path: Path) -> None:
+    from sb3_robust.evaluation.report import prune_for_shipping
+
+    names = [
+        "sweep/episodes.csv",
+        "sweep/episodes.json",
+        "sweep/summary.json",
+        "sweep/curve.png",
+        "curve.svg",
+    ]
+    for name in names:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("x")
+    prune_for_shipping(tmp_path)
+    kept = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
+    assert kept == ["sweep/curve.png", "sweep/episodes.csv", "sweep/summary.json"]

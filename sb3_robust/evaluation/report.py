@@ -29,6 +29,7 @@ __all__ = [
     "plot_gain",
     "plot_mismatch",
     "plot_trajectory",
+    "prune_for_shipping",
     "save_figure",
     "write_json",
     "write_table",
@@ -67,6 +68,16 @@ def write_table(table: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     table.to_csv(csv_path, index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
     write_json(table.to_dict(orient="records"), json_path)
     return csv_path, json_path
+
+
+def prune_for_shipping(folder: str | Path) -> None:
+    """Remove the benchmark outputs that repeat others, before a folder is committed.
+
+    :func:`write_table` writes each table as CSV and JSON, and :func:`save_figure` each figure as PNG and
+    SVG: the large per-episode JSON and the SVGs go, the CSVs and PNGs (what the docs show) stay.
+    """
+    for duplicate in [*Path(folder).rglob("episodes.json"), *Path(folder).rglob("*.svg")]:
+        duplicate.unlink()
 
 
 def _fmt(x: float, digits: int = 4) -> str:
