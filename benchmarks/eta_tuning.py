@@ -11,7 +11,8 @@
 2. ``--report`` writes to ``trained_agents/eta_tuning/``: the trials (``trials.csv``), Optuna's history and
    importance plots, the best trial's model, and the paper's protocol (500 episodes per trajectory, common
    random numbers) on that model beside RDDPG at eta = 10 (the paper's value, three seeds trained with the
-   recipe, ``runs/learning_to_fly/explore/rddpg_eta10_s*``) and the shipped RDDPG at eta = 5 (seeds 1-3).
+   recipe, ``runs/learning_to_fly/explore/rddpg_eta10_s*``, shipped here as ``eta10_seed*.zip``) and the
+   shipped RDDPG at eta = 5 (seeds 1-3).
 
     MPLBACKEND=Agg OMP_NUM_THREADS=1 .venv/bin/python benchmarks/eta_tuning.py --run --report
 
@@ -36,7 +37,9 @@ REPO = Path(__file__).resolve().parents[1]
 RUNS = REPO / "runs" / "tune_eta"
 OUT = REPO / "trained_agents" / "eta_tuning"
 STUDY = "rddpg_eta_exploration"
-ETA10 = REPO / "runs" / "learning_to_fly" / "explore"
+#: RDDPG at eta = 10 with the recipe (benchmarks/learning_to_fly.py's explore runs rddpg_eta10_s1..3): their
+#: best models, copied here so that the comparison needs nothing outside the repository
+ETA10_RUNS = REPO / "runs" / "learning_to_fly" / "explore"
 FREEZE = (
     "[{'sb3_robust.common.callbacks.FreezeAdversary': {'until': 100000}}]"  # the yml's, without PaperEval
 )
@@ -71,7 +74,9 @@ def report(episodes: int) -> None:
     shutil.copyfile(model, OUT / "best_trial.zip")
     params = ", ".join(f"{key} = {value:.3g}" for key, value in best.params.items())
     (OUT / "best_trial.txt").write_text(f"trial {best.number} ({params})\n")
-    eta10 = sorted(ETA10.glob("rddpg_eta10_s*/rddpg/QuadTrack-v0_1/best_model.zip"))
+    for run in sorted(ETA10_RUNS.glob("rddpg_eta10_s*/rddpg/QuadTrack-v0_1/best_model.zip")):
+        shutil.copyfile(run, OUT / f"eta10_seed{run.parents[2].name[-1]}.zip")
+    eta10 = sorted(OUT.glob("eta10_seed*.zip"))
     eta5 = sorted((REPO / "trained_agents" / "rddpg").glob("QuadTrack-v0_[123]/QuadTrack-v0.zip"))
     specs = [
         "controller",
