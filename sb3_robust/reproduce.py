@@ -1,9 +1,12 @@
 """``python -m sb3_robust.reproduce`` (``make reproduce``): the paper's comparison as one Optuna study.
 
-The grid is every (algorithm, seed) pair, searched by Optuna's :class:`~optuna.samplers.GridSampler`. Each
-trial runs two commands, the same a user would type:
+The grid is every (algorithm, seed) pair. Each pair is one trial queued with ``Study.enqueue_trial``
+(its pair also stored as the user attribute ``grid_point``); a worker takes the next queued trial, which
+Optuna hands to one worker only. Each trial runs two commands, the same a user would type:
 
-1. ``python -m sb3_robust.train --algo A --env QuadTrack-v0 --seed S -f <out>/A_S`` (the yml's recipe);
+1. ``python -m sb3_robust.train --algo A --env QuadTrack-v0 --seed S -f <out>/A_S/trial_<n>`` (the yml's
+   recipe), in a folder of its own that the trial claims (:mod:`sb3_robust.zoo.runs`): a killed try's
+   folder is kept and never written into again, and its retry, a new trial, gets a new folder;
 2. ``python -m sb3_robust.benchmark A:<run>/best_model.zip --episodes 500 --studies nominal ...`` (the
    paper's protocol: Traj (1) and (2), under uniform +-0.2 N and nominal, on common random numbers),
 
@@ -13,9 +16,16 @@ value is the mean episode cost under +-0.2 N over both trajectories.
 
 The study lives in ``--storage``: by default the Optuna journal file ``runs/reproduce/study.log``
 (git-ignored); ``postgresql://user:password@host:5432/db`` lets workers on several machines share the
-grid. A worker killed mid-trial is handled by :mod:`sb3_robust.zoo.study`: the next worker to start fails
-its trial and queues it again, so finished trials are kept and the rest is completed. A grid point whose
-trial raised is queued again at the next start, once per start.
+grid, with Optuna's own heartbeat on. A worker killed mid-trial is handled by
+:mod:`sb3_robust.zoo.study`: its trial is failed and queued again (a stale heartbeat, or a dead local
+process), so finished trials are kept and the rest is completed. A grid point whose trial raised is
+queued again at the next start, once per start. Two workers that queued the same pair (started at the
+same instant on two machines) run it once: the later trial of a pair yields to an earlier one that runs
+or has finished.
+
+Only Optuna's public API is used. Optuna's ``GridSampler`` is not: it counts a point as visited through
+system attributes it sets only on the trials it samples itself, so a retried or an added trial (a shipped
+model) would need its private grid ids.
 
     python -m sb3_robust.reproduce                       # the whole grid, one worker
     python -m sb3_robust.reproduce --workers 2           # two local worker processes
@@ -28,11 +38,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,12 +51,15 @@ import yaml
 from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
+from sb3_robust.zoo.runs import RunFolderTaken
 
 __all__ = [
     "ALGORITHMS",
+    "GRID_ATTR",
     "SEEDS",
     "grid_trials",
     "main",
+    "queue_grid",
     "reuse_shipped",
     "run_trial",
     "shipped_folder",
@@ -63,15 +75,22 @@ STUDY_NAME = "reproduce"
 #: the benchmark's output folders: the protocol (uniform +-0.2 N) and ``--studies nominal``
 CONDITIONS = {"protocol": "uniform 0.2 N", "nominal": "nominal"}
 PAPER_EVAL = "sb3_robust.evaluation.callbacks.PaperEvalCallback"
+#: the user attribute holding a trial's ``[algo, seed]`` from the moment it is queued
+GRID_ATTR = "grid_point"
 
 
 def _threads_env() -> dict[str, str]:
     return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
 
 
-def run_folder(out: Path, algo: str, seed: int) -> Path:
-    """The rl-zoo3 run folder of one trial: ``<out>/<algo>_<seed>/<algo>/QuadTrack-v0_1``."""
-    return out / f"{algo}_{seed}" / algo / f"{ENV}_1"
+def trial_folder(out: Path, algo: str, seed: int, number: int) -> Path:
+    """The folder trial ``number`` claims for its grid point: ``<out>/<algo>_<seed>/trial_<number>``."""
+    return out / f"{algo}_{seed}" / f"trial_{number}"
+
+
+def run_folder(folder: Path, algo: str) -> Path:
+    """The rl-zoo3 run in a freshly claimed trial folder: ``<folder>/<algo>/QuadTrack-v0_1``."""
+    return folder / algo / f"{ENV}_1"
 
 
 def _callbacks(algo: str, eval_freq: int | None, eval_episodes: int | None) -> list[dict[str, Any]] | None:
@@ -100,10 +119,11 @@ def train_command(algo: str, seed: int, folder: Path, args: argparse.Namespace) 
     ]  # fmt: skip
     if args.n_timesteps is not None:
         command += ["-n", str(args.n_timesteps)]
-    params = list(args.train_params or [])
+    params = []
     callbacks = _callbacks(algo, args.eval_freq, args.eval_episodes)
     if callbacks is not None:
         params.append(f"callback:{callbacks!r}")
+    params += args.train_params or []  # the user's come last: of two equal keys, rl-zoo3 keeps the last
     if params:
         command += ["-params", *params]
     return command
@@ -149,17 +169,19 @@ def summary_records(benchmark_out: Path) -> list[dict[str, Any]]:
     return records
 
 
-def run_trial(algo: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
-    """Train and evaluate one grid point; return the trial's user attributes."""
-    out = Path(args.out).resolve()
-    folder = out / f"{algo}_{seed}"
-    if folder.exists():  # an interrupted earlier try: start it again from scratch
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
+def run_trial(algo: str, seed: int, number: int, args: argparse.Namespace) -> dict[str, Any]:
+    """Train and evaluate one grid point as trial ``number``; return the trial's user attributes.
+
+    The trial's folder is claimed first: one that exists already (another study's trial in the same
+    ``--out``) is refused with :class:`~sb3_robust.zoo.runs.RunFolderTaken`, before anything runs.
+    """
+    from sb3_robust.zoo.runs import claim_folder
+
+    folder = claim_folder(trial_folder(Path(args.out).resolve(), algo, seed, number))
     start = time.monotonic()
     _run(train_command(algo, seed, folder, args), folder / "train.log")
     train_seconds = time.monotonic() - start
-    run = run_folder(out, algo, seed)
+    run = run_folder(folder, algo)
     model = run / "best_model.zip" if (run / "best_model.zip").is_file() else run / f"{ENV}.zip"
     start = time.monotonic()
     _run(benchmark_command(algo, model, run / "benchmark", args), folder / "benchmark.log")
@@ -186,6 +208,10 @@ def value_of(summary: list[dict[str, Any]]) -> float:
 
 
 def _params(trial: optuna.trial.FrozenTrial) -> tuple[str, int] | None:
+    """A trial's grid point: its ``grid_point`` attribute (set when queued), else its parameters."""
+    point = trial.user_attrs.get(GRID_ATTR)
+    if point is not None:
+        return str(point[0]), int(point[1])
     if "algo" not in trial.params or "seed" not in trial.params:
         return None
     return str(trial.params["algo"]), int(trial.params["seed"])
@@ -197,18 +223,6 @@ def _covered(trials: Sequence[optuna.trial.FrozenTrial]) -> set[tuple[str, int] 
     return {_params(t) for t in trials if t.state in live}
 
 
-def _grid_attrs(sampler: optuna.samplers.BaseSampler, point: tuple[str, int]) -> dict[str, Any]:
-    """The system attributes by which GridSampler counts ``point`` as visited (Optuna 4's internals).
-
-    GridSampler assigns them only to the trials it samples, and its stopping rule reads the grid id of every
-    finished trial: a queued or added trial without one makes it raise ``KeyError``. Empty for a point off
-    the grid, or another sampler.
-    """
-    if not isinstance(sampler, optuna.samplers.GridSampler) or point not in sampler._all_grids:
-        return {}
-    return {"search_space": sampler._search_space, "grid_id": sampler._all_grids.index(point)}
-
-
 def _distributions(args: argparse.Namespace) -> dict[str, optuna.distributions.CategoricalDistribution]:
     return {
         "algo": optuna.distributions.CategoricalDistribution(list(args.algos)),
@@ -217,11 +231,9 @@ def _distributions(args: argparse.Namespace) -> dict[str, optuna.distributions.C
 
 
 def _open_study(args: argparse.Namespace) -> optuna.Study:
-    grid = {"algo": list(args.algos), "seed": list(args.seeds)}
     study = optuna.create_study(
         study_name=args.study_name,
-        storage=zoo_study.make_storage(args.storage),
-        sampler=optuna.samplers.GridSampler(grid),
+        storage=zoo_study.make_storage(args.storage, heartbeat_interval=args.heartbeat_interval),
         direction="minimize",
         load_if_exists=True,
     )
@@ -270,8 +282,7 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
                     params={"algo": algo, "seed": seed},
                     distributions=_distributions(args),
                     value=value_of(summary),
-                    user_attrs=attrs,
-                    system_attrs=_grid_attrs(study.sampler, (algo, seed)),
+                    user_attrs={**attrs, GRID_ATTR: [algo, seed]},
                 )
             )
             reused.append((algo, seed))
@@ -280,51 +291,46 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
     return reused
 
 
-def _requeue_failed(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str, int]]:
-    """Queue once each grid point with a failed trial and no complete, running or queued one."""
+def queue_grid(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str, int]]:
+    """Queue each grid point that has no complete, running or queued trial; return them in grid order.
+
+    A point whose trials all failed is queued again (once per start), a point never tried for the first
+    time.
+    """
     trials = study.get_trials(deepcopy=False)
-    failed = {_params(t) for t in trials if t.state == TrialState.FAIL} - _covered(trials) - {None}
-    grid = {(a, s) for a in args.algos for s in args.seeds}
-    requeued = sorted(p for p in failed if p in grid)
-    for algo, seed in requeued:
-        study.enqueue_trial({"algo": algo, "seed": seed})
-    if requeued:
-        print(f"sb3_robust.reproduce: queued again the failed grid points {requeued}")
-    return requeued
+    covered = _covered(trials)
+    failed = {_params(t) for t in trials if t.state == TrialState.FAIL}
+    queued = [(a, s) for a in args.algos for s in args.seeds if (a, s) not in covered]
+    for algo, seed in queued:
+        study.enqueue_trial({"algo": algo, "seed": seed}, user_attrs={GRID_ATTR: [algo, seed]})
+    again = [point for point in queued if point in failed]
+    if again:
+        print(f"sb3_robust.reproduce: queued again the failed grid points {again}")
+    return queued
 
 
-# ``track_workers`` tags a trial with its worker (host:pid) and keeps its heartbeat on SQL storages; it
-# wraps an rl-zoo3 sampler, so it is given one that samples nothing.
-_track = zoo_study.track_workers(lambda trial, n_actions, n_envs, additional_args: {})
+def _taken_by(study: optuna.Study, number: int, point: tuple[str, int]) -> optuna.trial.FrozenTrial | None:
+    """An earlier trial of the same point that runs, or any that has finished it: this one yields."""
+    for other in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.RUNNING)):
+        if other.number != number and _params(other) == point:
+            if other.state == TrialState.COMPLETE or other.number < number:
+                return other
+    return None
 
 
-def _claim_grid_point(trial: optuna.Trial) -> None:
-    """Give a queued trial (a retry, or a failed point queued again) the grid id of its parameters."""
-    sampler = trial.study.sampler
-    system_attrs = trial.storage.get_trial_system_attrs(trial._trial_id)
-    fixed = system_attrs.get("fixed_params")
-    if "grid_id" in system_attrs or not fixed or not isinstance(sampler, optuna.samplers.GridSampler):
-        return
-    point = tuple(fixed[name] for name in sampler._param_names)
-    for key, value in _grid_attrs(sampler, point).items():
-        trial.storage.set_trial_system_attr(trial._trial_id, key, value)
-
-
-def objective(args: argparse.Namespace):
+def objective(args: argparse.Namespace) -> Callable[[optuna.Trial], float]:
     def run(trial: optuna.Trial) -> float:
-        _track(trial, 0, 0, {})
-        _claim_grid_point(trial)
-        algo = trial.suggest_categorical("algo", list(args.algos))
+        point = trial.user_attrs.get(GRID_ATTR)
+        if point is None:  # another worker took the last queued point between our check and our ask
+            raise optuna.TrialPruned("no grid point was left in the queue")
+        zoo_study.tag_worker(trial)
+        algo = trial.suggest_categorical("algo", list(args.algos))  # the queued values
         seed = trial.suggest_categorical("seed", list(args.seeds))
-        for other in trial.study.get_trials(deepcopy=False):
-            same = other.number != trial.number and _params(other) == (algo, seed)
-            if same and (
-                other.state == TrialState.COMPLETE
-                or (other.state == TrialState.RUNNING and other.number < trial.number)
-            ):  # the grid's last points, drawn again by a second worker: nothing to do
-                raise optuna.TrialPruned(f"{algo} seed {seed} is trial {other.number} ({other.state.name})")
+        other = _taken_by(trial.study, trial.number, (algo, seed))
+        if other is not None:  # queued twice (two workers started at once): run once
+            raise optuna.TrialPruned(f"{algo} seed {seed} is trial {other.number} ({other.state.name})")
         print(f"sb3_robust.reproduce: trial {trial.number}: {algo} seed {seed}", flush=True)
-        attrs = run_trial(algo, seed, args)
+        attrs = run_trial(algo, seed, trial.number, args)
         for key, value in attrs.items():
             trial.set_user_attr(key, value)
         return value_of(attrs["summary"])
@@ -353,40 +359,37 @@ def grid_trials(storage: str, study_name: str = STUDY_NAME) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _uncovered(study: optuna.Study, args: argparse.Namespace) -> bool:
-    """Whether a queued trial waits, or a grid point has no complete, running or failed trial yet."""
-    trials = study.get_trials(deepcopy=False)
-    if any(t.state == TrialState.WAITING for t in trials):
-        return True
-    tried = {
-        _params(t) for t in trials if t.state in (TrialState.COMPLETE, TrialState.RUNNING, TrialState.FAIL)
-    }
-    return any((a, s) not in tried for a in args.algos for s in args.seeds)
+def _waiting(study: optuna.Study) -> bool:
+    return bool(study.get_trials(deepcopy=False, states=(TrialState.WAITING,)))
 
 
-def work(args: argparse.Namespace) -> int:
-    """One worker: recover dead workers' trials, then run grid points until none is left."""
+def prepare(args: argparse.Namespace) -> optuna.Study:
+    """Open the study, recover dead workers' trials, record the shipped models and queue the rest."""
     zoo_study.set_heartbeat_interval(args.heartbeat_interval)
     Path(args.out).mkdir(parents=True, exist_ok=True)
     study = _open_study(args)
-    zoo_study.recover_study(args.storage, args.study_name)
+    zoo_study.recover_study(args.storage, args.study_name, args.heartbeat_interval)
     if args.reuse_shipped is not None:
         reuse_shipped(study, args)
-    _requeue_failed(study, args)
+    queue_grid(study, args)
+    return study
+
+
+def work(args: argparse.Namespace) -> int:
+    """One worker: run queued grid points until none is left."""
+    study = prepare(args)
     failures = []
 
-    def note_failure(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+    def after_each(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
         if trial.state == TrialState.FAIL:
             failures.append(trial.number)
+        zoo_study.fail_dead_workers(study)  # a local worker that died meanwhile: its point is queued again
+        if not _waiting(study):
+            study.stop()
 
-    # GridSampler stops the study once every grid point has been tried, which may leave a queued retry
-    # behind, or a point of a worker that died meanwhile: recover and optimize again while one is left
-    # (bounded, in case other workers keep dying)
-    for _ in range(len(args.algos) * len(args.seeds) + 1):
-        if not _uncovered(study, args):
-            break
-        study.optimize(objective(args), n_trials=None, catch=(RuntimeError,), callbacks=[note_failure])
-        zoo_study.recover_study(args.storage, args.study_name)
+    if _waiting(study):
+        # Study.optimize runs Optuna's heartbeat (SQL storages) and fails stale trials before each trial
+        study.optimize(objective(args), n_trials=None, catch=(RuntimeError,), callbacks=[after_each])
     print(grid_trials(args.storage, args.study_name).to_string(index=False))
     if failures:
         print(f"sb3_robust.reproduce: trials {failures} failed; the next start queues them again")
@@ -452,9 +455,18 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
-    if args.workers == 1:
-        return work(args)
-    Path(args.out).mkdir(parents=True, exist_ok=True)
+    try:
+        if args.workers == 1:
+            return work(args)
+        return _local_workers(args, argv)
+    except RunFolderTaken as error:
+        print(f"sb3_robust.reproduce: error: {error}", file=sys.stderr)
+        return 2
+
+
+def _local_workers(args: argparse.Namespace, argv: list[str]) -> int:
+    """``--workers N``: the study is prepared here first, so every worker finds the grid queued."""
+    prepare(args)
     one = [*argv, "--workers", "1"]  # the last --workers wins
     workers = []
     for k in range(args.workers):
@@ -462,7 +474,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         workers.append(subprocess.Popen([sys.executable, "-m", "sb3_robust.reproduce", *one], stdout=log,
                                         stderr=subprocess.STDOUT, env=_threads_env()))  # fmt: skip
         print(f"sb3_robust.reproduce: worker {k} (pid {workers[-1].pid}) logs to {log.name}", flush=True)
-        time.sleep(2)  # the first creates the study
     codes = [w.wait() for w in workers]
     print(grid_trials(args.storage, args.study_name).to_string(index=False))
     print(json.dumps({"worker_exit_codes": codes}))

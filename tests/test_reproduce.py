@@ -2,7 +2,9 @@
 
 The grid runs as a user runs it (``python -m sb3_robust.reproduce`` in a subprocess), through the same code
 as the full runs, on 2 algorithms x 1 seed at 300 steps with 2 evaluation episodes. Its first worker is
-killed (with its training subprocess) in the middle of the second trial and restarted.
+killed (with its training subprocess) in the middle of the second trial and restarted. No clock decides
+when: the second trial's training stops at a rendezvous (``tests/rendezvous.py``, two fifos), and the kill
+lands while it waits there.
 """
 
 from __future__ import annotations
@@ -11,18 +13,19 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import optuna
 import pandas as pd
 import pytest
+import rendezvous
 import scipy.stats
 from optuna.trial import TrialState
 
 from sb3_robust import reproduce, results
 from sb3_robust.zoo import study as zoo_study
+from sb3_robust.zoo.runs import RunFolderTaken
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = [
@@ -32,19 +35,29 @@ TINY = [
 
 
 def _env() -> dict[str, str]:
-    path = os.environ.get("PYTHONPATH", "")
+    # the repository, and tests/ for the rendezvous callback the trainings load
+    path = os.pathsep.join([str(REPO), str(REPO / "tests"), *filter(None, [os.environ.get("PYTHONPATH")])])
     return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg",
-            "PYTHONPATH": f"{REPO}{os.pathsep}{path}" if path else str(REPO)}  # fmt: skip
+            "PYTHONPATH": path}  # fmt: skip
 
 
-def _worker(out: Path) -> subprocess.Popen:
-    # its own process group, so that the kill takes its training subprocess too (a lost node)
+def _worker(out: Path, log: Path, *extra: str) -> subprocess.Popen:
+    # its own process group, so that the kill takes its training subprocess too (a lost node); its output
+    # goes to a file, which never fills up and blocks it as a pipe could
     ship = ["--ship", str(out.parent / "shipped")]
-    return subprocess.Popen(
-        [sys.executable, "-m", "sb3_robust.reproduce", *TINY, "--out", str(out), *ship],
-        cwd=out.parent, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        start_new_session=True,
-    )  # fmt: skip
+    with log.open("w") as stream:
+        return subprocess.Popen(
+            [sys.executable, "-m", "sb3_robust.reproduce", *TINY, *extra, "--out", str(out), *ship],
+            cwd=out.parent, env=_env(), stdout=stream, stderr=subprocess.STDOUT, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+
+
+def _finish(worker: subprocess.Popen, log: Path) -> str:
+    worker.wait()
+    output = log.read_text()
+    assert worker.returncode == 0, output[-3000:]
+    return output
 
 
 def _trials(out: Path) -> list[optuna.trial.FrozenTrial]:
@@ -54,39 +67,29 @@ def _trials(out: Path) -> list[optuna.trial.FrozenTrial]:
 
 @pytest.fixture(scope="module")
 def grid(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    """The tiny grid: its first worker SIGKILLed mid-trial, then restarted to the end."""
-    out = tmp_path_factory.mktemp("reproduce") / "grid"
-    victim = _worker(out)
-    deadline = time.monotonic() + 240
+    """The tiny grid: its first worker SIGKILLed in its second trial's training, then restarted to the end.
+
+    The first worker's trainings load the rendezvous: TD3's (trial 0) passes it, RDDPG's (trial 1) stops
+    there, and the test kills the worker's process group while it waits.
+    """
+    root = tmp_path_factory.mktemp("reproduce")
+    out, meeting = root / "grid", rendezvous.make_fifos(root / "rendezvous")
+    # the -params callback list replaces the yml's: the in-training evaluation, then the rendezvous
+    paper_eval = {reproduce.PAPER_EVAL: {"eval_freq": 200, "n_episodes": 1}}
+    held = ["--train-params", "learning_starts:100", rendezvous.callback_param(meeting, paper_eval)]
+    victim = _worker(out, root / "victim.log", *held)
     try:
-        while time.monotonic() < deadline:  # one finished trial and one in flight, then kill
-            time.sleep(0.3)
-            if not (out / "study.log").is_file():
-                continue
-            try:
-                trials = _trials(out)
-            except KeyError:
-                continue
-            if any(t.state == TrialState.COMPLETE for t in trials) and (
-                trials[-1].state == TrialState.RUNNING and trials[-1].params
-            ):
-                os.killpg(victim.pid, signal.SIGKILL)
-                break
-            if victim.poll() is not None:
-                pytest.fail(f"the worker ended before it could be killed:\n{victim.communicate()[0][-3000:]}")
-        else:
-            pytest.fail("the worker finished no trial in time")
+        arrived = rendezvous.wait_for(meeting, victim)
+        assert arrived, (
+            f"the worker ended before the rendezvous:\n{(root / 'victim.log').read_text()[-3000:]}"
+        )
+        before = _trials(out)  # read while the worker waits: trial 0 complete, trial 1 running
     finally:
         if victim.poll() is None:
             os.killpg(victim.pid, signal.SIGKILL)
-        victim.communicate()  # reaped: its pid no longer exists
-    before = _trials(out)
-    restarted = _worker(out)
-    output, _ = restarted.communicate(timeout=240)
-    assert restarted.returncode == 0, output[-3000:]
-    again = _worker(out)  # a third start, with nothing left to do
-    output_again, _ = again.communicate(timeout=120)
-    assert again.returncode == 0, output_again[-3000:]
+        victim.wait()  # reaped: its pid no longer exists
+    output = _finish(_worker(out, root / "restart.log"), root / "restart.log")
+    _finish(_worker(out, root / "again.log"), root / "again.log")  # a third start, with nothing left to do
     return {"out": out, "before": before, "after": _trials(out), "output": output, "victim": victim}
 
 
@@ -94,8 +97,9 @@ def test_killed_reproduction_keeps_its_finished_trials_and_completes_the_rest(gr
     assert grid["victim"].returncode == -signal.SIGKILL
     before, after = grid["before"], grid["after"]
     kept = {t.number: (t.params, t.value) for t in before if t.state == TrialState.COMPLETE}
-    zombie = next(t for t in before if t.state == TrialState.RUNNING)
-    assert len(kept) == 1
+    assert [t.state for t in before] == [TrialState.COMPLETE, TrialState.RUNNING]
+    zombie = before[1]
+    assert len(kept) == 1 and zombie.user_attrs[reproduce.GRID_ATTR] == ["rddpg", 1]
     assert f"failed the trials [{zombie.number}] of dead workers" in grid["output"]
     assert {t.number: (t.params, t.value) for t in after if t.number in kept} == kept  # kept, unchanged
     assert after[zombie.number].state == TrialState.FAIL
@@ -111,8 +115,9 @@ def test_killed_reproduction_keeps_its_finished_trials_and_completes_the_rest(gr
 def test_each_trial_stores_its_numbers_and_run_folder(grid: dict) -> None:
     for t in (t for t in grid["after"] if t.state == TrialState.COMPLETE):
         attrs = t.user_attrs
-        run = Path(attrs["run"])
-        assert run == grid["out"].resolve() / f"{t.params['algo']}_1" / t.params["algo"] / "QuadTrack-v0_1"
+        run, algo = Path(attrs["run"]), t.params["algo"]
+        # each trial in the folder it claimed, the killed try's left as it was
+        assert run == grid["out"].resolve() / f"{algo}_1" / f"trial_{t.number}" / algo / "QuadTrack-v0_1"
         assert (run / "best_model.zip").is_file() and attrs["model"] == "best_model.zip"
         assert (run / "evaluations.csv").is_file()  # the in-training evaluation ran at --eval-freq
         summary = pd.DataFrame(attrs["summary"])
@@ -169,12 +174,32 @@ def test_the_tiny_trials_are_listed_but_not_used_by_the_results_page(grid: dict,
     assert "No evaluated model was found" in text
 
 
+def test_the_killed_try_keeps_its_folder_and_its_retry_gets_its_own(grid: dict) -> None:
+    zombie = grid["before"][1]
+    dead = reproduce.trial_folder(grid["out"], "rddpg", 1, zombie.number)
+    assert (dead / "train.log").is_file() and not (dead / "benchmark.log").exists()  # killed in training
+    (retry,) = [t for t in grid["after"] if t.system_attrs.get("failed_trial") == zombie.number]
+    assert Path(retry.user_attrs["run"]).is_relative_to(
+        reproduce.trial_folder(grid["out"].resolve(), "rddpg", 1, retry.number)
+    )
+
+
+def test_a_trial_folder_that_exists_already_is_refused_before_anything_runs(tmp_path: Path) -> None:
+    args = reproduce.parse_args([*TINY, "--out", str(tmp_path)])
+    taken = reproduce.trial_folder(tmp_path, "td3", 1, 0)
+    taken.mkdir(parents=True)
+    (taken / "train.log").write_text("another study's trial 0\n")
+    with pytest.raises(RunFolderTaken, match=f"the run folder {taken} holds another run's files"):
+        reproduce.run_trial("td3", 1, 0, args)
+    assert [p.name for p in taken.iterdir()] == ["train.log"]  # never written into
+
+
 def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() -> None:
     args = reproduce.parse_args(TINY)
     command = reproduce.train_command("rddpg", 1, Path("/x"), args)
     params = command[command.index("-params") + 1 :]
-    assert params[0] == "learning_starts:100"
-    callbacks = eval(params[1].partition(":")[2])
+    assert params[1] == "learning_starts:100"  # the user's --train-params come last, so they win
+    callbacks = eval(params[0].partition(":")[2])
     assert callbacks == [
         {"sb3_robust.common.callbacks.FreezeAdversary": {"until": 100000}},
         {"sb3_robust.evaluation.callbacks.PaperEvalCallback": {"eval_freq": 200, "n_episodes": 1}},
@@ -427,9 +452,11 @@ def test_shipped_models_become_finished_grid_points_that_no_worker_trains_again(
     assert trial.params == {"algo": "td3", "seed": 1}
     assert trial.value == pytest.approx(protocol["mean"].mean(), rel=1e-12)
     assert results.full_budget(trial.user_attrs)  # so the results page would use it
-    # the grid sampler counts it: the one point left is RDDPG's
-    (left,) = study.sampler._get_unvisited_grid_ids(study)
-    assert study.sampler._all_grids[left] == ("rddpg", 1)
+    # the grid counts it: the one point queued is RDDPG's, and only once
+    assert reproduce.queue_grid(study, args) == [("rddpg", 1)]
+    assert reproduce.queue_grid(study, args) == []
+    (waiting,) = study.get_trials(states=(TrialState.WAITING,))
+    assert waiting.user_attrs[reproduce.GRID_ATTR] == ["rddpg", 1]
 
 
 def test_a_study_started_again_over_another_grid_is_refused_with_both_grids_named(tmp_path: Path) -> None:

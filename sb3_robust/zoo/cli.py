@@ -1,9 +1,7 @@
-"""Command-line preparation: register, read the few flags the bridge needs, fill defaults, then hand over.
+"""The bridge's command line: register, check, fill rl-zoo3's missing defaults, then run rl-zoo3's code.
 
-The bridge never parses rl-zoo3's command line for it. It reads the flags it needs with
-:meth:`argparse.ArgumentParser.parse_known_args` (so every other flag passes through untouched), checks
-what rl-zoo3 would only report with a traceback (an unknown algorithm, an unknown hyperparameter), and
-appends the defaults rl-zoo3 lacks, each only when the user did not give that flag:
+The bridge never rewrites ``sys.argv``. :func:`prepare_argv` is a pure function from a command line to
+the command line with the bridge's defaults appended, each only when the user did not give that flag:
 
 * ``--conf-file <package>/hyperparams/<algo>.yml`` when the package ships a file for the algorithm
   (rl-zoo3 would look in its own folder);
@@ -12,21 +10,31 @@ appends the defaults rl-zoo3 lacks, each only when the user did not give that fl
   worker joins the same study);
 * ``--storage postgresql://...`` becomes ``postgresql+psycopg2://...`` unless psycopg 3 is installed
   (SQLAlchemy 2.1's default driver; the ``zoo`` extra declares psycopg2);
-* ``enjoy``/``record_video``: ``--folder logs`` (rl-zoo3's default would download from the hub).
+* ``--eval-freq -1`` where the recipe's ``PaperEvalCallback`` selects the model;
+* ``enjoy``: ``--folder logs`` (rl-zoo3's default would download from the hub).
 
-``--heartbeat-interval S`` is the bridge's own flag (see :mod:`sb3_robust.zoo.study`); it is removed
-before rl-zoo3 sees the command line.
+It also checks what rl-zoo3 would only report with a traceback (an unknown algorithm, env or
+hyperparameter). ``--heartbeat-interval S`` and ``--search-space`` are the bridge's own flags (see
+:mod:`sb3_robust.zoo.study`); they are removed from what rl-zoo3 sees.
+
+Then :func:`train` parses that command line once, with :func:`train_parser` (rl-zoo3 2.9's flags, the same
+spellings, types and defaults), and runs rl-zoo3's ``ExperimentManager`` with explicit arguments, as
+rl-zoo3's own ``train()`` does, but with the run folder claimed (:mod:`sb3_robust.zoo.runs`). rl-zoo3's
+``enjoy()`` reads nothing but ``sys.argv``, so :func:`run` starts it in a child interpreter whose command line
+is the prepared one.
 """
 
 from __future__ import annotations
 
 import argparse
 import difflib
+import importlib
 import inspect
 import os
-import shutil
+import subprocess
 import sys
-from collections.abc import Sequence
+import uuid
+from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -35,7 +43,17 @@ import yaml
 
 from sb3_robust.zoo import registry, study
 
-__all__ = ["ZOO_KEYS", "hyperparams_dir", "hyperparams_file", "prepare_argv", "validate_hyperparams"]
+__all__ = [
+    "ZOO_KEYS",
+    "hyperparams_dir",
+    "hyperparams_file",
+    "prepare_argv",
+    "run",
+    "run_registered",
+    "train",
+    "train_parser",
+    "validate_hyperparams",
+]
 
 # Keys of a yml entry that rl-zoo3 consumes itself instead of passing them to the algorithm's constructor.
 ZOO_KEYS = frozenset(
@@ -99,24 +117,74 @@ def _bridge_parser(prog: str) -> argparse.ArgumentParser:
     return parser
 
 
-def _peek_parser(prog: str, command: str) -> argparse.ArgumentParser:
-    """The subset of rl-zoo3's flags the bridge reads (same spellings, same types)."""
+def train_parser(prog: str, peek: bool = False) -> argparse.ArgumentParser:
+    """rl-zoo3 2.9's ``train`` flags, with its spellings, types and defaults.
+
+    ``--algo`` and ``--env`` have no default (rl-zoo3's ``ppo`` on ``CartPole-v1`` is nothing this package
+    trains); the bridge asks for them. ``peek``: the parser :func:`prepare_argv` reads with, which keeps
+    ``-params`` and the env kwargs as the raw ``key:value`` strings and lets ``-h`` through to the final
+    parse.
+    """
+    from rl_zoo3.utils import StoreDict
+
+    parser = argparse.ArgumentParser(prog=prog, add_help=not peek)
+    if peek:
+        parser.add_argument("-h", "--help", action="store_true")
+    add = parser.add_argument
+    as_dict: dict[str, Any] = {"type": str} if peek else {"type": str, "action": StoreDict}
+    add("--algo", help="RL algorithm")
+    add("--env", help="environment ID")
+    add("-tb", "--tensorboard-log", default="", help="Tensorboard log dir")
+    add("-i", "--trained-agent", default="", help="Path to a pretrained agent to continue training")
+    add("--truncate-last-trajectory", default=True, type=bool, help="for HER with a reloaded buffer")
+    add("-n", "--n-timesteps", default=-1, type=int, help="Overwrite the number of timesteps")
+    add("--num-threads", default=-1, type=int, help="Number of threads for PyTorch (-1: the default)")
+    add("--log-interval", default=-1, type=int, help="Override log interval (-1: no change, -2: none)")
+    add("--eval-freq", default=25000, type=int, help="Evaluate the agent every n steps (< 0: never)")
+    add("--optimization-log-path", type=str, help="a folder per trial of -optimize (evaluations, model)")
+    add("--eval-episodes", default=5, type=int, help="Number of episodes to use for evaluation")
+    add("--n-eval-envs", default=1, type=int, help="Number of environments for evaluation")
+    add("--save-freq", default=-1, type=int, help="Save the model every n steps (< 0: no checkpoint)")
+    add("--save-replay-buffer", action="store_true", default=False, help="Save the replay buffer too")
+    add("-f", "--log-folder", default="logs", type=str, help="Log folder")
+    add("--seed", default=-1, type=int, help="Random generator seed (< 0: a random one)")
+    add("--vec-env", default="dummy", choices=["dummy", "subproc"], help="VecEnv type")
+    add("--device", default="auto", type=str, help="PyTorch device to be used (cpu, cuda...)")
+    add("--n-trials", default=500, type=int, help="Number of trials of this optimization runner")
+    add("--max-total-trials", default=None, type=int, help="Number of trials of the whole study")
+    add("-optimize", "--optimize-hyperparameters", action="store_true", default=False)
+    add("--no-optim-plots", action="store_true", default=False, help="No optimization plots")
+    add("--n-jobs", default=1, type=int, help="Number of parallel jobs when optimizing")
+    add("--sampler", default="tpe", choices=["random", "tpe", "auto"], help="Optuna sampler")
+    add("--pruner", default="median", choices=["halving", "median", "none"], help="Optuna pruner")
+    add("--n-startup-trials", default=10, type=int, help="Number of trials before the sampler is used")
+    add("--n-evaluations", default=None, type=int, help="Evaluations per trial of -optimize")
+    add("--storage", default=None, type=str, help="Optuna storage of a shared study")
+    add("--study-name", default=None, type=str, help="Study name for distributed optimization")
+    add("--trial-id", type=int, help="Trial id to load from an Optuna storage")
+    add("--verbose", default=1, type=int, help="Verbose mode (0: no output, 1: INFO)")
+    add("--gym-packages", type=str, nargs="+", default=[], help="more gym environment modules to import")
+    add("--env-kwargs", nargs="+", **as_dict, help="keyword arguments of the env constructor")
+    add("--eval-env-kwargs", nargs="+", **as_dict, help="keyword arguments of the evaluation env")
+    add("-params", "--hyperparams", nargs="+", **as_dict, help="Overwrite hyperparameters (key:value)")
+    add("-conf", "--conf-file", type=str, default=None, help="yaml file or python package of hyperparameters")
+    add("-uuid", "--uuid", action="store_true", default=False, help="Ensure that the run has a unique ID")
+    add("--track", action="store_true", default=False, help="track the run with Weights and Biases")
+    add("--wandb-project-name", type=str, default="sb3", help="the wandb project name")
+    add("--wandb-entity", type=str, default=None, help="the entity (team) of the wandb project")
+    add("--wandb-group", type=str, default=None, help="the wandb group name")
+    add("-P", "--progress", action="store_true", default=False, help="display a progress bar")
+    add("-tags", "--wandb-tags", type=str, default=[], nargs="+", help="Tags for the wandb run")
+    return parser
+
+
+def _enjoy_peek_parser(prog: str) -> argparse.ArgumentParser:
+    """The few ``enjoy`` flags the bridge reads; the others, and every default, are rl-zoo3's."""
     parser = argparse.ArgumentParser(prog=prog, add_help=False)
     parser.add_argument("-h", "--help", action="store_true")
-    parser.add_argument("--algo", default="ppo")
-    parser.add_argument("--env", default="CartPole-v1")
-    if command == "train":
-        parser.add_argument("-conf", "--conf-file", default=None)
-        parser.add_argument("-f", "--log-folder", default="logs")
-        parser.add_argument("-optimize", "--optimize-hyperparameters", action="store_true")
-        parser.add_argument("--storage", default=None)
-        parser.add_argument("--study-name", default=None)
-        parser.add_argument("--trial-id", type=int, default=None)
-        parser.add_argument("-params", "--hyperparams", nargs="+", default=None)
-        parser.add_argument("-n", "--n-timesteps", type=int, default=None)
-        parser.add_argument("--eval-freq", type=int, default=None)
-    else:
-        parser.add_argument("-f", "--folder", default=None)
+    parser.add_argument("--algo", default=None)
+    parser.add_argument("--env", default=None)
+    parser.add_argument("-f", "--folder", default=None)
     return parser
 
 
@@ -261,24 +329,43 @@ def _validate_config(parser: argparse.ArgumentParser, known: argparse.Namespace,
         _fail(parser, str(error))
 
 
+def _peek(argv: Sequence[str], command: str, prog: str) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
+    if command == "train":
+        parser = train_parser(prog, peek=True)
+        parser.set_defaults(n_timesteps=None, eval_freq=None)  # None: the user did not give the flag
+    else:
+        parser = _enjoy_peek_parser(prog)
+    known, _ = parser.parse_known_args(list(argv))
+    return parser, known
+
+
 def prepare_argv(argv: Sequence[str], command: str, prog: str) -> list[str]:
-    """Register everything, check the command line and return it with the bridge's defaults appended."""
+    """Register everything, check the command line and return it with the bridge's defaults appended.
+
+    ``command`` is ``train``, ``enjoy`` or ``record_video``. Nothing global is read or written but the
+    registries and the heartbeat interval.
+    """
     registry.register()
     own, rest = _bridge_parser(prog).parse_known_args(list(argv))
     study.set_heartbeat_interval(own.heartbeat_interval)
-    parser = _peek_parser(prog, command)
-    known, _ = parser.parse_known_args(rest)
+    parser, known = _peek(rest, command, prog)
     if known.help:
-        return rest  # let rl-zoo3 print its help
-    _check_algo(parser, known.algo)
-    _check_env(parser, known.env, rest)
-    try:
-        registry.use_search_space(known.algo, own.search_space)
-    except ValueError as error:
-        _fail(parser, str(error))
+        return rest  # the final parse prints the help
+    if command == "train":
+        for flag in ("algo", "env"):
+            if getattr(known, flag) is None:
+                _fail(parser, f"--{flag} is required, for example --algo rddpg --env QuadTrack-v0")
+    if known.algo is not None:
+        _check_algo(parser, known.algo)
+        try:
+            registry.use_search_space(known.algo, own.search_space)
+        except ValueError as error:
+            _fail(parser, str(error))
+    if known.env is not None:
+        _check_env(parser, known.env, rest)
     out = list(rest)
     if command != "train":
-        if command == "record_video":
+        if command == "record_video" and known.env is not None:
             _check_video(parser, known.env)
         if known.folder is None:
             out += ["--folder", "logs"]
@@ -409,34 +496,134 @@ def _checkpoint_hint(message: str) -> str:
     )
 
 
-def run(command: str, main: Any, argv: Sequence[str] | None = None) -> None:
-    """Prepare ``argv`` (default: ``sys.argv[1:]``) for ``command`` and call rl-zoo3's ``main()``.
+def _start_wandb(args: argparse.Namespace) -> Any:
+    """``--track``, as rl-zoo3's ``train()`` does it: a wandb run that syncs the tensorboard log."""
+    import time
 
-    For ``enjoy``, a missing model ends in one line that offers the run's last checkpoint. For ``train``,
-    a ``ValueError`` raised while rl-zoo3 sets the run up (a robust algorithm on an env
-    without the disturbance channel, a bad env argument...) ends in one line and exit status 2, and the run
-    folder it had already created is removed when it holds no model, so that it does not take the next
-    run number.
-    """
-    prog = f"sb3-robust-{command.replace('_', '-')}"
-    args = prepare_argv(sys.argv[1:] if argv is None else argv, command, prog)
-    sys.argv = [prog, *args]
-    if command != "train":
-        try:
-            main()
-        except ValueError as error:
-            print(f"{prog}: error: {error}{_checkpoint_hint(str(error))}", file=sys.stderr)
-            raise SystemExit(2) from None
-        return
-    known, _ = _peek_parser(prog, "train").parse_known_args(args)
-    folder = Path(known.log_folder) / known.algo
-    before = set(folder.iterdir()) if folder.is_dir() else set()
+    import stable_baselines3 as sb3
+
     try:
-        main()
+        import wandb
+    except ImportError as error:
+        raise ValueError("--track needs Weights & Biases: pip install wandb") from error
+    args.command = " ".join(sys.orig_argv)
+    run_name = f"{args.env}__{args.algo}__{args.seed}__{int(time.time())}"
+    run = wandb.init(
+        name=run_name, project=args.wandb_project_name, entity=args.wandb_entity, group=args.wandb_group,
+        tags=[*args.wandb_tags, f"v{sb3.__version__}"], config=vars(args), sync_tensorboard=True,
+        monitor_gym=True, save_code=True,
+    )  # fmt: skip
+    args.tensorboard_log = f"runs/{run_name}"
+    return run
+
+
+def _manager(args: argparse.Namespace) -> Any:
+    """rl-zoo3's ``ExperimentManager`` (its run folder claimed) with the arguments its ``train()`` passes."""
+    from sb3_robust.zoo.runs import ExclusiveExperimentManager
+
+    return ExclusiveExperimentManager(
+        args, algo=args.algo, env_id=args.env, log_folder=args.log_folder,
+        tensorboard_log=args.tensorboard_log, n_timesteps=args.n_timesteps, eval_freq=args.eval_freq,
+        n_eval_episodes=args.eval_episodes, save_freq=args.save_freq, hyperparams=args.hyperparams,
+        env_kwargs=args.env_kwargs, eval_env_kwargs=args.eval_env_kwargs, trained_agent=args.trained_agent,
+        optimize_hyperparameters=args.optimize_hyperparameters, storage=args.storage,
+        study_name=args.study_name, n_trials=args.n_trials, max_total_trials=args.max_total_trials,
+        n_jobs=args.n_jobs, sampler=args.sampler, pruner=args.pruner,
+        optimization_log_path=args.optimization_log_path, n_startup_trials=args.n_startup_trials,
+        n_evaluations=args.n_evaluations, truncate_last_trajectory=args.truncate_last_trajectory,
+        uuid_str=f"_{uuid.uuid4()}" if args.uuid else "", seed=args.seed, log_interval=args.log_interval,
+        save_replay_buffer=args.save_replay_buffer, verbose=args.verbose, vec_env_type=args.vec_env,
+        n_eval_envs=args.n_eval_envs, no_optim_plots=args.no_optim_plots, device=args.device,
+        config=args.conf_file, show_progress=args.progress, trial_id=args.trial_id,
+    )  # fmt: skip
+
+
+def _train(args: argparse.Namespace) -> None:
+    """What rl-zoo3 2.9's ``train()`` does after it has parsed its command line."""
+    import numpy as np
+    import torch as th
+    from stable_baselines3.common.utils import set_random_seed
+
+    for module in args.gym_packages:
+        importlib.import_module(module)
+    if args.seed < 0:
+        args.seed = np.random.randint(2**32 - 1, dtype="int64").item()
+    set_random_seed(args.seed)
+    if args.num_threads > 0:
+        th.set_num_threads(args.num_threads)
+    if args.trained_agent and not (
+        args.trained_agent.endswith(".zip") and os.path.isfile(args.trained_agent)
+    ):
+        raise ValueError(f"--trained-agent {args.trained_agent!r} must be an existing .zip file")
+    print("=" * 10, args.env, "=" * 10)
+    print(f"Seed: {args.seed}")
+    tracked = _start_wandb(args) if args.track else None
+    manager = _manager(args)
+    try:
+        results = manager.setup_experiment()
+        if results is None:
+            manager.hyperparameters_optimization()
+            return
+        model, saved_hyperparams = results
+        if tracked is not None:
+            args.saved_hyperparams = saved_hyperparams
+            tracked.config.setdefaults(vars(args))
+        if model is not None:
+            manager.learn(model)
+            manager.save_trained_model(model)
+    except ValueError:
+        # a failed start (a robust algorithm on an env without the channel, a bad env argument...) must
+        # not take a run number: remove the folder this call created, never another
+        manager.release()
+        raise
+
+
+def train(argv: Sequence[str] | None = None) -> None:
+    """``sb3-robust-train``: prepare ``argv`` (default ``sys.argv[1:]``), parse it once and train.
+
+    A ``ValueError`` (bad input found while rl-zoo3 sets the run up) ends in one line and exit status 2.
+    """
+    prog = "sb3-robust-train"
+    prepared = prepare_argv(sys.argv[1:] if argv is None else argv, "train", prog)
+    args = train_parser(prog).parse_args(prepared)
+    try:
+        _train(args)
     except ValueError as error:
-        if folder.is_dir():
-            for new in set(folder.iterdir()) - before:
-                if new.is_dir() and not any(new.rglob("*.zip")):
-                    shutil.rmtree(new)
         print(f"{prog}: error: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def run_registered(entry: str, prog: str) -> int:
+    """In the child: register, then call the rl-zoo3 function ``module:name`` (it reads ``sys.argv``)."""
+    registry.register()
+    module, _, name = entry.partition(":")
+    try:
+        getattr(importlib.import_module(module), name)()
+    except (ValueError, AssertionError) as error:  # rl-zoo3 asserts on a missing run folder
+        print(f"{prog}: error: {error}{_checkpoint_hint(str(error))}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run(command: str, main: Callable[[], Any], argv: Sequence[str] | None = None) -> None:
+    """Prepare ``argv`` (default: ``sys.argv[1:]``) for ``command`` and run rl-zoo3's ``main`` on it.
+
+    ``train`` runs in this process (:func:`train`). rl-zoo3's other scripts (``enjoy``) read only
+    ``sys.argv``, so ``main`` runs in a child interpreter started with the prepared command line, and this
+    process exits with its status; its error output is passed on (a missing model ends in one line that
+    offers the run's last checkpoint).
+    """
+    if command == "train":
+        train(argv)
+        return
+    prog = f"sb3-robust-{command.replace('_', '-')}"
+    args = prepare_argv(sys.argv[1:] if argv is None else argv, command, prog)
+    entry = f"{main.__module__}:{main.__name__}"
+    # the child's sys.argv is ["-c", *args]: what rl-zoo3 parses is exactly the prepared command line
+    code = f"import sys\nfrom sb3_robust.zoo import cli\nsys.exit(cli.run_registered({entry!r}, {prog!r}))"
+    result = subprocess.run(
+        [sys.executable, "-c", code, *args], stderr=subprocess.PIPE, text=True, check=False
+    )
+    sys.stderr.write(result.stderr)
+    if result.returncode != 0:
+        raise SystemExit(result.returncode)
