@@ -103,6 +103,7 @@ class DeployedActor(nn.Module):
             std = np.sqrt(np.asarray(obs_var, dtype=np.float64) + float(epsilon))
             self.register_buffer("obs_mean", th.as_tensor(np.asarray(obs_mean, dtype=np.float32)))
             self.register_buffer("obs_std", th.as_tensor(std.astype(np.float32)))
+        self.eval()  # a deployed network never trains (and the exporter warns on a module in training mode)
 
     @property
     def obs_dim(self) -> int:
