@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -29,6 +30,7 @@ import sys
 from pathlib import Path
 
 import optuna
+import yaml
 
 from sb3_robust.evaluation.report import prune_for_shipping
 from sb3_robust.zoo.study import make_storage, save_study_plots
@@ -40,6 +42,8 @@ STUDY = "rddpg_eta_exploration"
 #: RDDPG at eta = 10 with the recipe (benchmarks/learning_to_fly.py's explore runs rddpg_eta10_s1..3): their
 #: best models, copied here so that the comparison needs nothing outside the repository
 ETA10_RUNS = REPO / "runs" / "learning_to_fly" / "explore"
+#: each trial's budget, its scoring evaluation (episodes, uniform force bound in N) and its seed
+N_TIMESTEPS, EVAL_EPISODES, EVAL_BOUND, SEED = 150_000, 20, 0.2, 1
 FREEZE = (
     "[{'sb3_robust.common.callbacks.FreezeAdversary': {'until': 100000}}]"  # the yml's, without PaperEval
 )
@@ -48,14 +52,31 @@ FREEZE = (
 def tuning_command(trials: int) -> list[str]:
     return [
         sys.executable, "-m", "sb3_robust.train", "--algo", "rddpg", "--env", "QuadTrack-v0", "-optimize",
-        "--search-space", "exploration", "--max-total-trials", str(trials), "-n", "150000",
-        "--n-evaluations", "3", "--eval-episodes", "20",
-        "--eval-env-kwargs", "disturbance:'uniform'", "disturbance_bound:0.2",
+        "--search-space", "exploration", "--max-total-trials", str(trials), "-n", str(N_TIMESTEPS),
+        "--n-evaluations", "3", "--eval-episodes", str(EVAL_EPISODES),
+        "--eval-env-kwargs", "disturbance:'uniform'", f"disturbance_bound:{EVAL_BOUND}",
         "--sampler", "tpe", "--n-startup-trials", "5", "--pruner", "median", "--num-threads", "1",
-        "--seed", "1", "--no-optim-plots", "-f", str(RUNS / "logs"),
+        "--seed", str(SEED), "--no-optim-plots", "-f", str(RUNS / "logs"),
         "--optimization-log-path", str(RUNS / "trials"),
         "--storage", str(RUNS / "study.log"), "--study-name", STUDY, "-params", f"callback:{FREEZE}",
     ]  # fmt: skip
+
+
+def study_record(trials: int, distributions: dict[str, optuna.distributions.BaseDistribution]) -> dict:
+    """``study.json``: what the results page says of the study (budget, scoring, search space, command)."""
+    recipe = yaml.safe_load((REPO / "hyperparams" / "rddpg.yml").read_text())["QuadTrack-v0"]
+    command = ["python" if c == sys.executable else c for c in tuning_command(trials)]
+    return {
+        "command": " ".join(command).replace(str(REPO) + os.sep, ""),
+        "n_timesteps": N_TIMESTEPS,
+        "recipe_n_timesteps": int(recipe["n_timesteps"]),
+        "eval_episodes": EVAL_EPISODES,
+        "eval_bound": EVAL_BOUND,
+        "seeds": [SEED],
+        "distributions": {
+            k: json.loads(optuna.distributions.distribution_to_json(d)) for k, d in distributions.items()
+        },
+    }
 
 
 def report(episodes: int) -> None:
@@ -68,6 +89,8 @@ def report(episodes: int) -> None:
     frame = frame.rename(columns={"value": "eval_cost"})
     frame.to_csv(OUT / "trials.csv", index=False)
     print(frame.to_string(index=False))
+    record = study_record(len(study.trials), study.best_trial.distributions)
+    (OUT / "study.json").write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
     save_study_plots(study, OUT / "history.png", OUT / "importances.png")
     best = study.best_trial
     model = RUNS / "trials" / f"trial_{best.number}" / "best_model.zip"

@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from tabulate import DataRow, TableFormat
 
 __all__ = [
     "frame_markdown",
@@ -31,6 +32,7 @@ __all__ = [
     "plot_trajectory",
     "prune_for_shipping",
     "save_figure",
+    "to_markdown",
     "write_json",
     "write_table",
 ]
@@ -84,30 +86,53 @@ def _fmt(x: float, digits: int = 4) -> str:
     return "nan" if not np.isfinite(x) else f"{x:.{digits}g}"
 
 
+#: GitHub-flavoured Markdown without column padding: one changed cell changes one line of a generated page,
+#: so a diff of two runs shows the numbers that moved and nothing else
+COMPACT_PIPE = TableFormat(
+    lineabove=None,
+    linebelowheader=lambda widths, _aligns: "|" + "---|" * len(widths),
+    linebetweenrows=None,
+    linebelow=None,
+    headerrow=DataRow("|", "|", "|"),
+    datarow=DataRow("|", "|", "|"),
+    padding=1,
+    with_header_hide=None,
+)
+
+
+def to_markdown(table: pd.DataFrame) -> str:
+    """``table`` as a Markdown table (``DataFrame.to_markdown``), its cells written as ``str`` gives them.
+
+    The caller formats the numbers; nothing is re-parsed, aligned or padded.
+    """
+    cells = table.astype(object).map(str)
+    text = cells.to_markdown(
+        index=False, tablefmt=COMPACT_PIPE, disable_numparse=True, stralign=None, numalign=None
+    )
+    return text + "\n"
+
+
 def markdown_table(summary: pd.DataFrame, by: Sequence[str] | None = None) -> str:
     """A Markdown table: the condition columns, then mean ± std, the 95 % CI, the median and failures."""
     cols = list(by) if by is not None else [c for c in summary.columns if c not in _SUMMARY_METRICS]
-    header = [*cols, "episodes", "mean ± std", "95 % CI of mean", "median", "failure rate"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for _, row in summary.iterrows():
-        cells = [str(row[c]) for c in cols] + [
-            str(int(row["n_episodes"])),
-            f"{_fmt(row['mean'])} ± {_fmt(row['std'])}",
-            f"[{_fmt(row['ci_low'])}, {_fmt(row['ci_high'])}]",
-            _fmt(row["median"]),
-            f"{100 * row['failure_rate']:.1f} %",
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    table = summary[cols].astype(object).map(str)
+    table["episodes"] = summary["n_episodes"].astype(int).astype(str)
+    table["mean ± std"] = [
+        f"{_fmt(m)} ± {_fmt(s)}" for m, s in zip(summary["mean"], summary["std"], strict=True)
+    ]
+    table["95 % CI of mean"] = [
+        f"[{_fmt(lo)}, {_fmt(hi)}]" for lo, hi in zip(summary["ci_low"], summary["ci_high"], strict=True)
+    ]
+    table["median"] = summary["median"].map(_fmt)
+    table["failure rate"] = summary["failure_rate"].map(lambda r: f"{100 * r:.1f} %")
+    return to_markdown(table)
 
 
 def frame_markdown(table: pd.DataFrame, digits: int = 4) -> str:
     """Any table as Markdown (floats to ``digits`` significant digits)."""
-    lines = ["| " + " | ".join(map(str, table.columns)) + " |", "|" + "---|" * len(table.columns)]
-    for row in table.itertuples(index=False):
-        cells = [_fmt(v, digits) if isinstance(v, float) else str(v) for v in row]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return to_markdown(
+        table.astype(object).map(lambda v: _fmt(v, digits) if isinstance(v, float) else str(v))
+    )
 
 
 _SUMMARY_METRICS = ("n_models", "n_episodes", "mean", "std", "median", "ci_low", "ci_high", "failure_rate")

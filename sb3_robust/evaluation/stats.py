@@ -13,7 +13,9 @@ Per condition and policy, :func:`summarize` reports over the :math:`n` episodes 
     \text{median},\quad \text{failure rate} = \tfrac1n \sum_i \mathbb 1[\text{failed}_i],
 
 and a 95 % percentile-bootstrap interval of :math:`\bar C` (:func:`scipy.stats.bootstrap`, seeded).
-:func:`seed_summary` averages per model first and bootstraps over the models (training seeds), and
+:func:`seed_summary` averages per model first and bootstraps over the models (training seeds) with
+:func:`over_seeds`, which also serves a table that already holds one row per seed;
+:func:`difference_ci` bootstraps the difference of two algorithms' means over their own seeds; and
 :func:`compare` tests algorithms against each other: Welch's t-test on the per-seed means when both
 have at least two seeds, otherwise the Wilcoxon signed-rank test on the paired per-episode costs (the
 pairing is valid because of common random numbers).
@@ -28,7 +30,17 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 
-__all__ = ["METRIC_COLUMNS", "bootstrap_ci", "compare", "condition_columns", "seed_summary", "summarize"]
+__all__ = [
+    "METRIC_COLUMNS",
+    "bootstrap_ci",
+    "compare",
+    "condition_columns",
+    "difference_ci",
+    "over_seeds",
+    "seed_summary",
+    "summarize",
+    "welch_p",
+]
 
 METRIC_COLUMNS = ("episode", "reset_seed", "cost", "failed", "length", "model")
 
@@ -80,25 +92,67 @@ def summarize(episodes: pd.DataFrame, confidence: float = 0.95, seed: int = 0) -
     return pd.DataFrame(rows)
 
 
-def seed_summary(episodes: pd.DataFrame, confidence: float = 0.95, seed: int = 0) -> pd.DataFrame:
-    """Across training seeds: the mean over models of each model's mean cost, with a bootstrap CI."""
-    keys = [*condition_columns(episodes), "policy"]
-    per_model = episodes.groupby([*keys, "model"], sort=False, dropna=False)["cost"].mean().reset_index()
+def over_seeds(
+    per_seed: pd.DataFrame, keys: Sequence[str], value: str, confidence: float = 0.95, seed: int = 0
+) -> pd.DataFrame:
+    """Per ``keys``: the mean over rows (one row per training seed) of ``value``, its std and bootstrap CI.
+
+    Seeds are the unit of replication: each row is one trained model's number (its mean cost, say), and
+    the interval resamples those rows, in the order they come.
+    """
     rows = []
-    for key, group in per_model.groupby(keys, sort=False, dropna=False):
-        means = group["cost"].to_numpy(dtype=np.float64)
-        low, high = bootstrap_ci(means, confidence, seed)
+    for key, group in per_seed.groupby(list(keys), sort=False, dropna=False):
+        values = group[value].to_numpy(dtype=np.float64)
+        low, high = bootstrap_ci(values, confidence, seed)
         rows.append(
             {
                 **dict(zip(keys, key if isinstance(key, tuple) else (key,), strict=True)),
-                "n_seeds": len(means),
-                "mean_over_seeds": float(np.mean(means)),
-                "std_over_seeds": float(np.std(means, ddof=1)) if len(means) > 1 else 0.0,
+                "n_seeds": len(values),
+                "mean_over_seeds": float(np.mean(values)),
+                "std_over_seeds": float(np.std(values, ddof=1)) if len(values) > 1 else 0.0,
                 "ci_low": low,
                 "ci_high": high,
             }
         )
     return pd.DataFrame(rows)
+
+
+def seed_summary(episodes: pd.DataFrame, confidence: float = 0.95, seed: int = 0) -> pd.DataFrame:
+    """Across training seeds: the mean over models of each model's mean cost, with a bootstrap CI."""
+    keys = [*condition_columns(episodes), "policy"]
+    per_model = episodes.groupby([*keys, "model"], sort=False, dropna=False)["cost"].mean().reset_index()
+    return over_seeds(per_model, keys, "cost", confidence, seed)
+
+
+def difference_ci(
+    a: np.ndarray, b: np.ndarray, confidence: float = 0.95, seed: int = 0, n_resamples: int = 10_000
+) -> tuple[float, float]:
+    """Percentile-bootstrap interval of ``mean(a) - mean(b)``, each resampled over its own values.
+
+    :func:`scipy.stats.bootstrap` with two independent samples; NaNs for fewer than 2 values on a side.
+    """
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if len(a) < 2 or len(b) < 2:
+        return float("nan"), float("nan")
+    res = scipy.stats.bootstrap(
+        (a, b),
+        lambda x, y, axis: np.mean(x, axis=axis) - np.mean(y, axis=axis),
+        paired=False,
+        vectorized=True,
+        confidence_level=confidence,
+        n_resamples=n_resamples,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def welch_p(a: np.ndarray, b: np.ndarray) -> float:
+    """Two-sided p-value of Welch's t-test; NaN for fewer than 2 values on a side or no spread at all."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if len(a) < 2 or len(b) < 2 or (np.ptp(a) == 0 and np.ptp(b) == 0):
+        return float("nan")
+    return float(scipy.stats.ttest_ind(a, b, equal_var=False).pvalue)
 
 
 def compare(episodes: pd.DataFrame, policies: Sequence[str] | None = None) -> pd.DataFrame:

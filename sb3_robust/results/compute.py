@@ -1,0 +1,441 @@
+r"""Every number of the page, as DataFrames: computed from the loaded inputs, before anything is drawn.
+
+Per algorithm, condition and trajectory: the pooled mean and std of the episode cost and the failure rate,
+over every episode of every seed (:func:`pooled`, a ``groupby`` over the episodes); across seeds, the mean
+of the per-seed means with a 95 % percentile-bootstrap interval over seeds (seeds are the unit of
+replication, :func:`across_seeds`); RDDPG minus each baseline, with the bootstrap interval of the
+difference and Welch's t-test over seeds (:func:`differences`); the paper's two claims as verdicts
+(:func:`claim_verdict`); the time to a policy from the learning curves; the robustness studies' tables; and
+the eta study's trials and its comparison against eta = 10 and the recipe (:func:`eta_comparison`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sb3_robust.evaluation.stats import difference_ci, over_seeds, welch_p
+from sb3_robust.reproduce import ALGORITHMS, CONDITIONS, SEEDS
+
+__all__ = [
+    "PAPER_BASELINES",
+    "EtaStudy",
+    "GridStatus",
+    "Results",
+    "Robustness",
+    "across_seeds",
+    "claim_verdict",
+    "compute_results",
+    "differences",
+    "eta_comparison",
+    "eta_study",
+    "grid_status",
+    "pooled",
+    "robustness",
+    "robustness_tables",
+    "time_to_policy",
+]
+
+FORCES, NOMINAL = CONDITIONS["protocol"], CONDITIONS["nominal"]
+TRAJECTORIES = ("traj1", "traj2")
+#: the baselines of the paper's claims (TD3-DR is this project's addition, RDPG the paper's second method)
+PAPER_BASELINES = ("td3", "rarl", "prmdp", "nrmdp")
+REFERENCE = "rddpg"
+NAMES = {
+    "td3": "TD3",
+    "td3_dr": "TD3-DR",
+    "rarl": "RARL",
+    "prmdp": "PR-MDP",
+    "nrmdp": "NR-MDP",
+    "rddpg": "RDDPG",
+    "rdpg": "RDPG",
+}
+KEYS = ["algo", "condition", "trajectory"]
+
+
+def name(algo: str) -> str:
+    """The algorithm's name as the paper prints it (``td3_dr`` -> ``TD3-DR``); other labels as they are."""
+    return NAMES.get(algo, algo)
+
+
+def _ordered(frame: pd.DataFrame) -> pd.DataFrame:
+    order = {a: k for k, a in enumerate(ALGORITHMS)}
+    return frame.sort_values(
+        ["condition", "trajectory", "algo"], key=lambda c: c.map(order) if c.name == "algo" else c
+    ).reset_index(drop=True)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The paper's comparison
+# ---------------------------------------------------------------------------------------------------
+
+
+def pooled(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Over all episodes of all seeds: seeds, episodes, mean and std of the cost, failures and their rate."""
+    table = episodes.groupby(KEYS).agg(
+        seeds=("seed", "nunique"),
+        episodes=("cost", "size"),
+        mean=("cost", "mean"),
+        std=("cost", "std"),
+        failed=("failed", "sum"),
+        failure_rate=("failed", "mean"),
+    )
+    return _ordered(table.fillna({"std": 0.0}).reset_index())
+
+
+def across_seeds(per_seed: pd.DataFrame, metric: str = "mean") -> pd.DataFrame:
+    """The mean over seeds of each seed's ``metric``, with its 95 % bootstrap interval over seeds.
+
+    With one seed there is no spread and no interval: those columns are NaN.
+    """
+    table = over_seeds(per_seed, KEYS, metric).rename(columns={"n_seeds": "seeds"})
+    table.loc[table["seeds"] < 2, ["std_over_seeds", "ci_low", "ci_high"]] = np.nan
+    return _ordered(table)
+
+
+def differences(per_seed: pd.DataFrame, metric: str = "mean", reference: str = REFERENCE) -> pd.DataFrame:
+    """``reference`` minus each other algorithm, over seeds of ``metric``: difference, CI and Welch p."""
+    rows = []
+    for (condition, trajectory), g in per_seed.groupby(["condition", "trajectory"]):
+        ref = g.loc[g["algo"] == reference, metric].to_numpy(dtype=np.float64)
+        if len(ref) == 0:
+            continue
+        for algo in [a for a in ALGORITHMS if a != reference and a in set(g["algo"])]:
+            other = g.loc[g["algo"] == algo, metric].to_numpy(dtype=np.float64)
+            low, high = difference_ci(ref, other)
+            rows.append(
+                {
+                    "condition": condition,
+                    "trajectory": trajectory,
+                    "algo": algo,
+                    "metric": metric,
+                    "reference": ref.mean(),
+                    "other": other.mean(),
+                    "difference": ref.mean() - other.mean(),
+                    "ci_low": low,
+                    "ci_high": high,
+                    "welch_p": welch_p(ref, other),
+                    "seeds": (len(ref), len(other)),
+                }
+            )
+    if not rows:
+        return pd.DataFrame()
+    return _ordered(pd.DataFrame(rows)).rename(columns={"algo": "baseline"})
+
+
+def claim_verdict(diffs: pd.DataFrame, baselines: Sequence[str] = PAPER_BASELINES) -> tuple[str, str]:
+    """``(verdict, numbers)`` of "RDDPG has the lowest <metric> on both trajectories under +-0.2 N".
+
+    On each trajectory and against each baseline, the 95 % bootstrap interval over seeds of RDDPG minus
+    the baseline decides: *not reproduced* as soon as one interval lies above zero (a baseline is lower);
+    *reproduced* when every interval lies below zero, for every baseline on both trajectories;
+    *inconclusive* otherwise (an interval contains zero, a baseline is missing, or fewer than 2 seeds).
+    """
+    rows = diffs[diffs["condition"] == FORCES] if len(diffs) else diffs
+    if len(rows) == 0:
+        return "inconclusive", f"no {name(REFERENCE)} results under +-0.2 N"
+    parts, missing, above, all_below = [], [], False, True
+    for trajectory in TRAJECTORIES:
+        for algo in baselines:
+            row = rows[(rows["trajectory"] == trajectory) & (rows["baseline"] == algo)]
+            if len(row) == 0:
+                if name(algo) not in missing:
+                    missing.append(name(algo))
+                all_below = False
+                continue
+            r = row.iloc[0]
+            above = above or bool(r["ci_low"] > 0)
+            all_below = all_below and bool(r["ci_high"] < 0)
+            ci = (
+                "no CI (fewer than 2 seeds)"
+                if np.isnan(r["ci_low"])
+                else f"[{r['ci_low']:+.1f}, {r['ci_high']:+.1f}]"
+            )
+            parts.append(
+                f"{trajectory}: {name(REFERENCE)} {r['reference']:.1f} vs {name(algo)} {r['other']:.1f}, "
+                f"difference {r['difference']:+.1f} {ci}"
+            )
+    if missing:
+        parts.append("missing: " + ", ".join(missing))
+    verdict = "not reproduced" if above else "reproduced" if all_below else "inconclusive"
+    return verdict, "; ".join(parts)
+
+
+def time_to_policy(curves: pd.DataFrame) -> pd.DataFrame:
+    """Per algorithm: training minutes, and the best in-training cost under +-0.2 N and when it came."""
+    forces = (
+        curves[curves["bound"] > 0]
+        .groupby(["algo", "seed", "steps"], as_index=False)
+        .agg(cost=("mean_cost", "mean"), seconds=("seconds", "max"))
+    )
+    best = forces.loc[forces.groupby(["algo", "seed"])["cost"].idxmin()].set_index(["algo", "seed"])
+    per_run = pd.DataFrame(
+        {
+            "train_min": forces.groupby(["algo", "seed"])["seconds"].max() / 60,
+            "best_cost": best["cost"],
+            "best_min": best["seconds"] / 60,
+            "best_steps": best["steps"],
+        }
+    ).reset_index()
+    table = per_run.groupby("algo").agg(
+        seeds=("seed", "count"),
+        train_min=("train_min", "median"),
+        best_cost=("best_cost", "median"),
+        best_min=("best_min", "median"),
+        best_steps=("best_steps", "median"),
+    )
+    return table.reindex([a for a in ALGORITHMS if a in table.index])
+
+
+@dataclass
+class GridStatus:
+    """Which (algorithm, seed) pairs the page's numbers come from, and from where."""
+
+    complete: bool
+    pairs_in: int
+    pairs_total: int
+    #: per algorithm (in the page's order), ``{source: [seeds]}``; empty where none is in
+    sources: dict[str, dict[str, list[int]]]
+    #: complete study trials at a reduced budget (a test grid): listed, not used
+    reduced_budget: int
+
+
+def grid_status(per_seed: pd.DataFrame, trials: pd.DataFrame) -> GridStatus:
+    """Whether the full grid (every algorithm, seeds 1-5, full budget) is in, and what the page shows."""
+    pairs = {(a, int(s)) for a, s in per_seed[["algo", "seed"]].to_numpy()}
+    sources: dict[str, dict[str, list[int]]] = {}
+    for algo in ALGORITHMS:
+        g = per_seed[per_seed["algo"] == algo].drop_duplicates("seed")
+        sources[algo] = {str(src): sorted(s) for src, s in g.groupby("source")["seed"]}
+    tiny = int((trials["state"].eq("COMPLETE") & ~trials["full_budget"]).sum()) if len(trials) else 0
+    return GridStatus(
+        complete=all((a, s) in pairs for a in ALGORITHMS for s in SEEDS),
+        pairs_in=sum((a, s) in pairs for a in ALGORITHMS for s in SEEDS),
+        pairs_total=len(ALGORITHMS) * len(SEEDS),
+        sources=sources,
+        reduced_budget=tiny,
+    )
+
+
+# ---------------------------------------------------------------------------------------------------
+# The robustness studies (the output of make robustness)
+# ---------------------------------------------------------------------------------------------------
+
+#: each study of ``make robustness``, in the page's order, with what it measures
+ROBUSTNESS_STUDIES = {
+    "sweep": "the force bound swept from 0 to 0.4 N",
+    "attack": "a fresh attacker trained against each frozen policy",
+    "l2": "the empirical L2 gain against frequency",
+    "mismatch": "the mass and K_F mismatch",
+}
+
+
+def _mean_cell(mean: float, failure_rate: float) -> str:
+    return f"{mean:.0f}" + (f" ({100 * failure_rate:.1f} % failed)" if failure_rate > 0 else "")
+
+
+def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
+    """One compact table per study found in ``folder``: the policies as rows, over both trajectories.
+
+    * ``sweep``: the mean episode cost at each force bound (and the failure rate where not 0);
+    * ``attack``: the mean cost under uniform forces and under the fresh attacker, same bound;
+    * ``l2``: the peak gain of the sinusoid sweep and the attacker's gain, from hover;
+    * ``mismatch``: the worst mean cost over the mass and K_F grid, and where it lies.
+    """
+    tables: dict[str, pd.DataFrame] = {}
+    sweep, attack = folder / "sweep" / "summary.csv", folder / "attack" / "summary.csv"
+    for study, path, column in (("sweep", sweep, "bound"), ("attack", attack, "attack")):
+        if not path.is_file():
+            continue
+        summary = pd.read_csv(path)
+        means = summary.groupby(["policy", column], sort=False)[["mean", "failure_rate"]].mean()
+        cells = means.apply(lambda r: _mean_cell(r["mean"], r["failure_rate"]), axis=1).unstack(column)
+        attacks = {"uniform": "uniform forces", "td3": "a fresh TD3 attacker"}
+        cells.columns = [
+            f"{c:g} N" if study == "sweep" else attacks.get(str(c), str(c)) for c in cells.columns
+        ]
+        tables[study] = cells.rename(index=name)
+    if (folder / "l2" / "summary.csv").is_file():
+        l2 = pd.read_csv(folder / "l2" / "summary.csv")
+        gains = l2.groupby("policy", sort=False)[
+            [c for c in ("peak_sinusoid_gain", "attack_gain") if c in l2]
+        ]
+        tables["l2"] = gains.mean().round(3).rename(index=name)
+    if (folder / "mismatch" / "worst_case.csv").is_file():
+        worst = pd.read_csv(folder / "mismatch" / "worst_case.csv")
+        tables["mismatch"] = (
+            worst.set_index([c for c in ("policy", "trajectory") if c in worst])
+            .rename(index=name, level=0)
+            .round(1)
+        )
+    return tables
+
+
+@dataclass
+class Robustness:
+    """The studies of ``make robustness`` found in ``folder``: tables, commands, figures."""
+
+    folder: Path
+    tables: dict[str, pd.DataFrame]
+    #: per study, the command that wrote it (its ``command.txt``)
+    commands: dict[str, str]
+    #: per study, its figures (PNG files in its folder)
+    figures: dict[str, list[Path]]
+
+
+def robustness(folder: Path | None) -> Robustness | None:
+    """What ``make robustness`` left in ``folder``; None when it has not run."""
+    if folder is None or not folder.is_dir():
+        return None
+    commands = {
+        study: (folder / study / "command.txt").read_text().strip()
+        for study in ROBUSTNESS_STUDIES
+        if (folder / study / "command.txt").is_file()
+    }
+    figures = {study: sorted((folder / study).glob("*.png")) for study in ROBUSTNESS_STUDIES}
+    return Robustness(folder, robustness_tables(folder), commands, figures)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The eta study (the output of benchmarks/eta_tuning.py --report)
+# ---------------------------------------------------------------------------------------------------
+
+#: the groups of the eta study's protocol (benchmarks/eta_tuning.py), in the page's order
+ETA_GROUPS = {
+    "controller": "controller",
+    "tuned": "RDDPG, the study's best trial",
+    "eta10": "RDDPG, eta = 10 (the paper's)",
+    "eta5": "RDDPG, eta = 5 (the recipe, shipped)",
+}
+
+
+@dataclass
+class EtaStudy:
+    """The eta study's folder, read: its trials, its record, and the protocol on its best trial."""
+
+    folder: Path
+    trials: pd.DataFrame
+    best: str
+    #: ``study.json``: the budget, evaluation and search space the study ran with ({} when absent)
+    record: dict[str, Any]
+    #: per benchmark folder (``protocol``, ``nominal``): the benchmark's summary, and its per-seed table
+    summaries: dict[str, pd.DataFrame] = field(default_factory=dict)
+    seeds: dict[str, pd.DataFrame] = field(default_factory=dict)
+    #: Optuna's plots present in the folder (``history``, ``importances``)
+    figures: list[str] = field(default_factory=list)
+
+
+def eta_study(folder: Path | None) -> EtaStudy | None:
+    """The eta study in ``folder``; None when ``benchmarks/eta_tuning.py --report`` has not written it."""
+    if folder is None or not (folder / "trials.csv").is_file():
+        return None
+    best = folder / "best_trial.txt"
+    record = folder / "study.json"
+    study = EtaStudy(
+        folder=folder,
+        trials=pd.read_csv(folder / "trials.csv"),
+        best=best.read_text().strip() if best.is_file() else "",
+        record=json.loads(record.read_text()) if record.is_file() else {},
+        figures=[n for n in ("history", "importances") if (folder / f"{n}.png").is_file()],
+    )
+    for condition in CONDITIONS:
+        for table, target in (("summary", study.summaries), ("seeds", study.seeds)):
+            path = folder / "benchmark" / condition / f"{table}.csv"
+            if path.is_file():
+                target[condition] = pd.read_csv(path)
+    return study
+
+
+def eta_comparison(study: EtaStudy, condition: str = "protocol") -> pd.DataFrame:
+    """The best trial against each other RDDPG group: the difference, and whether it is a finding.
+
+    ``difference`` is the group's mean cost minus the best trial's, over both trajectories (positive: the
+    best trial is lower). It is a finding (``outside``) where the best trial's mean lies outside the
+    group's 95 % bootstrap interval over its seeds on every trajectory; ``outside`` is None where the
+    group has fewer than 2 seeds or no per-seed table.
+    """
+    summary = study.summaries.get(condition)
+    columns = ["group", "difference", "outside"]
+    if summary is None or "tuned" not in set(summary["policy"]):
+        return pd.DataFrame(columns=columns)
+    means = summary.groupby("policy")["mean"].mean()
+    tuned = summary[summary["policy"] == "tuned"].set_index("trajectory")["mean"]
+    seeds = study.seeds.get(condition)
+    rows = []
+    for group in [g for g in ("eta10", "eta5") if g in means.index]:
+        outside = None
+        if seeds is not None:
+            mine = seeds[seeds["policy"] == group].set_index("trajectory")
+            if len(mine) and (mine["n_seeds"] >= 2).all():
+                low, high = mine["ci_low"], mine["ci_high"]
+                outside = bool(((tuned[mine.index] < low) | (tuned[mine.index] > high)).all())
+        rows.append({"group": group, "difference": means[group] - means["tuned"], "outside": outside})
+    return pd.DataFrame(rows, columns=columns)
+
+
+# ---------------------------------------------------------------------------------------------------
+# All of it
+# ---------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Results:
+    """Every number the page shows; :func:`compute_results` fills it from the loaded inputs."""
+
+    per_seed: pd.DataFrame
+    trials: pd.DataFrame
+    status: GridStatus
+    episodes: pd.DataFrame
+    pooled: pd.DataFrame
+    seeds: pd.DataFrame
+    #: RDDPG minus each baseline, per metric (``mean``, ``std``)
+    differences: dict[str, pd.DataFrame]
+    curves: pd.DataFrame
+    time_to_policy: pd.DataFrame
+    #: the controller's mean cost per (condition, trajectory)
+    controller: dict[tuple[str, str], float]
+    robustness: Robustness | None = None
+    eta: EtaStudy | None = None
+
+    @property
+    def curve_references(self) -> dict[float, float]:
+        """The controller's cost per force bound, over both trajectories (the curves' dashed lines)."""
+        return {
+            bound: float(np.mean([self.controller[(c, t)] for t in TRAJECTORIES]))
+            for bound, c in ((0.0, NOMINAL), (0.2, FORCES))
+            if all((c, t) in self.controller for t in TRAJECTORIES)
+        }
+
+
+def compute_results(
+    per_seed: pd.DataFrame,
+    trials: pd.DataFrame,
+    controller: dict[tuple[str, str], float] | None = None,
+    robustness_folder: Path | None = None,
+    eta_folder: Path | None = None,
+) -> Results:
+    """Every number of the page from the per-seed table, the trials and the studies' folders."""
+    from sb3_robust.results.data import learning_curves, load_episodes
+
+    episodes = load_episodes(per_seed) if len(per_seed) else pd.DataFrame()
+    curves = learning_curves(per_seed) if len(per_seed) else pd.DataFrame()
+    return Results(
+        per_seed=per_seed,
+        trials=trials,
+        status=grid_status(per_seed, trials),
+        episodes=episodes,
+        pooled=pooled(episodes) if len(episodes) else pd.DataFrame(),
+        seeds=across_seeds(per_seed) if len(per_seed) else pd.DataFrame(),
+        differences={m: differences(per_seed, m) for m in ("mean", "std")} if len(per_seed) else {},
+        curves=curves,
+        time_to_policy=time_to_policy(curves) if len(curves) else pd.DataFrame(),
+        controller=controller or {},
+        robustness=robustness(robustness_folder),
+        eta=eta_study(eta_folder),
+    )

@@ -1,0 +1,53 @@
+"""The page in three steps: compute the numbers, draw the figures, render the Markdown."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from sb3_robust.results import compute as numbers
+from sb3_robust.results import figures as drawing
+from sb3_robust.results import sections
+
+__all__ = ["eta_section", "robustness_section", "write_page"]
+
+
+def _links(drawn: dict[str, Path], figures: Path) -> dict[str, Path]:
+    """The drawn figures as the page links them: relative to ``docs/guide/``."""
+    rel = Path("..") / "_static" / figures.name
+    return {key: rel / path.name for key, path in drawn.items()}
+
+
+def write_page(
+    per_seed: pd.DataFrame,
+    trials: pd.DataFrame,
+    page: Path,
+    figures: Path,
+    controller: dict[tuple[str, str], float] | None = None,
+    robustness: Path | None = None,
+    eta_tuning: Path | None = None,
+) -> Path:
+    """Compute every number, draw the figures into ``figures`` and write the Markdown ``page``.
+
+    ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), ``eta_tuning`` that
+    of ``benchmarks/eta_tuning.py --report``, if any.
+    """
+    results = numbers.compute_results(per_seed, trials, controller, robustness, eta_tuning)
+    drawn = drawing.draw(results, figures)
+    page.write_text(sections.render(results, _links(drawn, figures)))
+    return page
+
+
+def robustness_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
+    """The robustness section alone: ``folder``'s studies, their figures copied into ``figures``."""
+    studies = numbers.robustness(folder)
+    copied = drawing.copy_robustness_figures(studies, figures) if studies is not None else {}
+    return sections.robustness_lines(studies, {key: rel / path.name for key, path in copied.items()})
+
+
+def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
+    """The eta section alone: the study in ``folder``, its plots copied into ``figures``."""
+    study = numbers.eta_study(folder)
+    copied = drawing.copy_eta_figures(study, figures) if study is not None else {}
+    return sections.eta_lines(study, {key: rel / path.name for key, path in copied.items()})

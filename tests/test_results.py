@@ -1,0 +1,353 @@
+"""``make results``: the results page's numbers, its sentences and its sections, on made-up stored results.
+
+The numbers are checked against hand-computed values (a pooled std of five episodes, Welch's test where its
+degrees of freedom are 2 and its p-value has a closed form); the sentences that state a comparison against
+made-up studies whose comparison is reversed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pandas as pd
+import pytest
+
+from sb3_robust import reproduce, results
+from sb3_robust.results import compute, sections
+from sb3_robust.zoo import study as zoo_study
+
+#: per-seed mean episode cost under +-0.2 N (both trajectories alike); RDDPG lowest, clearly
+MEANS = {
+    "rddpg": [100.0, 102.0, 104.0],
+    "td3": [200.0, 210.0, 220.0],
+    "rarl": [150.0, 160.0, 170.0],
+    "prmdp": [300.0, 310.0, 290.0],
+    "nrmdp": [250.0, 260.0, 240.0],
+}
+STDS = {"rddpg": 10.0, "td3": 30.0, "rarl": 20.0, "prmdp": 40.0, "nrmdp": 35.0, "td3_dr": 25.0, "rdpg": 15.0}
+
+
+def _per_seed(means: dict[str, list[float]], stds: dict[str, float]) -> pd.DataFrame:
+    rows = [
+        {
+            "algo": algo,
+            "seed": seed,
+            "condition": condition,
+            "trajectory": trajectory,
+            "mean": mean,
+            "std": stds[algo] + seed,
+            "median": mean,
+            "failure_rate": 0.0,
+            "n_episodes": 500,
+            "source": "study",
+            "run": f"/nonexistent/{algo}_{seed}",
+            "train_wall_s": 240.0,
+        }
+        for algo, values in means.items()
+        for seed, mean in enumerate(values, start=1)
+        for condition in ("uniform 0.2 N", "nominal")
+        for trajectory in ("traj1", "traj2")
+    ]
+    return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Statistics
+# ---------------------------------------------------------------------------------------------------
+
+
+def test_across_seeds_and_the_difference_over_seeds() -> None:
+    per_seed = _per_seed(MEANS, STDS)
+    summary = results.across_seeds(per_seed)
+    row = summary[(summary["algo"] == "rddpg") & (summary["condition"] == "uniform 0.2 N")].iloc[0]
+    assert row["mean_over_seeds"] == pytest.approx(102.0) and row["std_over_seeds"] == pytest.approx(2.0)
+    assert 100.0 <= row["ci_low"] < 102.0 < row["ci_high"] <= 104.0  # a bootstrap over the 3 seeds' means
+
+    diffs = results.differences(per_seed)
+    td3 = diffs[(diffs["baseline"] == "td3") & (diffs["condition"] == "uniform 0.2 N")].iloc[0]
+    assert td3["difference"] == pytest.approx(102.0 - 210.0)
+    # every resample's difference lies between the extremes of the seeds: 100 - 220 and 104 - 200
+    assert -120.0 <= td3["ci_low"] < td3["difference"] < td3["ci_high"] <= -96.0
+    assert set(diffs["baseline"]) == {"td3", "rarl", "prmdp", "nrmdp"}
+
+
+def test_one_seed_has_no_spread_and_no_interval() -> None:
+    summary = results.across_seeds(_per_seed({"rddpg": [100.0]}, STDS))
+    assert (summary["seeds"] == 1).all() and summary["mean_over_seeds"].eq(100.0).all()
+    assert summary[["std_over_seeds", "ci_low", "ci_high"]].isna().all().all()
+
+
+def test_welch_p_over_seeds_equals_its_closed_form() -> None:
+    # two seeds each, equal variances (2): t = (1 - 5) / sqrt(2/2 + 2/2) = -2 sqrt(2) on 2 degrees of
+    # freedom, where the t distribution's CDF is 1/2 + t / (2 sqrt(2 + t^2)): p = 1 - 2 sqrt(2)/sqrt(10)
+    diffs = results.differences(_per_seed({"rddpg": [0.0, 2.0], "td3": [4.0, 6.0]}, STDS))
+    row = diffs[diffs["condition"] == "nominal"].iloc[0]
+    assert row["difference"] == pytest.approx(-4.0)
+    assert row["welch_p"] == pytest.approx(1 - 2 / math.sqrt(5), rel=1e-9)
+    # the bootstrap interval of the difference: each side's resampled mean is 0, 1 or 2 (4, 5 or 6), so
+    # the difference lies in [-6, -2]; with 10 000 resamples both extremes (probability 1/16 each) are
+    # beyond the 2.5 % and 97.5 % points
+    assert (row["ci_low"], row["ci_high"]) == (-6.0, -2.0)
+
+
+def test_pooled_mean_std_and_failures_are_those_of_all_episodes() -> None:
+    # seed 1: 1, 2, 3 (the third failed); seed 2: 5, 9 (the second failed). Over the five: mean 4,
+    # squared deviations 9 + 4 + 1 + 1 + 25 = 40, std sqrt(40 / 4), 2 failures of 5
+    episodes = pd.DataFrame(
+        {
+            "algo": "td3",
+            "seed": [1, 1, 1, 2, 2],
+            "condition": "nominal",
+            "trajectory": "traj1",
+            "cost": [1.0, 2.0, 3.0, 5.0, 9.0],
+            "failed": [False, False, True, False, True],
+        }
+    )
+    row = results.pooled(episodes).iloc[0]
+    assert (row["seeds"], row["episodes"], row["failed"]) == (2, 5, 2)
+    assert row["mean"] == pytest.approx(4.0) and row["std"] == pytest.approx(math.sqrt(10.0))
+    assert row["failure_rate"] == pytest.approx(0.4)
+
+
+def test_claims_reproduced_not_reproduced_and_inconclusive() -> None:
+    reproduced = results.claim_verdict(results.differences(_per_seed(MEANS, STDS), "mean"))
+    assert reproduced[0] == "reproduced"
+    assert "traj1: RDDPG 102.0 vs TD3 210.0, difference -108.0" in reproduced[1]
+    assert results.claim_verdict(results.differences(_per_seed(MEANS, STDS), "std"))[0] == "reproduced"
+
+    # one baseline clearly lower than RDDPG: refuted, whatever the others do
+    lower = {**MEANS, "rarl": [60.0, 62.0, 64.0]}
+    verdict, numbers = results.claim_verdict(results.differences(_per_seed(lower, STDS), "mean"))
+    assert verdict == "not reproduced" and "vs RARL 62.0, difference +40.0" in numbers
+    # overlapping seeds: the interval contains zero
+    overlap = {**MEANS, "td3": [95.0, 105.0, 112.0]}
+    assert results.claim_verdict(results.differences(_per_seed(overlap, STDS), "mean"))[0] == "inconclusive"
+    # a paper baseline missing: not a confirmation
+    missing = {k: v for k, v in MEANS.items() if k != "nrmdp"}
+    verdict, numbers = results.claim_verdict(results.differences(_per_seed(missing, STDS), "mean"))
+    assert verdict == "inconclusive" and numbers.endswith("missing: NR-MDP")
+    # one seed each: no interval, no verdict
+    single = {k: v[:1] for k, v in MEANS.items()}
+    assert results.claim_verdict(results.differences(_per_seed(single, STDS), "mean"))[0] == "inconclusive"
+    # extra algorithms (TD3-DR, RDPG) are compared but do not decide the paper's claims
+    extra = {**MEANS, "td3_dr": [50.0, 51.0, 52.0]}
+    assert results.claim_verdict(results.differences(_per_seed(extra, STDS), "mean"))[0] == "reproduced"
+    # without RDDPG there is nothing to compare
+    assert results.differences(_per_seed({"td3": MEANS["td3"]}, STDS)).empty
+
+
+# ---------------------------------------------------------------------------------------------------
+# The page from a stored study
+# ---------------------------------------------------------------------------------------------------
+
+
+def _stored_study(folder: Path, means: dict[str, list[float]]) -> str:
+    """A journal study as ``make reproduce`` leaves it, with run folders holding the benchmark's files."""
+    folder.mkdir(parents=True)
+    path = str(folder / "study.log")
+    stored = optuna.create_study(study_name=reproduce.STUDY_NAME, storage=zoo_study.make_storage(path))
+    rng = np.random.default_rng(1)
+    for algo, values in means.items():
+        for seed, mean in enumerate(values, start=1):
+            run = folder / f"{algo}_{seed}" / algo / "QuadTrack-v0_1"
+            summary = []
+            for sub, condition in reproduce.CONDITIONS.items():
+                (run / "benchmark" / sub).mkdir(parents=True)
+                episodes = []
+                for trajectory in ("traj1", "traj2"):
+                    cost = rng.normal(mean if sub == "protocol" else mean / 5, STDS[algo], 20)
+                    episodes.append(pd.DataFrame({"trajectory": trajectory, "cost": cost, "failed": False}))
+                    summary.append(
+                        {
+                            "condition": condition,
+                            "trajectory": trajectory,
+                            "mean": float(cost.mean()),
+                            "std": float(cost.std(ddof=1)),
+                            "median": float(np.median(cost)),
+                            "failure_rate": 0.0,
+                            "n_episodes": len(cost),
+                        }
+                    )
+                pd.concat(episodes).to_csv(run / "benchmark" / sub / "episodes.csv", index=False)
+            curve = [
+                {
+                    "steps": s,
+                    "seconds": s / 1000,
+                    "bound": b,
+                    "trajectory": tr,
+                    "mean_cost": mean * 3e5 / s,
+                    "median_cost": mean,
+                    "failure_rate": 0.0,
+                }
+                for s in (1e5, 2e5, 3e5)
+                for b in (0.0, 0.2)
+                for tr in ("traj1", "traj2")
+            ]
+            pd.DataFrame(curve).to_csv(run / "evaluations.csv", index=False)
+            trial = optuna.trial.create_trial(
+                params={"algo": algo, "seed": seed},
+                distributions={
+                    "algo": optuna.distributions.CategoricalDistribution(list(reproduce.ALGORITHMS)),
+                    "seed": optuna.distributions.CategoricalDistribution(list(reproduce.SEEDS)),
+                },
+                value=mean,
+                user_attrs={
+                    "run": str(run),
+                    "summary": summary,
+                    "n_timesteps": None,
+                    "episodes": 500,
+                    "train_wall_s": 240.0,
+                    "eval_wall_s": 60.0,
+                    "model": "best_model.zip",
+                },
+            )
+            stored.add_trial(trial)
+    return path
+
+
+def _argv(tmp_path: Path, storage: str) -> list[str]:
+    none = str(tmp_path / "none")
+    return [
+        "--storage", storage, "--shipped", none, "--page", str(tmp_path / "docs" / "guide" / "results.md"),
+        "--figures", str(tmp_path / "docs" / "_static" / "results"), "--no-controller",
+        "--robustness", none, "--eta-tuning", none,
+    ]  # fmt: skip
+
+
+def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
+    storage = _stored_study(tmp_path / "runs", MEANS)
+    page, figures = tmp_path / "docs" / "guide" / "results.md", tmp_path / "docs" / "_static" / "results"
+    page.parent.mkdir(parents=True)
+    assert results.main(_argv(tmp_path, storage)) == 0
+    text = page.read_text()
+    # 5 of 7 algorithms, 3 of 5 seeds: the page says so plainly
+    assert "**The full grid is not complete**: 15 of 35" in text and "TD3-DR: none" in text
+    assert "RDDPG: study seeds 1, 2, 3" in text
+    # the pooled table counts the episodes the files hold (20 per trajectory and seed)
+    assert "(20 per trajectory and seed, common random numbers)" in text
+    assert "| uniform 0.2 N | traj1 | RDDPG | 3 | 60 |" in text
+    claims = {
+        line.split("|")[1].strip(): line.split("|")[2].strip()
+        for line in text.splitlines()
+        if line.startswith("| lowest") or line.startswith("| smallest")
+    }
+    assert claims == {
+        "lowest mean episode cost on both trajectories": "**reproduced**",
+        "smallest std of the episode cost on both trajectories": "**reproduced**",
+    }
+    for name in ("costs.png", "seeds.png", "curves.png"):
+        assert (figures / name).is_file() and f"(../_static/results/{name})" in text
+    assert "Not run yet. `make robustness` runs the four studies" in text  # no output: said, not hidden
+    assert "| TD3 | 3 | 5.0 |" in text  # time to a policy: 300 000 steps at 1000 per second
+
+    # the full grid: the warning goes
+    full = {algo: [100.0 + 10 * k + s for s in range(5)] for k, algo in enumerate(reproduce.ALGORITHMS)}
+    assert results.main(_argv(tmp_path, _stored_study(tmp_path / "full", full))) == 0
+    assert "is not complete" not in page.read_text()
+
+
+def test_a_new_section_is_one_function_in_the_list(tmp_path: Path) -> None:
+    per_seed = _per_seed(MEANS, STDS)
+    numbers = results.compute_results(per_seed, pd.DataFrame())
+    assert numbers.pooled.empty  # the runs' episode files do not exist: no pooled table, said on the page
+
+    def rows_of_the_lead(numbers: results.Results, figures: dict) -> list[str]:
+        return ["\n## New robustness rows\n", f"{len(numbers.seeds)} rows across seeds.\n"]
+
+    text = results.render(numbers, {"seeds": Path("seeds.png")}, (*results.SECTIONS[:3], rows_of_the_lead))
+    assert text.endswith("\n## New robustness rows\n\n20 rows across seeds.\n")
+    assert (
+        "Without their per-episode files, and so left out of this table: TD3 seed 1, TD3 seed 2, TD3" in text
+    )
+    assert "No per-episode file" in text
+
+
+# ---------------------------------------------------------------------------------------------------
+# The eta study: its sentences follow its numbers
+# ---------------------------------------------------------------------------------------------------
+
+RECORD = {
+    "n_timesteps": 75_000,
+    "recipe_n_timesteps": 300_000,
+    "eval_episodes": 12,
+    "eval_bound": 0.25,
+    "seeds": [3],
+    "distributions": {
+        "eta": json.loads(
+            optuna.distributions.distribution_to_json(
+                optuna.distributions.FloatDistribution(0.5, 50.0, log=True)
+            )
+        )
+    },
+}
+
+
+def _eta_study(folder: Path, tuned: float, eta10: float, eta5: float) -> Path:
+    """A made-up eta study: 3 trials, the protocol's means per group (both trajectories alike)."""
+    folder.mkdir(parents=True)
+    pd.DataFrame(
+        {"number": [0, 1, 2], "eval_cost": [300.0, 250.0, 900.0], "state": ["COMPLETE", "COMPLETE", "PRUNED"],
+         "params_eta": [2.0, 3.0, 40.0]}
+    ).to_csv(folder / "trials.csv", index=False)  # fmt: skip
+    (folder / "best_trial.txt").write_text("trial 1 (eta = 3)\n")
+    (folder / "study.json").write_text(json.dumps(RECORD))
+    (folder / "benchmark" / "protocol").mkdir(parents=True)
+    groups = {"controller": (1, tuned / 2), "tuned": (1, tuned), "eta10": (3, eta10), "eta5": (3, eta5)}
+    summary, seeds = [], []
+    for trajectory in ("traj1", "traj2"):
+        for policy, (models, mean) in groups.items():
+            summary.append([trajectory, policy, models, 500 * models, mean, 10.0, 0.0])
+            seeds.append(
+                [trajectory, policy, models, mean, 0.0 if models == 1 else 20.0, mean - 30, mean + 30]
+            )
+    pd.DataFrame(
+        summary, columns=["trajectory", "policy", "n_models", "n_episodes", "mean", "std", "failure_rate"]
+    ).to_csv(folder / "benchmark" / "protocol" / "summary.csv", index=False)
+    pd.DataFrame(
+        seeds,
+        columns=["trajectory", "policy", "n_seeds", "mean_over_seeds", "std_over_seeds", "ci_low", "ci_high"],
+    ).to_csv(folder / "benchmark" / "protocol" / "seeds.csv", index=False)
+    return folder
+
+
+def _eta_text(folder: Path) -> str:
+    return "\n".join(results.eta_section(folder, folder / "figures", Path("_static")))
+
+
+def test_the_eta_sentences_are_read_from_the_study_and_follow_the_sign(tmp_path: Path) -> None:
+    # the best trial 200 below eta = 10 (outside its interval over seeds), 10 above eta = 5 (inside)
+    text = _eta_text(_eta_study(tmp_path / "edge", tuned=200.0, eta10=400.0, eta5=190.0))
+    assert "3 trials (2 complete, 1 pruned) over eta (log-uniform on [0.5, 50])" in text
+    assert "75 000 steps a trial" in text and "of 12 episodes under uniform +-0.25 N" in text
+    assert "(500 episodes per trajectory, common random numbers)" in text
+    assert "is 200: +200 against eta = 10 and -10 against the recipe's eta = 5" in text
+    assert (
+        "It is one seed at 0.25x the recipe's budget, chosen from 3 trials on 12 episodes, so its edge over "
+        "eta = 10 is the finding, not its rank against eta = 5." in text
+    )
+
+    # reversed: the best trial 200 above eta = 10, and 10 below eta = 5
+    text = _eta_text(_eta_study(tmp_path / "deficit", tuned=600.0, eta10=400.0, eta5=610.0))
+    assert "is 600: -200 against eta = 10 and +10 against the recipe's eta = 5" in text
+    assert "so its deficit against eta = 10 is the finding, not its rank against eta = 5." in text
+    assert "its edge over" not in text
+
+    # both far: both are findings, each with its own sign
+    text = _eta_text(_eta_study(tmp_path / "both", tuned=300.0, eta10=500.0, eta5=100.0))
+    assert "so its edge over eta = 10 and its deficit against eta = 5 are the findings." in text
+    # both near: neither is
+    text = _eta_text(_eta_study(tmp_path / "near", tuned=300.0, eta10=310.0, eta5=290.0))
+    assert "so its rank against eta = 10 and eta = 5 is no finding." in text
+
+
+def test_the_eta_comparison_is_untested_without_seeds_to_bound_it(tmp_path: Path) -> None:
+    folder = _eta_study(tmp_path / "eta", tuned=200.0, eta10=400.0, eta5=190.0)
+    (folder / "benchmark" / "protocol" / "seeds.csv").unlink()
+    study = compute.eta_study(folder)
+    comparison = results.eta_comparison(study)
+    assert comparison["outside"].isna().all() and list(comparison["difference"]) == [200.0, -10.0]
+    assert "Against eta = 10 and eta = 5 it is not tested" in sections.eta_verdict(study, comparison)
