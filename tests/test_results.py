@@ -7,6 +7,7 @@ made-up studies whose comparison is reversed.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -351,3 +352,38 @@ def test_the_eta_comparison_is_untested_without_seeds_to_bound_it(tmp_path: Path
     comparison = results.eta_comparison(study)
     assert comparison["outside"].isna().all() and list(comparison["difference"]) == [200.0, -10.0]
     assert "Against eta = 10 and eta = 5 it is not tested" in sections.eta_verdict(study, comparison)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Failure rates
+# ---------------------------------------------------------------------------------------------------
+
+
+def test_a_failure_rate_that_is_not_zero_never_reads_as_zero() -> None:
+    from sb3_robust.evaluation.report import percent
+
+    assert [percent(r) for r in (0.0, 1 / 2500, 0.002, 0.168, 2499 / 2500, 1.0)] == [
+        "0.0%", "0.04%", "0.2%", "16.8%", "99.96%", "100.0%",
+    ]  # fmt: skip
+    # on the page: 1 failed episode of 2500 (TD3 under forces, seed 4 of 5)
+    per_seed = _per_seed({"rddpg": [100.0, 102.0], "td3": [200.0, 210.0]}, STDS)
+    episodes = pd.DataFrame(
+        {"algo": "td3", "seed": np.repeat([1, 2, 3, 4, 5], 500), "condition": "uniform 0.2 N",
+         "trajectory": "traj1", "cost": 200.0, "failed": np.arange(2500) == 1700}
+    )  # fmt: skip
+    numbers = dataclasses.replace(
+        results.compute_results(per_seed, pd.DataFrame()), episodes=episodes, pooled=results.pooled(episodes)
+    )
+    table = "\n".join(sections.paper_figure(numbers, {}))
+    assert "| uniform 0.2 N | traj1 | TD3 | 5 | 2500 | 200.0 ± 0.0 | 0.04% | n/a |" in table
+
+
+def test_the_mismatch_table_gives_its_worst_failure_rate_in_percent(tmp_path: Path) -> None:
+    (tmp_path / "mismatch").mkdir()
+    pd.DataFrame(
+        {"trajectory": ["traj1", "traj1"], "policy": ["td3", "td3_dr"], "mean_over_grid": [170.0, 81.0],
+         "worst_mean": [2400.0, 428.5], "worst_at": ["mass_scale=1.3, kf_scale=0.7"] * 2,
+         "worst_failure_rate": [0.224, 0.004]}
+    ).to_csv(tmp_path / "mismatch" / "worst_case.csv", index=False)  # fmt: skip
+    table = results.robustness_tables(tmp_path)["mismatch"]
+    assert list(table["worst_failure_rate"]) == ["22.4 %", "0.4 %"]

@@ -24,6 +24,7 @@ from tabulate import DataRow, TableFormat
 __all__ = [
     "frame_markdown",
     "markdown_table",
+    "percent",
     "plot_costs",
     "plot_curve",
     "plot_error_band",
@@ -82,6 +83,21 @@ def prune_for_shipping(folder: str | Path) -> None:
         duplicate.unlink()
 
 
+def percent(rate: float, decimals: int = 1, unit: str = "%") -> str:
+    """``rate`` (a fraction) in percent, to ``decimals`` digits or as many more as keep it honest.
+
+    A rate that is not 0 never reads as 0, nor one that is not 1 as 100: 1 failure in 2500 episodes is
+    ``0.04%``, not ``0.0%``; 2499 in 2500 is ``99.96%``, not ``100.0%``.
+    """
+    if not np.isfinite(rate):
+        return "nan"
+    value = 100 * float(rate)
+    for gap in (value, 100 - value):
+        if 0 < gap < 100:  # the first significant digit of the gap to 0 (or to 100) must show
+            decimals = max(decimals, -math.floor(math.log10(gap)))
+    return f"{value:.{decimals}f}{unit}"
+
+
 def _fmt(x: float, digits: int = 4) -> str:
     return "nan" if not np.isfinite(x) else f"{x:.{digits}g}"
 
@@ -124,7 +140,7 @@ def markdown_table(summary: pd.DataFrame, by: Sequence[str] | None = None) -> st
         f"[{_fmt(lo)}, {_fmt(hi)}]" for lo, hi in zip(summary["ci_low"], summary["ci_high"], strict=True)
     ]
     table["median"] = summary["median"].map(_fmt)
-    table["failure rate"] = summary["failure_rate"].map(lambda r: f"{100 * r:.1f} %")
+    table["failure rate"] = summary["failure_rate"].map(lambda r: percent(r, unit=" %"))
     return to_markdown(table)
 
 

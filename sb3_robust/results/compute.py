@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sb3_robust.evaluation.report import percent
 from sb3_robust.evaluation.stats import difference_ci, over_seeds, welch_p
 from sb3_robust.reproduce import ALGORITHMS, CONDITIONS, SEEDS
 
@@ -237,7 +238,7 @@ ROBUSTNESS_STUDIES = {
 
 
 def _mean_cell(mean: float, failure_rate: float) -> str:
-    return f"{mean:.0f}" + (f" ({100 * failure_rate:.1f} % failed)" if failure_rate > 0 else "")
+    return f"{mean:.0f}" + (f" ({percent(failure_rate, unit=' %')} failed)" if failure_rate > 0 else "")
 
 
 def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
@@ -269,6 +270,8 @@ def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
         tables["l2"] = gains.mean().round(3).rename(index=name)
     if (folder / "mismatch" / "worst_case.csv").is_file():
         worst = pd.read_csv(folder / "mismatch" / "worst_case.csv")
+        if "worst_failure_rate" in worst:  # a fraction: shown in percent, so that 0.004 does not read 0.0
+            worst["worst_failure_rate"] = worst["worst_failure_rate"].map(lambda r: percent(r, unit=" %"))
         tables["mismatch"] = (
             worst.set_index([c for c in ("policy", "trajectory") if c in worst])
             .rename(index=name, level=0)

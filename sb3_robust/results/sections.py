@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sb3_robust.evaluation.report import to_markdown
+from sb3_robust.evaluation.report import percent, to_markdown
 from sb3_robust.reproduce import ALGORITHMS
 from sb3_robust.results.compute import (
     ETA_GROUPS,
@@ -117,7 +117,7 @@ def paper_figure(results: Results, figures: Figures) -> list[str]:
             r.seeds,
             r.episodes,
             f"{r.mean:.1f} ± {r.std:.1f}",
-            f"{r.failure_rate:.1%}",
+            percent(r.failure_rate),
             _f(results.controller.get((r.condition, r.trajectory))),
         ]
         for r in results.pooled.itertuples()
@@ -399,7 +399,7 @@ def _eta_protocol(study: EtaStudy, condition: str, title: str) -> list[str]:
             continue
         by_trajectory = mine.set_index("trajectory")
         cells = [
-            f"{r['mean']:.1f} ± {r['std']:.1f} ({100 * r['failure_rate']:.1f} %)"
+            f"{r['mean']:.1f} ± {r['std']:.1f} ({percent(r['failure_rate'], unit=' %')})"
             for r in (by_trajectory.loc[trajectory] for trajectory in TRAJECTORIES)
         ]
         rows.append([label, int(mine["n_models"].iloc[0]), *cells])
