@@ -260,37 +260,37 @@ def test_fresh_attacker_raises_the_cost_over_random_forces_of_the_same_bound():
     assert attacked.cost.mean() > 3.0 * random.cost.mean()  # measured: 6.6x
 
 
-def test_seed_statistics_and_significance_against_scipy():
-    rng = np.random.default_rng(0)
-    rows = []
-    for policy, shift in (("a", 0.0), ("b", 1.0)):
-        for model in range(3):
-            for episode in range(20):
-                rows.append(
-                    {
-                        "trajectory": "t",
-                        "policy": policy,
-                        "model": model,
-                        "episode": episode,
-                        "reset_seed": episode,
-                        "cost": float(10 + shift + model * 0.1 + rng.normal()),
-                        "failed": False,
-                        "length": 1,
-                    }
-                )
-    table = pd.DataFrame(rows)
-    per_model = table.groupby(["policy", "model"])["cost"].mean()
+def test_seed_statistics_and_significance_against_hand_computed_cases():
+    # per-episode costs: policy a's model 0 flies 10 five times, b's model 0 the same episodes 1, -2, 3, 4
+    # and 5 higher; each model 1 flies its model 0's episodes 2 higher
+    x = np.full(5, 10.0)
+    y = x + np.array([1.0, -2.0, 3.0, 4.0, 5.0])
+    costs = {("a", 0): x, ("a", 1): x + 2, ("b", 0): y, ("b", 1): y + 2}
+    table = pd.DataFrame(
+        [
+            {"trajectory": "t", "policy": p, "model": m, "episode": e, "reset_seed": e, "cost": c,
+             "failed": False, "length": 1}
+            for (p, m), values in costs.items()
+            for e, c in enumerate(values)
+        ]
+    )  # fmt: skip
     seeds = seed_summary(table).set_index("policy")
-    assert seeds.loc["a", "mean_over_seeds"] == pytest.approx(per_model["a"].mean())
-    assert seeds.loc["a", "n_seeds"] == 3
+    assert seeds.loc["a", "mean_over_seeds"] == pytest.approx(11.0) and seeds.loc["a", "n_seeds"] == 2
+    assert seeds.loc["b", "mean_over_seeds"] == pytest.approx(13.2)
+    assert seeds.loc["a", "std_over_seeds"] == pytest.approx(np.sqrt(2.0))
+    # Welch over the per-seed means (10, 12) and (12.2, 14.2): t = -2.2 / sqrt(2/2 + 2/2) on 2 degrees of
+    # freedom (equal variances, two seeds each), where the two-sided p-value is 1 - |t| / sqrt(2 + t^2)
     test = compare(table).iloc[0]
     assert test["test"] == "welch_t_over_seeds"
-    expected = scipy.stats.ttest_ind(per_model["a"], per_model["b"], equal_var=False).pvalue
-    assert test["p_value"] == pytest.approx(expected)
+    t = -2.2 / np.sqrt(2.0)
+    assert test["statistic"] == pytest.approx(t) and test["p_value"] == pytest.approx(
+        1 - abs(t) / np.sqrt(2 + t**2)
+    )
+    # one model each: Wilcoxon on the 5 paired episodes, differences -1, 2, -3, -4, -5. The positive ranks
+    # sum to 2, and 3 of the 32 equally likely sign patterns reach a sum <= 2 ({}, {1}, {2}): p = 2 * 3/32
     single = compare(table[table["model"] == 0]).iloc[0]
     assert single["test"] == "wilcoxon_paired_episodes"
-    a0, b0 = (table[(table["model"] == 0) & (table["policy"] == p)]["cost"].to_numpy() for p in "ab")
-    assert single["p_value"] == pytest.approx(scipy.stats.wilcoxon(a0, b0).pvalue)
+    assert single["statistic"] == 2.0 and single["p_value"] == pytest.approx(6 / 32)
 
 
 def test_bad_inputs_give_clear_errors(tmp_path, capsys):
