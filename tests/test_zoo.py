@@ -1,31 +1,34 @@
 """The rl-zoo3 bridge: commands run as a user runs them (subprocesses, tiny budgets), plus the pieces.
 
 Every subprocess uses one torch thread: on a shared 2-core machine, torch's default of 2 threads per
-process made a 300-step TD3 run 10x slower.
+process made a 300-step TD3 run 10x slower. No test waits on a clock: a worker is killed at a rendezvous
+(``tests/rendezvous.py``), and no subprocess has a time limit that a loaded machine could pass.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import signal
 import subprocess
 import sys
-import time
 import uuid
 import zipfile
 from collections.abc import Iterator
+from contextlib import redirect_stdout
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import optuna
 import pytest
+import rendezvous
 import yaml
 from optuna.trial import TrialState
 
 from sb3_robust import zoo
-from sb3_robust.zoo import samplers, study
+from sb3_robust.zoo import cli, samplers, study
 from sb3_robust.zoo.cli import prepare_argv
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,20 +40,19 @@ FAST = ["--num-threads", "1", "--seed", "0", "-params", "learning_starts:100"]
 
 
 def _env() -> dict[str, str]:
-    return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    # tests/ on the path: the workers' trainings load the rendezvous callback from there
+    path = os.pathsep.join([str(REPO / "tests"), *filter(None, [os.environ.get("PYTHONPATH")])])
+    return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg",
+            "PYTHONPATH": path}  # fmt: skip
 
 
 def _cmd(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", f"sb3_robust.{module}", *args]
 
 
-def run(
-    module: str, *args: str, cwd: Path, timeout: float = 240, check: bool = True
-) -> subprocess.CompletedProcess:
+def run(module: str, *args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
     """Run ``python -m sb3_robust.<module> args`` in ``cwd``; on failure show its output."""
-    result = subprocess.run(
-        _cmd(module, *args), cwd=cwd, env=_env(), capture_output=True, text=True, timeout=timeout
-    )
+    result = subprocess.run(_cmd(module, *args), cwd=cwd, env=_env(), capture_output=True, text=True)
     if check and result.returncode != 0:
         raise AssertionError(
             f"exit {result.returncode}\nstdout:\n{result.stdout[-3000:]}\nstderr:\n{result.stderr[-3000:]}"
@@ -91,7 +93,6 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
         env=_env(),
         capture_output=True,
         text=True,
-        timeout=600,
     )
     assert result.returncode == 0, f"{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
     return folder
@@ -242,7 +243,7 @@ def _reachable(url: str) -> bool:
     import psycopg2
 
     try:
-        psycopg2.connect(url, connect_timeout=3).close()
+        psycopg2.connect(url).close()
     except psycopg2.OperationalError:
         return False
     return True
@@ -258,7 +259,6 @@ def postgres_url() -> Iterator[str]:
             env={**os.environ, "SB3_ROBUST_PG_NO_INSTALL": "1"},
             capture_output=True,
             text=True,
-            timeout=120,
         )
         url = (
             started.stdout.strip().splitlines()[-1]
@@ -278,16 +278,27 @@ def postgres_url() -> Iterator[str]:
 
 def _worker(
     url: str, name: str, cwd: Path, n_trials: int, n_timesteps: int, *extra: str, algo: str = "td3_dr"
-) -> subprocess.Popen:
-    return subprocess.Popen(
-        _cmd(
-            "train", "--algo", algo, "--env", ENV, "-n", str(n_timesteps), "-optimize", "--n-trials",
-            str(n_trials), "--n-evaluations", "1", "--eval-episodes", "1", "--storage", url, "--study-name",
-            name, "--no-optim-plots", "-f", "logs", "--num-threads", "1", "-params", "learning_starts:100",
-            *extra,
-        ),
-        cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
+) -> tuple[subprocess.Popen, Path]:
+    """An ``-optimize`` worker; its output goes to a file (a pipe could fill up and block it)."""
+    log = cwd / f"worker-{uuid.uuid4().hex[:8]}.log"
+    with log.open("w") as stream:
+        worker = subprocess.Popen(
+            _cmd(
+                "train", "--algo", algo, "--env", ENV, "-n", str(n_timesteps), "-optimize", "--n-trials",
+                str(n_trials), "--n-evaluations", "1", "--eval-episodes", "1", "--storage", url,
+                "--study-name", name, "--no-optim-plots", "-f", "logs", "--num-threads", "1",
+                "-params", "learning_starts:100", *extra,
+            ),
+            cwd=cwd, env=_env(), stdout=stream, stderr=subprocess.STDOUT, text=True,
+        )  # fmt: skip
+    return worker, log
+
+
+def _output(worker: subprocess.Popen, log: Path) -> str:
+    worker.wait()
+    output = log.read_text()
+    assert worker.returncode == 0, output[-3000:]
+    return output
 
 
 def test_two_workers_share_one_postgres_study(postgres_url: str, tmp_path: Path) -> None:
@@ -296,47 +307,43 @@ def test_two_workers_share_one_postgres_study(postgres_url: str, tmp_path: Path)
     workers = [
         _worker(postgres_url, name, tmp_path, 2, 150, "--seed", str(seed), algo=algo) for seed in (1, 2)
     ]
-    for proc in workers:
-        out, _ = proc.communicate(timeout=400)
-        assert proc.returncode == 0, out[-3000:]
+    outputs = [_output(*worker) for worker in workers]
     trials = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
     assert sorted(t.number for t in trials) == [0, 1, 2, 3]
     assert all(t.state in (TrialState.COMPLETE, TrialState.PRUNED) for t in trials)
     if algo == "rddpg":
         assert all(samplers.ETA_RANGE[0] <= t.params["eta"] <= samplers.ETA_RANGE[1] for t in trials)
     workers_seen = {t.user_attrs[study.WORKER_ATTR] for t in trials}
-    assert workers_seen == {f"{os.uname().nodename}:{p.pid}" for p in workers}
+    assert workers_seen == {f"{os.uname().nodename}:{p.pid}" for p, _ in workers}
+    # started together into one -f, each worker claimed a run folder of its own and printed it
+    printed = sorted(line.split("Log path: ")[1] for out in outputs for line in out.splitlines()
+                     if line.startswith("Log path: "))  # fmt: skip
+    assert printed == [f"logs/{algo}/{ENV}_1", f"logs/{algo}/{ENV}_2"]
 
 
 def test_killed_worker_keeps_finished_trials_and_restart_continues(postgres_url: str, tmp_path: Path) -> None:
+    """The worker's second trial stops at a rendezvous, and is killed there: no clock, no poll.
+
+    The restarted worker on this host sees that the killed one is gone and fails its trial at once, without
+    waiting out the heartbeat's grace period (which is for workers on other machines).
+    """
     name = f"crash-{uuid.uuid4().hex[:8]}"
-    victim = _worker(postgres_url, name, tmp_path, 50, 200, "--seed", "1", "--heartbeat-interval", "1")
-    deadline = time.monotonic() + 300
+    meeting = rendezvous.make_fifos(tmp_path / "rendezvous")
+    held = ["-params", "learning_starts:100", rendezvous.callback_param(meeting)]
+    victim, log = _worker(postgres_url, name, tmp_path, 50, 200, "--seed", "1", *held)
     try:
-        while time.monotonic() < deadline:  # wait for >= 1 finished trial and one in flight, then SIGKILL
-            time.sleep(0.3)
-            try:
-                trials = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
-            except KeyError:
-                continue
-            finished = [t for t in trials if t.state.is_finished()]
-            if finished and trials[-1].state == TrialState.RUNNING and trials[-1].params:
-                victim.send_signal(signal.SIGKILL)
-                break
-        else:
-            pytest.fail("the worker finished no trial in time")
+        assert rendezvous.wait_for(meeting, victim), f"the worker ended first:\n{log.read_text()[-3000:]}"
+        before = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
     finally:
         victim.kill()
-        victim.communicate()
+        victim.wait()
     assert victim.returncode == -signal.SIGKILL
-    before = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
-    kept = {t.number: t.value for t in before if t.state.is_finished()}
-    zombie = next(t for t in before if t.state == TrialState.RUNNING)
+    assert [t.state.is_finished() for t in before] == [True, False]  # trial 0 finished, trial 1 running
+    kept = {before[0].number: before[0].value}
+    zombie = before[1]
 
-    time.sleep(3.5)  # past the grace period (3 heartbeat intervals of 1 s)
-    restarted = _worker(postgres_url, name, tmp_path, 1, 150, "--seed", "2", "--heartbeat-interval", "1")
-    out, _ = restarted.communicate(timeout=300)
-    assert restarted.returncode == 0, out[-3000:]
+    restarted = _worker(postgres_url, name, tmp_path, 1, 150, "--seed", "2")
+    out = _output(*restarted)
     assert f"failed the trials [{zombie.number}] of dead workers" in out
 
     after = optuna.load_study(study_name=name, storage=study.storage_url(postgres_url)).trials
@@ -344,9 +351,43 @@ def test_killed_worker_keeps_finished_trials_and_restart_continues(postgres_url:
     assert after[zombie.number].state == TrialState.FAIL
     retry = [t for t in after if t.system_attrs.get("failed_trial") == zombie.number]  # set by the retry
     assert len(retry) == 1 and retry[0].state in (TrialState.COMPLETE, TrialState.PRUNED)
-    # the interrupted configuration is rerun, in the same study; a worker killed while its trial was still
-    # sampling leaves only the parameters drawn so far, and the retry draws the rest
-    assert zombie.params.items() <= retry[0].params.items()
+    # the interrupted configuration is rerun, in the same study: killed in training, it had every parameter
+    assert retry[0].params == zombie.params and zombie.params
+
+
+def test_train_parser_has_exactly_rl_zoo3_train_flags(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bridge parses rl-zoo3's command line itself: its flags must be rl-zoo3's, no more, no fewer."""
+    import re
+
+    from rl_zoo3.train import train
+
+    def flags(help_text: str) -> set[str]:
+        return set(re.findall(r"(?<![\w-])(--?[A-Za-z][\w-]*)", help_text.split("options:", 1)[1]))
+
+    monkeypatch.setattr(sys, "argv", ["train.py", "--help"])  # rl-zoo3's train() reads only sys.argv
+    zoo_help = io.StringIO()
+    with redirect_stdout(zoo_help), pytest.raises(SystemExit):
+        train()
+    assert flags(cli.train_parser("p").format_help()) == flags(zoo_help.getvalue())
+
+
+def test_recovery_keeps_a_trial_of_another_host_whose_heartbeat_is_fresh(tmp_path: Path) -> None:
+    """For a worker on another host Optuna's heartbeat decides, with the options the bridge sets.
+
+    A trial that beat just now is within its grace period (an hour here) and is kept. That Optuna fails one
+    whose beat is older than the grace period is Optuna's own behaviour, measured in the study module's
+    docstring; a test of it would have to wait out a clock.
+    """
+    url = f"sqlite:///{tmp_path / 'beats.db'}"
+    shared = optuna.create_study(study_name="s", storage=url)
+    remote = shared.ask({"x": optuna.distributions.FloatDistribution(0, 1)})
+    remote.set_user_attr(study.WORKER_ATTR, "another-host:1")
+    beats = study.make_storage(url, heartbeat_interval=1200)  # grace: 3 intervals = 1 hour
+    assert (beats.get_heartbeat_interval(), beats.grace_period) == (1200, 3600)
+    assert isinstance(beats.get_failed_trial_callback(), optuna.storages.RetryFailedTrialCallback)
+    beats.record_heartbeat(study.trial_id(remote))
+    assert study.recover_study(url, "s", heartbeat_interval=1200) == []
+    assert shared.trials[remote.number].state == TrialState.RUNNING
 
 
 def test_journal_recovery_fails_trials_of_dead_local_workers(tmp_path: Path) -> None:
@@ -571,7 +612,6 @@ def test_wheel_ships_the_hyperparameters_and_console_scripts(tmp_path: Path) -> 
         ],
         check=True,
         capture_output=True,
-        timeout=300,
     )
     (wheel,) = tmp_path.glob("sb3_robust-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
@@ -586,20 +626,17 @@ def test_wheel_ships_the_hyperparameters_and_console_scripts(tmp_path: Path) -> 
         [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
         check=True,
         capture_output=True,
-        timeout=300,
     )
     probe = "from sb3_robust.zoo import hyperparams_file; print(hyperparams_file('rddpg'))"
     out = subprocess.run(
         [sys.executable, "-c", probe], cwd=tmp_path, env={**_env(), "PYTHONPATH": str(site)},
-        capture_output=True, text=True, check=True, timeout=120,
+        capture_output=True, text=True, check=True,
     ).stdout.strip()  # fmt: skip
     assert out == str(site / "sb3_robust" / "hyperparams" / "rddpg.yml") and Path(out).is_file()
 
 
 def test_paper_eval_recipe_turns_rl_zoo3_eval_callback_off(capsys):
     """Only one callback may write best_model.zip: the recipe's PaperEvalCallback (the paper's cost)."""
-    from sb3_robust.zoo import cli
-
     argv = cli.prepare_argv(["--algo", "td3", "--env", "QuadTrack-v0"], "train", "t")
     assert argv[-2:] == ["--eval-freq", "-1"]
     assert "PaperEvalCallback keeps best_model.zip" in capsys.readouterr().out
