@@ -433,3 +433,15 @@ def test_an_env_at_the_scenarios_bound_is_accepted_at_float32_precision(bound):
     )
     with pytest.raises(ValueError, match="below the scenarios' bound"):
         rollout(ZeroPolicy(smaller.action_space), smaller, scenarios)
+
+
+def test_a_video_frame_gets_its_label_in_the_top_left_corner_and_nowhere_else():
+    from sb3_robust.evaluation.video import _labelled
+
+    frame = np.full((120, 160, 3), 255, dtype=np.uint8)
+    labelled = _labelled(frame, "RDDPG")
+    assert labelled.shape == frame.shape and labelled.dtype == np.uint8
+    rows, cols = np.nonzero((labelled != frame).any(axis=-1))
+    assert rows.min() >= 5 and rows.max() < 30 and cols.min() >= 8 and cols.max() < 80  # the corner only
+    assert labelled.min() == 0  # black ink: the label is drawn, not only anti-aliased
+    assert np.array_equal(_labelled(frame, ""), frame)  # an empty label changes nothing

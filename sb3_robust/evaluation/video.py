@@ -4,8 +4,9 @@
 --trajectory traj1 --bound 0.2 --out docs/_static/fly_traj1.gif`` flies one episode of Traj (1) under the
 same i.i.d. uniform forces for every policy (one force sequence drawn from ``--seed`` and replayed through
 the channel's ``disturbance_sequence`` reset option, and the same start), renders each with
-``render_mode="rgb_array"`` and writes the frames side by side. ``.gif`` goes through pillow, ``.mp4``
-through imageio-ffmpeg. Policy specs are the benchmark's (``controller``, ``algo:path.zip``, ...).
+``render_mode="rgb_array"``, labels each with ``PIL.ImageDraw`` and writes the frames side by side.
+``.gif`` goes through pillow, ``.mp4`` through imageio-ffmpeg. Policy specs are the benchmark's
+(``controller``, ``algo:path.zip``, ...).
 """
 
 from __future__ import annotations
@@ -59,20 +60,17 @@ def fly(
     return [np.concatenate([c[min(i, len(c) - 1)] for c in columns], axis=1) for i in range(length)]
 
 
-def _labelled(frame: np.ndarray, label: str) -> np.ndarray:
-    """The frame with the policy's name written in its top-left corner."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+#: the label's font: pillow's own (no font file to find), about the height of a 11 pt label at 100 dpi
+LABEL_SIZE = 15
 
-    height, width = frame.shape[:2]
-    figure = Figure(figsize=(width / 100, height / 100), dpi=100)
-    canvas = FigureCanvasAgg(figure)
-    ax = figure.add_axes((0, 0, 1, 1))
-    ax.imshow(frame)
-    ax.axis("off")
-    ax.text(8, 18, label, fontsize=11, weight="bold", color="black")
-    canvas.draw()
-    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+def _labelled(frame: np.ndarray, label: str) -> np.ndarray:
+    """The frame with the policy's name written in black in its top-left corner (``PIL.ImageDraw``)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    image = Image.fromarray(np.ascontiguousarray(frame[..., :3], dtype=np.uint8))
+    ImageDraw.Draw(image).text((8, 5), label, fill=(0, 0, 0), font=ImageFont.load_default(LABEL_SIZE))
+    return np.asarray(image)
 
 
 def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: float) -> Path:
