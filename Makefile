@@ -37,7 +37,7 @@ docs: $(STAMP)
 	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 
 bench: $(STAMP)
-	$(PY) -m gym_quad_adv.benchmark
+	$(PY) -m gym_quad_adv.speed
 
 # The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 as one resumable Optuna study.
 # make reproduce WORKERS=2; more options (--storage postgresql://..., a tiny grid) through REPRODUCE_ARGS.

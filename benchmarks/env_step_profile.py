@@ -1,6 +1,6 @@
 """Where a ``QuadTrack-v0`` step's time goes: the benchmark's loop, for a sampling profiler.
 
-``python -m gym_quad_adv.benchmark`` says how fast the environment is; this script says where its time
+``python -m gym_quad_adv.speed`` says how fast the environment is; this script says where its time
 goes. It runs the same loop (``gymnasium.make("QuadTrack-v0")``, uniformly random actions, resets
 included) for ``--seconds``, and with ``--summarize`` it reads a raw profile of that loop written by
 `py-spy <https://github.com/benfred/py-spy>`_ (a sampling profiler, not a dependency of this package)

@@ -16,10 +16,15 @@ name           ``w_k``
 ``sinusoid``   ``bound * sin(2 pi f t_k + phase_i)``, ``t_k = k * dt``; the phase is drawn per axis
                at reset unless given
 =============  ==================================================================================
+
+:class:`ReplayedSequence` replays a given sequence (the channel's ``disturbance_sequence`` reset option).
+It was called ``Sequence``, which shadowed :class:`collections.abc.Sequence`; the old name still imports,
+with a :class:`DeprecationWarning`.
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -30,7 +35,7 @@ __all__ = [
     "DisturbanceModel",
     "Gusts",
     "NoDisturbance",
-    "Sequence",
+    "ReplayedSequence",
     "Sinusoid",
     "Uniform",
     "make_disturbance",
@@ -204,7 +209,7 @@ class Sinusoid(DisturbanceModel):
         return self.bound * np.sin(2 * np.pi * self.frequency * t + self._phase)
 
 
-class Sequence(DisturbanceModel):
+class ReplayedSequence(DisturbanceModel):
     """Replays a given sequence ``values[k]`` (shape ``(T, dim)`` or ``(T, *batch, dim)``); zero after it."""
 
     name = "sequence"
@@ -249,3 +254,17 @@ def make_disturbance(
         raise ValueError(
             f"disturbance model {name!r}: bad keyword arguments {sorted(kwargs)}: {err}"
         ) from None
+
+
+def __getattr__(name: str) -> Any:
+    # the model's old name, for the modules that still import it (PEP 562: looked up only when the module
+    # has no such attribute, so ``Sequence`` no longer stands in this module's namespace)
+    if name == "Sequence":
+        warnings.warn(
+            "gym_quad_adv.disturbances.Sequence is now ReplayedSequence (Sequence shadowed "
+            "collections.abc.Sequence); import ReplayedSequence instead",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return ReplayedSequence
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

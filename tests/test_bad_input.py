@@ -139,7 +139,7 @@ def test_stepping_a_closed_env_says_so():
 
 @pytest.mark.parametrize("flags", [["--steps", "0"], ["--steps", "-5"], ["--rounds", "0"]])
 def test_env_benchmark_rejects_non_positive_sizes(flags, capsys):
-    from gym_quad_adv import benchmark as env_benchmark
+    from gym_quad_adv import speed as env_benchmark
 
     with pytest.raises(SystemExit):
         env_benchmark.main(flags)

@@ -1,6 +1,6 @@
-"""Speed of ``QuadTrack-v0`` against the bare-physics ceiling: ``python -m gym_quad_adv.benchmark``.
+"""Speed of ``QuadTrack-v0`` against the bare-physics ceiling: ``python -m gym_quad_adv.speed``.
 
-Prints, in one run:
+Prints, in one run (``make bench``):
 
 * **env**: ``gymnasium.make("QuadTrack-v0")`` (every wrapper: disturbance channel, frame stack, order
   enforcing) stepped with uniformly random actions, resets included (random actions crash the drone
