@@ -5,20 +5,23 @@
 For each shipped algorithm (seed 1), its user actor exported to C (``sb3_robust.export``):
 
 * the weights' bytes (every float the source holds, 4 bytes each) and the multiply-adds of a forward pass;
-* the microseconds per forward pass of the C code on this machine (``cc -O2``, the median of 5 runs of
+* the microseconds per forward pass of the C code on this machine (``cc -O2``, the fastest of 5 runs of
   ``--calls`` calls over observations of its own episodes);
-* an estimate for the Crazyflie's STM32F405 (Cortex-M4F at 168 MHz) from the multiply-adds, at 3 and at 8
+* an estimate for the Crazyflie's STM32F405 (Cortex-M4F at 168 MHz) from the multiply-adds, at 3 to 8
   cycles each (the TRM's 3-cycle VMLA/VFMA with the loads hidden; two 2-cycle VLDRs, the VMLA and a branch
-  with nothing overlapped), as a share of one tick of the firmware's 1 kHz and 500 Hz loops;
+  with nothing overlapped), as a share of one tick of the firmware's 1 kHz and 500 Hz loops and of the
+  CPU when it runs at 48 Hz;
+* the largest differences of the C and the ONNX actions from ``predict`` on those observations;
 * the closed loop: ``--episodes`` per trajectory under +-0.2 N (seed 0, the benchmark's batched rollout),
   the C policy against the torch model, and, as the yardstick of what rounding alone does in that loop,
   torch's own ``predict`` one observation at a time against the batch (``--no-baseline`` skips it).
+
+``--part speed`` measures the first three only (seconds), ``--part loop`` the closed loop only.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,10 +39,12 @@ from sb3_robust.export import (
     C_FLAGS,
     EXPORTABLE_ALGORITHMS,
     CPolicy,
+    OnnxPolicy,
     c_sources,
     compile_shared,
     deployed_actor,
     load_model,
+    onnx_model,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,7 +101,8 @@ class RowWise:
 
 
 def forward_ns(folder: Path, observations: np.ndarray, calls: int, runs: int = 5) -> float:
-    """The median over ``runs`` of the ns per ``policy_forward`` call, compiled with the tests' flags."""
+    """The fastest of ``runs`` of ns per ``policy_forward`` call (the machine is shared: the fastest run is
+    the one least disturbed), compiled with the tests' flags."""
     (folder / "timing_main.c").write_text(TIMING_MAIN)
     binary = folder / "timing"
     command = [
@@ -117,20 +123,21 @@ def forward_ns(folder: Path, observations: np.ndarray, calls: int, runs: int = 5
         text=True,
         check=True,
     )
-    return statistics.median(float(line) for line in done.stdout.split())
+    return min(float(line) for line in done.stdout.split())
 
 
-def closed_loop(
-    model: Any, c_policy: CPolicy, episodes: int, baseline: bool
-) -> tuple[list[dict], np.ndarray]:
-    """Per trajectory: the C policy's and torch's costs compared; and observations of torch's episodes."""
-    make_env = env_factory("QuadTrack-v0")
-    rows, frames = [], []
+def episodes_of(model: Any, trajectory: str, episodes: int, record: int = 0) -> tuple[Any, Any, Any]:
+    """``(env, scenarios, torch's rollouts)``: the protocol's draws (+-0.2 N, seed 0) on ``trajectory``."""
+    env = env_factory("QuadTrack-v0")(trajectory, 0.2)
+    scenarios = draw_scenarios(episodes, 480, 3, "uniform", 0.2, seed=0)
+    return env, scenarios, rollout(model, env, scenarios, record=range(record), backend="batched")
+
+
+def closed_loop(model: Any, c_policy: CPolicy, episodes: int, baseline: bool) -> list[dict]:
+    """Per trajectory: the C policy's costs and failures against torch's (and torch's one at a time)."""
+    rows = []
     for trajectory in ("traj1", "traj2"):
-        env = make_env(trajectory, 0.2)
-        scenarios = draw_scenarios(episodes, 480, 3, "uniform", 0.2, seed=0)
-        torch_run = rollout(model, env, scenarios, record=range(min(4, episodes)), backend="batched")
-        frames += [record.observations for record in torch_run.records.values()]
+        env, scenarios, torch_run = episodes_of(model, trajectory, episodes)
         row = {"trajectory": trajectory, "episodes": episodes, "torch failures": int(torch_run.failed.sum())}
         others = {"C": c_policy, "torch one at a time": RowWise(model)} if baseline else {"C": c_policy}
         for label, policy in others.items():
@@ -141,10 +148,38 @@ def closed_loop(
             row[f"{label}: largest"] = float(relative.max())
         rows.append(row)
         env.close()
-    return rows, np.concatenate(frames)
+    return rows
 
 
-def measure(algo: str, episodes: int, calls: int, baseline: bool) -> tuple[dict, list[dict]]:
+def size_and_speed(algo: str, model: Any, actor: Any, folder: Path, calls: int) -> dict:
+    """The weights' bytes, the multiply-adds, the µs here, the STM32F405 estimate from the multiply-adds,
+    and the largest differences of the C and ONNX actions from ``predict`` on the model's own episodes."""
+    frames = []
+    for trajectory in ("traj1", "traj2"):  # observations of the model's own episodes, 2 per trajectory
+        env, _, run = episodes_of(model, trajectory, 2, record=2)
+        frames += [record.observations for record in run.records.values()]
+        env.close()
+    observations = np.concatenate(frames).astype(np.float32)
+    macs = actor.multiply_adds()
+    size = {"algorithm": algo, "weights (bytes)": 4 * actor.parameter_count(), "multiply-adds": macs}
+    size["C forward here (µs)"] = forward_ns(folder, observations, calls) / 1000
+    low, high = (macs * cycles / STM32_HZ * 1e6 for cycles in CYCLES_PER_MAC)
+    size["STM32F405 estimate (µs)"] = f"{low:.0f} to {high:.0f}"
+    for hz in LOOP_HZ:
+        size[f"of a {hz} Hz tick"] = f"{100 * low * hz / 1e6:.0f} to {100 * high * hz / 1e6:.0f} %"
+    size["of the CPU at 48 Hz"] = f"{100 * low * 48 / 1e6:.1f} to {100 * high * 48 / 1e6:.1f} %"
+    expected = model.predict(observations, deterministic=True)[0]
+    c_policy = CPolicy(compile_shared([folder / "policy.c"], folder / "libpolicy.so"), 52, 4)
+    (folder / "policy.onnx").write_bytes(onnx_model(actor).SerializeToString())
+    size["observations"] = len(observations)
+    size["C: largest difference"] = float(np.abs(c_policy.predict(observations)[0] - expected).max())
+    onnx_actions = OnnxPolicy(folder / "policy.onnx").predict(observations)[0]
+    size["ONNX: largest difference"] = float(np.abs(onnx_actions - expected).max())
+    return size
+
+
+def measure(algo: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
+    """``([size row], closed-loop rows)`` of one shipped algorithm, as ``args.part`` asks."""
     loaded = load_model(ROOT / "trained_agents" / algo / "QuadTrack-v0_1" / "QuadTrack-v0.zip")
     actor = deployed_actor(loaded)
     with tempfile.TemporaryDirectory() as tmp:
@@ -152,19 +187,12 @@ def measure(algo: str, episodes: int, calls: int, baseline: bool) -> tuple[dict,
         header, source = c_sources(actor, "policy", f"{algo} seed 1")
         (folder / "policy.h").write_text(header)
         (folder / "policy.c").write_text(source)
+        sizes = [size_and_speed(algo, loaded.model, actor, folder, args.calls)] if args.part != "loop" else []
+        if args.part == "speed":
+            return sizes, []
         c_policy = CPolicy(compile_shared([folder / "policy.c"], folder / "libpolicy.so"), 52, 4)
-        loop_rows, observations = closed_loop(loaded.model, c_policy, episodes, baseline)
-        ns = forward_ns(folder, observations, calls)
-    macs = actor.multiply_adds()
-    size = {"algorithm": algo, "weights (bytes)": 4 * actor.parameter_count(), "multiply-adds": macs}
-    size["C forward here (µs)"] = ns / 1000
-    for cycles in CYCLES_PER_MAC:
-        micros = macs * cycles / STM32_HZ * 1e6
-        size[f"STM32F405 at {cycles} cycles/MAC (µs)"] = micros
-        size[f"share of a 1 kHz / 500 Hz tick at {cycles}"] = " / ".join(
-            f"{100 * micros * hz / 1e6:.0f} %" for hz in LOOP_HZ
-        )
-    return size, [{"algorithm": algo, **row} for row in loop_rows]
+        loop = closed_loop(loaded.model, c_policy, args.episodes, args.baseline)
+    return sizes, [{"algorithm": algo, **row} for row in loop]
 
 
 def main() -> None:
@@ -177,18 +205,21 @@ def main() -> None:
     parser.add_argument(
         "--no-baseline", dest="baseline", action="store_false", help="skip torch one at a time"
     )
+    parser.add_argument("--part", choices=("all", "speed", "loop"), default="all", help="what to measure")
     args = parser.parse_args()
     torch.set_num_threads(1)
     sizes, loops = [], []
     for algo in args.algos:
-        size, loop = measure(algo, args.episodes, args.calls, args.baseline)
-        sizes.append(size)
+        size, loop = measure(algo, args)
+        sizes += size
         loops += loop
         print(f"{algo}: done", file=sys.stderr, flush=True)
-    print(f"## Size and speed (cc {' '.join(C_FLAGS)})\n")
-    print(frame_markdown(pd.DataFrame(sizes), digits=3))
-    print(f"\n## Closed loop: {args.episodes} episodes per trajectory, +-0.2 N, against torch's batch\n")
-    print(frame_markdown(pd.DataFrame(loops), digits=2))
+    if sizes:
+        print(f"## Size and speed (cc {' '.join(C_FLAGS)})\n")
+        print(frame_markdown(pd.DataFrame(sizes), digits=3))
+    if loops:
+        print(f"\n## Closed loop: {args.episodes} episodes per trajectory, +-0.2 N, against torch's batch\n")
+        print(frame_markdown(pd.DataFrame(loops), digits=2))
 
 
 if __name__ == "__main__":
