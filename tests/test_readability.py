@@ -55,3 +55,20 @@ def test_one_module_named_benchmark_the_evaluation_s() -> None:
     with pytest.raises(ModuleNotFoundError):
         importlib.import_module("gym_quad_adv.benchmark")
     assert "gym_quad_adv.speed" in (REPO / "Makefile").read_text()
+
+
+def test_plots_run_rl_zoo3_s_script_with_explicit_arguments_and_leave_sys_argv_alone(capfd) -> None:
+    import sys
+
+    from sb3_robust import plots
+
+    before = list(sys.argv)
+    assert plots.script_command("plot_train", ["-a", "td3"]) == [
+        sys.executable, "-m", "rl_zoo3.plots.plot_train", "-a", "td3",
+    ]  # fmt: skip
+    # rl-zoo3's own parser answers: -e and -f are required by plot_train
+    assert plots.main(["plot_train", "-a", "td3"]) == 2
+    assert "the following arguments are required: -e/--env, -f/--exp-folder" in capfd.readouterr().err
+    assert sys.argv == before
+    with pytest.raises(ValueError, match="unknown plotting script 'plot'"):
+        plots.script_command("plot", [])
