@@ -12,6 +12,7 @@ import functools
 import pickle
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -370,6 +371,14 @@ def test_a_name_that_is_no_c_identifier_is_refused(tmp_path, capsys):
         [str(shipped("td3")), "--format", "c", "--name", "my-policy", "--out", str(tmp_path)], capsys
     )
     assert code == 2 and "--name 'my-policy' is not a C identifier" in err
+
+
+def test_onnx_without_the_extra_names_it_before_loading(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "onnxscript", None)  # what an install without the extra imports
+    code, err = run_cli([str(shipped("td3")), "--format", "onnx", "--out", str(tmp_path / "out")], capsys)
+    extra = "the ONNX export needs the export extra: pip install 'sb3-robust[export]'"
+    assert code == 2 and err == f"error: {extra} (no module onnxscript)"
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_failed_write_leaves_no_partial_pair(tmp_path):
