@@ -13,10 +13,12 @@ import os
 import signal
 import subprocess
 import sys
+import uuid
 from pathlib import Path
 
 import optuna
 import pandas as pd
+import postgres
 import pytest
 import rendezvous
 from optuna.trial import TrialState
@@ -26,6 +28,7 @@ from sb3_robust.zoo import study as zoo_study
 from sb3_robust.zoo.runs import RunFolderTaken
 
 REPO = Path(__file__).resolve().parents[1]
+postgres_url = postgres.postgres_url  # the fixture, shared with tests/test_zoo.py
 TINY = [
     "--algos", "td3", "rddpg", "--seeds", "1", "--n-timesteps", "300", "--episodes", "2",
     "--eval-freq", "200", "--eval-episodes", "1", "--train-params", "learning_starts:100",
@@ -180,6 +183,30 @@ def test_the_killed_try_keeps_its_folder_and_its_retry_gets_its_own(grid: dict) 
     assert Path(retry.user_attrs["run"]).is_relative_to(
         reproduce.trial_folder(grid["out"].resolve(), "rddpg", 1, retry.number)
     )
+
+
+def test_two_machines_share_one_grid_over_postgres(postgres_url: str, tmp_path: Path) -> None:
+    """Two workers, each with its own --out as on two machines, started together on one PostgreSQL grid.
+
+    Both may queue the grid; each point is still trained once, and a point queued twice yields to the
+    earlier trial.
+    """
+    name = f"grid-{uuid.uuid4().hex[:8]}"
+    machines = [tmp_path / f"machine_{k}" for k in (0, 1)]
+    shared = ["--storage", postgres_url, "--study-name", name]
+    workers = [_worker(out, out.with_suffix(".log"), *shared) for out in machines]
+    for worker, out in zip(workers, machines, strict=True):
+        _finish(worker, out.with_suffix(".log"))
+    trials = optuna.load_study(study_name=name, storage=zoo_study.storage_url(postgres_url)).trials
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert sorted(reproduce._params(t) for t in complete) == [("rddpg", 1), ("td3", 1)]
+    assert all(t.state == TrialState.PRUNED for t in trials if t not in complete)  # duplicates only
+    for t in complete:
+        run = Path(t.user_attrs["run"])
+        algo = t.params["algo"]
+        assert any(run == m.resolve() / f"{algo}_1" / f"trial_{t.number}" / algo / "QuadTrack-v0_1"
+                   for m in machines)  # fmt: skip
+        assert (run / "best_model.zip").is_file()
 
 
 def test_a_trial_folder_that_exists_already_is_refused_before_anything_runs(tmp_path: Path) -> None:

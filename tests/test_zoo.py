@@ -15,13 +15,13 @@ import subprocess
 import sys
 import uuid
 import zipfile
-from collections.abc import Iterator
 from contextlib import redirect_stdout
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import optuna
+import postgres
 import pytest
 import rendezvous
 import yaml
@@ -32,6 +32,7 @@ from sb3_robust.zoo import cli, samplers, study
 from sb3_robust.zoo.cli import prepare_argv
 
 REPO = Path(__file__).resolve().parents[1]
+postgres_url = postgres.postgres_url  # the fixture, shared with tests/test_reproduce.py
 REGISTERED = zoo.register()  # the algorithms of zoo.ALGORITHMS that exist in this checkout
 EVERY_ALGO = ["td3", *REGISTERED]
 ENV = "LinearGame-v0"
@@ -237,43 +238,6 @@ def test_trial_id_reloads_the_trial_through_the_converter(sqlite_study: tuple[Pa
 # ---------------------------------------------------------------------------------------------------
 # PostgreSQL: two workers on one study; a worker killed mid-study
 # ---------------------------------------------------------------------------------------------------
-
-
-def _reachable(url: str) -> bool:
-    import psycopg2
-
-    try:
-        psycopg2.connect(url).close()
-    except psycopg2.OperationalError:
-        return False
-    return True
-
-
-@pytest.fixture(scope="module")
-def postgres_url() -> Iterator[str]:
-    """``SB3_ROBUST_POSTGRES_URL`` (set by .ci/run), else a local server started by .ci/start_postgres.sh."""
-    url = os.environ.get("SB3_ROBUST_POSTGRES_URL")
-    if not url:
-        started = subprocess.run(
-            ["bash", str(REPO / ".ci" / "start_postgres.sh")],
-            env={**os.environ, "SB3_ROBUST_PG_NO_INSTALL": "1"},
-            capture_output=True,
-            text=True,
-        )
-        url = (
-            started.stdout.strip().splitlines()[-1]
-            if started.returncode == 0 and started.stdout.strip()
-            else ""
-        )
-    if not url or not _reachable(url):
-        message = (
-            "no PostgreSQL server could be started locally: install Debian's postgresql package and run "
-            ".ci/start_postgres.sh as root, or set SB3_ROBUST_POSTGRES_URL"
-        )
-        if os.environ.get("CI"):
-            pytest.fail(f"{message} (.ci/run starts one: this must not be skipped in CI)")
-        pytest.skip(message)
-    yield url
 
 
 def _worker(
