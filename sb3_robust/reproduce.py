@@ -310,7 +310,11 @@ def queue_grid(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str,
 
 
 def _taken_by(study: optuna.Study, number: int, point: tuple[str, int]) -> optuna.trial.FrozenTrial | None:
-    """An earlier trial of the same point that runs, or any that has finished it: this one yields."""
+    """An earlier trial of the same point that runs, or any that has finished it: this one yields.
+
+    Optuna hands queued trials out in the order they were queued, so when a later duplicate is taken, the
+    earlier trial of its point has been taken already: one of the two always runs, and only one.
+    """
     for other in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.RUNNING)):
         if other.number != number and _params(other) == point:
             if other.state == TrialState.COMPLETE or other.number < number:
@@ -321,6 +325,8 @@ def _taken_by(study: optuna.Study, number: int, point: tuple[str, int]) -> optun
 def objective(args: argparse.Namespace) -> Callable[[optuna.Trial], float]:
     def run(trial: optuna.Trial) -> float:
         point = trial.user_attrs.get(GRID_ATTR)
+        if point is None and {"algo", "seed"} <= trial.params.keys():  # an older version's queued retry
+            point = [trial.params["algo"], trial.params["seed"]]
         if point is None:  # another worker took the last queued point between our check and our ask
             raise optuna.TrialPruned("no grid point was left in the queue")
         zoo_study.tag_worker(trial)
