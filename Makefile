@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export PYTHONHASHSEED := 0
 export MPLBACKEND := Agg
 
-.PHONY: quickstart test pytest lint format docs bench reproduce robustness results clean
+.PHONY: quickstart test pytest pytest-other-cpu lint format docs bench reproduce robustness results clean
 
 $(STAMP): requirements.txt constraints.txt setup.cfg
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,10 +20,19 @@ $(STAMP): requirements.txt constraints.txt setup.cfg
 quickstart: $(STAMP)
 	$(PY) -m sb3_robust.quickstart
 
-test: lint pytest docs
+test: lint pytest pytest-other-cpu docs
 
 pytest: $(STAMP)
 	$(PY) -m pytest -q
+
+# The tests that compare against stored or seeded numbers, again under another CPU's kernels: numpy
+# without its AVX2, FMA3 and AVX-512 routines and torch's default (non-AVX) ones. Whatever CPU runs it, this
+# pass takes other SIMD paths than the machine that wrote the numbers, so a tolerance that holds only on
+# that machine fails here (tests/test_shipped_models.py explains the tolerances).
+OTHER_CPU := NPY_DISABLE_CPU_FEATURES="AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX \
+	AVX512_CNL AVX512_ICL AVX512_SPR AVX2 FMA3" ATEN_CPU_CAPABILITY=default
+pytest-other-cpu: $(STAMP)
+	$(OTHER_CPU) $(PY) -m pytest -q -m cpu_sensitive
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

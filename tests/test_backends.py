@@ -10,6 +10,10 @@ from gym_quad_adv.physics import make_backend, make_state, reference_substep
 from gym_quad_adv.physics.numpy_backend import fused_substeps
 from gym_quad_adv.vector_env import QuadTrackVecEnv
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 
 @pytest.mark.parametrize("drag", [True, False])
 def test_fused_substeps_equal_the_reference_substep(drag):

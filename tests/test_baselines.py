@@ -15,6 +15,10 @@ import gym_quad_adv  # noqa: F401  (registers LinearGame-v0)
 from sb3_robust import NRMDP, PRMDP, RARL
 from sb3_robust.common.buffers import scale_to_unit
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 TINY = dict(learning_starts=10, batch_size=8, buffer_size=2_000, policy_kwargs=dict(net_arch=[8]))
 
 

@@ -9,6 +9,10 @@ import pytest
 import gym_quad_adv  # noqa: F401
 from sb3_robust.evaluation import draw_scenarios, rollout
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 
 def hover_pd(obs: np.ndarray) -> np.ndarray:
     """A crude deterministic policy: thrust on the altitude error, damping on the body rates."""

@@ -7,6 +7,10 @@ import pytest
 import gym_quad_adv  # noqa: F401
 from gym_quad_adv.controllers import CascadedController
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 
 def _episode(trajectory, disturbance="none", bound=0.1, seed=0):
     env = gym.make("QuadTrack-v0", trajectory=trajectory, disturbance=disturbance, disturbance_bound=bound)

@@ -19,6 +19,10 @@ from gym_quad_adv.physics.base import (
 )
 from gym_quad_adv.physics.pybullet_backend import _drag_gain, _rotor_mixer
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 DT = 1.0 / 48.0
 G = CF2X.gravity
 MASS = CF2X.mass

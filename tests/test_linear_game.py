@@ -7,6 +7,10 @@ import pytest
 import gym_quad_adv  # noqa: F401  (registers the env ids)
 from gym_quad_adv.linear_game import DEFAULT_ETA, LinearGameEnv, linear_policy_value, riccati_fixed_point
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 
 def brute_force_value_iteration(a, b, d, q, r, eta, gamma, iters=150, n=81):
     """Tabular min-max value iteration on a grid (scalar game), independent of any Riccati algebra."""

@@ -17,6 +17,10 @@ from gym_quad_adv.quad_track import QuadTrackEnv, action_to_rpm, rpm_to_action
 from gym_quad_adv.trajectories import OMEGA, Trajectory, random_trajectories, traj1, traj2
 from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 HOVER_START = {
     "position": [0.0, 0.0, 1.0],
     "velocity": [0, 0, 0],

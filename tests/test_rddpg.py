@@ -17,6 +17,10 @@ from gym_quad_adv.linear_game import LinearGameEnv
 from sb3_robust import RDDPG, RDPG
 from sb3_robust.common.buffers import GameReplayBuffer
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 SMALL = dict(
     learning_starts=20,
     batch_size=16,

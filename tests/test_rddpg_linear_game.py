@@ -29,6 +29,7 @@ SPEC = importlib.util.spec_from_file_location(
 bench = importlib.util.module_from_spec(SPEC)
 SPEC.loader.exec_module(bench)
 
+pytestmark = pytest.mark.cpu_sensitive  # a seeded training run, held to tolerances
 ETA = 1.45
 STEPS = 3000
 
@@ -64,9 +65,21 @@ def test_gains_approach_the_riccati_gains(trained: tuple) -> None:
 def test_costs_bracket_the_saddle_value(trained: tuple) -> None:
     model, game, saddle = trained
     ratio_user, ratio_adversary = bench.cost_ratios(game, saddle, *bench.fitted_gains(model))
-    # Saddle property: J(pi, mu*) >= J* >= J(pi*, mu) for any pi, mu; equality at the saddle point
-    assert 1.0 - 1e-9 <= ratio_user <= 1.02
-    assert 0.98 <= ratio_adversary <= 1.0 + 1e-9
+    # Within 2 % of the saddle value from each side. (The other sides, J(pi, mu*) >= J* >= J(pi*, mu), hold
+    # for any pi and mu at a saddle point: the next test checks that property on the analytic solution.)
+    assert ratio_user <= 1.02
+    assert ratio_adversary >= 0.98
+
+
+def test_the_riccati_saddle_point_is_a_saddle_of_the_policy_values() -> None:
+    game = LinearGameEnv()
+    saddle = game.saddle_point(ETA, bench.GAMMA)
+    k_user, k_adversary = saddle.K_user[0, 0], saddle.K_adversary[0, 0]
+    assert bench.cost_ratios(game, saddle, k_user, k_adversary) == pytest.approx((1.0, 1.0), abs=1e-9)
+    for factor in (0.8, 1.2):  # any other user costs more against mu*, any other adversary gets less
+        ratio_user, _ = bench.cost_ratios(game, saddle, factor * k_user, k_adversary)
+        _, ratio_adversary = bench.cost_ratios(game, saddle, k_user, factor * k_adversary)
+        assert ratio_user > 1.0 + 1e-3 and ratio_adversary < 1.0 - 1e-3
 
 
 def test_critic_matches_the_analytic_q(trained: tuple) -> None:

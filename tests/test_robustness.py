@@ -31,8 +31,19 @@ def test_policy_specs_label_each_algorithm_s_shipped_seeds_beside_the_controller
     assert robustness.main(["--shipped", str(tmp_path), "--seeds", "4"]) == 2
 
 
-def test_sweep_bounds_reach_twice_the_paper_s_bound() -> None:
-    assert robustness.SWEEP_BOUNDS[0] == 0.0 and robustness.SWEEP_BOUNDS[-1] == pytest.approx(0.4)
+def test_the_sweep_hands_the_benchmark_bounds_from_zero_to_twice_the_paper_s(
+    tmp_path: Path, monkeypatch
+) -> None:
+    model = _ship(tmp_path, "td3", 1)
+    commands = []
+    monkeypatch.setattr(robustness.benchmark, "main", lambda command: commands.append(command) or 1)
+    assert robustness.main(["--shipped", str(tmp_path), "--algos", "td3", "--studies", "sweep"]) == 1
+    (command,) = commands
+    assert command[:2] == ["controller", f"td3=td3:{model}"]
+    start = command.index("--sweep-bounds") + 1
+    bounds = [float(b) for b in command[start : command.index("--out")]]
+    assert bounds[0] == 0.0 and 0.2 in bounds and bounds[-1] == pytest.approx(2 * 0.2)  # the protocol's 0.2 N
+    assert bounds == sorted(bounds)
 
 
 def test_robustness_tables_average_the_trajectories_and_name_failures(tmp_path: Path) -> None:

@@ -7,29 +7,35 @@ import pandas as pd
 import pytest
 
 import gym_quad_adv
+from gym_quad_adv.cost import PAPER_COST
 
 AGENTS = Path(__file__).resolve().parent.parent / "trained_agents"
 SHIPPED = sorted(AGENTS.glob("*/QuadTrack-v0_*/QuadTrack-v0.zip"))
+SEEDS = (1, 2, 3, 4, 5)
+
+# How far a shipped model's costs may lie from its own episodes.csv on another CPU. numpy and torch pick
+# SIMD kernels by CPU feature, so the last bits of exp, sin, matmul... differ between machines, and a
+# 480-step closed loop amplifies them. For most episodes the amplification stays small: the median over
+# the 8 episodes below lay within 2e-5 relative, on an AVX2 machine and under the emulated feature set of
+# the CI's second pass, against tables written on an AVX-512 machine (1e-4 at most). A loosely flying
+# policy can amplify them chaotically in a single episode near a bifurcation: up to 6.9e-3 in one episode
+# of 8 (RARL seed 2, Traj (2) episode 2), which is why the bound is on the median, not on every episode.
+# A wrong result shifts every episode: the cost's alpha changed by 1 % shifts each by 0.6-1 % (the
+# position term is most of the cost), and another seed's model by 17 % or more. A median bound of 1e-3
+# holds across CPUs with a margin of 10 and tells both wrong results apart with a margin of 6.
+MEDIAN_RTOL = 1e-3
 
 
-def test_every_recipe_algorithm_ships_three_seeds():
-    found = {(path.parent.parent.name, path.parent.name) for path in SHIPPED}
-    for algo in ("td3", "rddpg"):
-        assert {(algo, f"QuadTrack-v0_{seed}") for seed in (1, 2, 3)} <= found, f"{algo}: {sorted(found)}"
-    for path in SHIPPED:  # what enjoy reads beside each model
-        assert (path.parent / "QuadTrack-v0" / "config.yml").is_file()
-        assert (path.parent / "QuadTrack-v0" / "args.yml").is_file()
-
-
-@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
-def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
+def _nominal_episodes(path: Path, model_path: Path | None = None, **env_kwargs) -> pd.DataFrame:
+    """The first 4 nominal episodes of each trajectory (seed 0, the benchmark's), beside the shipped ones."""
     from sb3_robust import benchmark
     from sb3_robust.evaluation import env_factory, evaluate
 
-    model = benchmark.load_policy(f"{path.parent.parent.name}:{path}", gym_quad_adv.make_quad_track())[0]
+    flown = model_path or path
+    model = benchmark.load_policy(f"{flown.parent.parent.name}:{flown}", gym_quad_adv.make_quad_track())[0]
     table, _ = evaluate(
         {"shipped": [model]},
-        env_factory("QuadTrack-v0"),
+        env_factory("QuadTrack-v0", **env_kwargs),
         trajectories=("traj1", "traj2"),
         n_episodes=4,
         disturbance="none",
@@ -39,20 +45,55 @@ def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
         progress=False,
         backend="batched",
     )
-    assert len(table) == 8
-    assert not table["failed"].any(), table
-    assert (table["length"] == 480).all()
-    # the model is the one its shipped tables describe: the same seed gives the same first episodes
     recorded = pd.read_csv(path.parent / "benchmark" / "nominal" / "episodes.csv")
     both = table.merge(
         recorded[recorded["episode"] < 4], on=["trajectory", "episode"], suffixes=("", "_shipped")
     )
     assert len(both) == 8
-    np.testing.assert_allclose(both["cost"], both["cost_shipped"], rtol=1e-6)
+    return both
+
+
+def median_relative_difference(both: pd.DataFrame) -> float:
+    """The median over episodes of ``|cost / cost_shipped - 1|``."""
+    return float(np.median(np.abs(both["cost"] / both["cost_shipped"] - 1.0)))
+
+
+def test_every_algorithm_ships_five_seeds_with_what_enjoy_reads():
+    from sb3_robust.zoo.registry import ALGORITHMS
+
+    found = {(path.parent.parent.name, path.parent.name) for path in SHIPPED}
+    expected = {(algo, f"QuadTrack-v0_{seed}") for algo in ("td3", *ALGORITHMS) for seed in SEEDS}
+    assert found == expected, sorted(found ^ expected)
+    for path in SHIPPED:  # what enjoy reads beside each model
+        assert (path.parent / "QuadTrack-v0" / "config.yml").is_file()
+        assert (path.parent / "QuadTrack-v0" / "args.yml").is_file()
+
+
+@pytest.mark.cpu_sensitive
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
+def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
+    both = _nominal_episodes(path)
+    assert not both["failed"].any(), both
+    assert (both["length"] == 480).all()
+    # the model is the one its shipped tables describe: the same seed gives the same first episodes
+    assert median_relative_difference(both) <= MEDIAN_RTOL, both[
+        ["trajectory", "episode", "cost", "cost_shipped"]
+    ]
     # the learning-to-fly models fly tightly; a baseline of the comparison may fly loosely (RDPG seed 4:
     # about 1070 a nominal episode, without failing), which its tables and the results page show
     if path.parent.parent.name in ("td3", "rddpg"):
-        assert table["cost"].max() < 300
+        assert both["cost"].max() < 300
+
+
+@pytest.mark.cpu_sensitive
+def test_the_comparison_tells_another_seed_and_a_changed_cost_apart():
+    """The tolerance above is loose enough for any CPU and tight enough to fail on a wrong result."""
+    path = AGENTS / "rddpg" / "QuadTrack-v0_1" / "QuadTrack-v0.zip"
+    other_seed = AGENTS / "rddpg" / "QuadTrack-v0_2" / "QuadTrack-v0.zip"
+    assert median_relative_difference(_nominal_episodes(path)) <= MEDIAN_RTOL
+    assert median_relative_difference(_nominal_episodes(path, model_path=other_seed)) > 10 * MEDIAN_RTOL
+    alpha = PAPER_COST.alpha
+    assert median_relative_difference(_nominal_episodes(path, alpha=1.01 * alpha)) > 5 * MEDIAN_RTOL
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")

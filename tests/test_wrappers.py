@@ -11,6 +11,10 @@ from gym_quad_adv.checks import all_finite
 from gym_quad_adv.disturbances import DisturbanceModel, make_disturbance
 from gym_quad_adv.wrappers import DisturbanceChannel
 
+pytestmark = (
+    pytest.mark.cpu_sensitive
+)  # seeded or stored numbers: make test runs these under another CPU's kernels too
+
 
 def test_u_alone_takes_w_from_the_model_and_it_is_seeded():
     env = gym.make("LinearGame-v0", disturbance="uniform", disturbance_bound=0.5)
