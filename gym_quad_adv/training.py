@@ -22,8 +22,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-__all__ = ["SHAPES", "DisturbanceRamp", "FlightReward"]
+__all__ = ["SHAPES", "DisturbanceRamp", "FlightReward", "VecFlightReward", "flight_reward"]
 
 
 def _finite(value: Any, name: str, minimum: float | None = 0.0) -> float:
@@ -37,7 +39,50 @@ def _finite(value: Any, name: str, minimum: float | None = 0.0) -> float:
 SHAPES = ("exp", "linear")
 
 
-class FlightReward(gym.Wrapper):
+def flight_reward(running_cost: np.ndarray, failure: np.ndarray, bonus: float, shape: str) -> np.ndarray:
+    """``r`` of a batch of steps: ``b + exp(-c^)`` or ``b - c^`` while flying, 0 where the step failed."""
+    flying = bonus + (np.exp(-running_cost) if shape == "exp" else -running_cost)
+    return np.where(failure, 0.0, flying)
+
+
+class _FlightRewardTerms:
+    """The arguments and the running cost of :class:`FlightReward`, shared with :class:`VecFlightReward`."""
+
+    def _set_terms(self, bonus: float, cost_scale: float, position_weight: float, shape: str) -> None:
+        if shape not in SHAPES:
+            raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
+        self.bonus = _finite(bonus, "bonus")
+        self.cost_scale = _finite(cost_scale, "cost_scale")
+        self.position_weight = _finite(position_weight, "position_weight")
+        self.shape = shape
+
+    @property
+    def terms(self) -> dict[str, Any]:
+        """The wrapper's arguments, as its constructor takes them."""
+        return dict(
+            bonus=self.bonus,
+            cost_scale=self.cost_scale,
+            position_weight=self.position_weight,
+            shape=self.shape,
+        )
+
+    def running_cost(self, user_cost: np.ndarray, position_error: np.ndarray) -> np.ndarray:
+        """``c^ = s (c_user - c_tr) + k ||e_p||^2`` of a batch of steps.
+
+        :param user_cost: ``c_user - c_tr`` of each step, shape ``(n,)``.
+        :param position_error: ``e_p`` of each step in m, shape ``(n, 3)``.
+        """
+        squared_error = np.sum(position_error * position_error, axis=-1)
+        return self.cost_scale * user_cost + self.position_weight * squared_error
+
+    def batch_reward(
+        self, user_cost: np.ndarray, position_error: np.ndarray, failure: np.ndarray
+    ) -> np.ndarray:
+        """The rewards of a batch of steps (the one computation of the single and the batched wrapper)."""
+        return flight_reward(self.running_cost(user_cost, position_error), failure, self.bonus, self.shape)
+
+
+class FlightReward(_FlightRewardTerms, gym.Wrapper):
     r"""A reward that is positive while flying and 0 on the failing step.
 
     With the running cost :math:`\hat c = s\,(c_\text{user} - c_\text{tr}) + k\,\lVert e_p\rVert^2`,
@@ -64,6 +109,9 @@ class FlightReward(gym.Wrapper):
     game ``c_user - eta^2 ||w||^2`` up to the factor ``s`` (the recipe trains at ``s = 2`` with the
     paper's eta = 10, the game of eta = 7.1).
 
+    :class:`VecFlightReward` is the same reward on a batch of drones
+    (:class:`~gym_quad_adv.vector_env.QuadTrackVecEnv`), computed by the same function.
+
     :param env: a ``QuadTrack-v0`` env (its ``info`` carries the cost terms and ``failure``).
     :param bonus: ``b``, the reward of surviving a step, whatever its cost.
     :param cost_scale: ``s``, the weight of the env's own per-step cost.
@@ -79,30 +127,58 @@ class FlightReward(gym.Wrapper):
         position_weight: float = 0.0,
         shape: str = "exp",
     ) -> None:
-        super().__init__(env)
-        if shape not in SHAPES:
-            raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
-        self.bonus = _finite(bonus, "bonus")
-        self.cost_scale = _finite(cost_scale, "cost_scale")
-        self.position_weight = _finite(position_weight, "position_weight")
-        self.shape = shape
-
-    def running_cost(self, info: dict[str, Any]) -> float:
-        """``c^ = s (c_user - c_tr) + k ||e_p||^2`` of one step, from its ``info``."""
-        error = np.asarray(info["target_position"], dtype=np.float64) - np.asarray(info["position"])
-        user_cost = info["cost_user"] - info["cost_penalty"]
-        return self.cost_scale * user_cost + self.position_weight * float(error @ error)
+        gym.Wrapper.__init__(self, env)
+        self._set_terms(bonus, cost_scale, position_weight, shape)
 
     def flight_reward(self, info: dict[str, Any]) -> float:
         """The reward of one step from its ``info`` (the cost terms, ``failure`` and both positions)."""
-        if info["failure"]:
-            return 0.0
-        cost = self.running_cost(info)
-        return self.bonus + math.exp(-cost) if self.shape == "exp" else self.bonus - cost
+        error = np.asarray(info["target_position"], dtype=np.float64) - np.asarray(info["position"])
+        user_cost = np.array([info["cost_user"] - info["cost_penalty"]])
+        return float(self.batch_reward(user_cost, error[None], np.array([info["failure"]]))[0])
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, _reward, terminated, truncated, info = self.env.step(action)
         return obs, self.flight_reward(info), terminated, truncated, info
+
+    def batched(self, venv: VecEnv) -> VecFlightReward:
+        """The same reward around a batch of drones (used by ``QuadTrackVecEnv.from_env_fns``)."""
+        return VecFlightReward(venv, **self.terms)
+
+
+class VecFlightReward(_FlightRewardTerms, VecEnvWrapper):
+    """:class:`FlightReward` on :class:`~gym_quad_adv.vector_env.QuadTrackVecEnv`: the N drones' rewards in
+    one call, from the batch's cost terms (``last_costs``) and position errors (``last_position_error``).
+
+    The parameters are :class:`FlightReward`'s, with ``venv`` (a ``QuadTrackVecEnv``, possibly under
+    ``VecMonitor``) in place of ``env``.
+    """
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        bonus: float = 0.5,
+        cost_scale: float = 1.0,
+        position_weight: float = 0.0,
+        shape: str = "exp",
+    ) -> None:
+        if not hasattr(venv.unwrapped, "last_costs"):
+            raise ValueError(
+                f"VecFlightReward needs a QuadTrackVecEnv (it reads the batch's cost terms), got "
+                f"{type(venv.unwrapped).__name__}; wrap a single QuadTrack-v0 env in FlightReward instead"
+            )
+        VecEnvWrapper.__init__(self, venv)
+        self._set_terms(bonus, cost_scale, position_weight, shape)
+
+    def reset(self) -> VecEnvObs:
+        return self.venv.reset()
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, _reward, dones, infos = self.venv.step_wait()
+        batch = self.venv.unwrapped
+        costs = batch.last_costs
+        user_cost = costs["cost_user"] - costs["cost_penalty"]
+        reward = self.batch_reward(user_cost, batch.last_position_error, costs["failure"])
+        return obs, reward.astype(np.float32), dones, infos
 
 
 class DisturbanceRamp(gym.Wrapper):

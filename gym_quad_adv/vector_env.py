@@ -12,26 +12,37 @@ evaluation steps hundreds of episodes with one batched policy forward per step. 
 * it offers the disturbance channel: ``get_attr("disturbance_space")``, actions of shape ``(N, 4)``
   (``w`` from the configured model) or ``(N, 7)`` (``[u, w]``, ``w`` from an adversary), clipping, and
   ``info["disturbance"]``; ``set_options([{"disturbance_sequence": W_i}, ...])`` replays ``W_i`` in slot
-  ``i`` for its next episode with the channel's :class:`~gym_quad_adv.disturbances.Sequence` model and
+  ``i`` for its next episode with the channel's :class:`~gym_quad_adv.disturbances.ReplayedSequence` model and
   clip (:func:`~gym_quad_adv.wrappers.clip_disturbance`), as the single env's reset option does;
 * finished slots reset automatically, with SB3's ``terminal_observation`` and ``TimeLimit.truncated``.
 
-``last_costs`` holds the cost terms of the last step as arrays of shape ``(N,)``, and ``last_disturbance``
-the applied ``w`` ``(N, 3)``, for batched evaluation without per-slot dictionaries.
+``last_costs`` holds the cost terms of the last step as arrays of shape ``(N,)``, ``last_disturbance``
+the applied ``w`` ``(N, 3)`` and ``last_position_error`` the target minus the position ``(N, 3)``, for
+batched evaluation and training without per-slot dictionaries.
+
+Training on it through SB3's ``make_vec_env`` or rl-zoo3 (``vec_env_class`` in a yml):
+:meth:`QuadTrackVecEnv.from_env_fns` takes ``make_vec_env``'s list of env makers, reads the first env's
+configuration and wrappers, and builds the batch with the wrappers' batched forms (``Monitor`` as
+``VecMonitor``, :class:`~gym_quad_adv.training.FlightReward` as
+:class:`~gym_quad_adv.training.VecFlightReward`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
 from gym_quad_adv import DEFAULT_EPISODE_STEPS
 from gym_quad_adv.cost import COST_TERMS, user_cost
-from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
+from gym_quad_adv.disturbances import DisturbanceModel, ReplayedSequence, make_disturbance
 from gym_quad_adv.physics.base import (
     BODY_RATES,
     POSITION,
@@ -43,9 +54,47 @@ from gym_quad_adv.physics.base import (
 )
 from gym_quad_adv.physics.numpy_backend import NumpyBackend
 from gym_quad_adv.quad_track import QuadTrackEnv, action_to_rpm
-from gym_quad_adv.wrappers import clip_disturbance
+from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack, clip_disturbance
 
 __all__ = ["QuadTrackVecEnv"]
+
+#: wrappers that QuadTrack-v0's own entry point and ``gymnasium.make`` add (rebuilt from ``spec.kwargs``)
+_OWN_WRAPPERS = (TimeLimit, OrderEnforcing, PassiveEnvChecker, DisturbanceChannel, FlatFrameStack)
+
+
+def _batched_configuration(env: gym.Env) -> tuple[dict[str, Any], list[gym.Wrapper]]:
+    """``QuadTrackVecEnv``'s arguments for a batch like ``env``, and the wrappers to batch around it.
+
+    :return: the keyword arguments, and the outer wrappers (``Monitor`` and those with ``batched``), outermost
+        first.
+    """
+    spec = env.spec
+    if spec is None or spec.id != "QuadTrack-v0" or not isinstance(env.unwrapped, QuadTrackEnv):
+        name = spec.id if spec is not None else type(env.unwrapped).__name__
+        raise ValueError(
+            f"{name} has no batched form: QuadTrackVecEnv batches QuadTrack-v0 only; drop vec_env_class "
+            "(or n_envs) from the hyperparameters to train it on single envs"
+        )
+    kwargs = dict(spec.kwargs)
+    kwargs.pop("backend", None)  # the batch always steps the numpy backend
+    kwargs.pop("episode_steps", None)  # its TimeLimit is in the chain below
+    limits, outer = [], []
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, TimeLimit):
+            limits.append(layer._max_episode_steps)
+        elif isinstance(layer, Monitor) or hasattr(layer, "batched"):
+            outer.append(layer)
+        elif not isinstance(layer, _OWN_WRAPPERS):
+            raise ValueError(
+                f"QuadTrackVecEnv cannot batch the wrapper {type(layer).__name__}: only Monitor and wrappers "
+                "with a batched form (gym_quad_adv.training.FlightReward) can be; drop the wrapper from "
+                "env_wrapper, or vec_env_class from the hyperparameters"
+            )
+        layer = layer.env
+    if limits:
+        kwargs["episode_steps"] = min(limits)
+    return kwargs, outer
 
 
 class QuadTrackVecEnv(VecEnv):
@@ -126,15 +175,47 @@ class QuadTrackVecEnv(VecEnv):
         self._frames = np.zeros((n, self.frame_stack, STATE_DIM), dtype=np.float32)
         self._target_position = np.zeros((n, self.episode_steps + 1, 3))
         self._target_velocity = np.zeros((n, self.episode_steps + 1, 3))
-        # the replayed disturbance_sequence options: the channel's Sequence model, one column per slot
-        self._replay = Sequence(np.zeros((1, n, 3)), bound=bound)
+        # the replayed disturbance_sequence options: the channel's ReplayedSequence model, one column per slot
+        self._replay = ReplayedSequence(np.zeros((1, n, 3)), bound=bound)
         self._replay.reset(self._rng, batch_shape=(n,))
         self._has_sequence = np.zeros(n, dtype=bool)
         self._model.reset(self._rng, batch_shape=(n,))
         self._actions = np.zeros((n, 4))
         self.last_costs: dict[str, np.ndarray] = {}
         self.last_disturbance = np.zeros((n, 3))
+        self.last_position_error = np.zeros((n, 3))
         self.trajectories: list[Any] = [None] * n
+
+    @classmethod
+    def from_env_fns(cls, env_fns: list[Callable[[], gym.Env]], **vec_env_kwargs: Any) -> VecEnv:
+        """``len(env_fns)`` drones in one batch, configured as ``env_fns[0]()`` is: SB3's ``vec_env_cls``.
+
+        SB3's ``make_vec_env`` and rl-zoo3 (a yml's ``vec_env_class``) call it with their env makers. Only
+        the first is called, to read its configuration, and closed again: the ``gymnasium.make``
+        arguments of ``QuadTrack-v0`` (its ``spec.kwargs``), its ``TimeLimit``, and the wrappers around
+        it. ``Monitor`` becomes ``VecMonitor`` on the same file; a wrapper with a ``batched(venv)`` method
+        (:class:`~gym_quad_adv.training.FlightReward`) becomes its batched form. Any other wrapper, or
+        another env, is refused with a ``ValueError`` that names it.
+
+        :param env_fns: the env makers, one per drone.
+        :param vec_env_kwargs: more :class:`QuadTrackVecEnv` arguments (``auto_reset``, ``detailed_info``).
+        """
+        if len(env_fns) < 1:
+            raise ValueError("QuadTrackVecEnv needs n_envs >= 1 env makers; set n_envs to a positive number")
+        sample = env_fns[0]()
+        try:
+            kwargs, outer = _batched_configuration(sample)
+        finally:
+            sample.close()
+        venv: VecEnv = cls(len(env_fns), **kwargs, **vec_env_kwargs)
+        for wrapper in reversed(outer):  # from the innermost out, as make_vec_env wrapped them
+            if isinstance(wrapper, Monitor):
+                writer = wrapper.results_writer
+                filename = writer.file_handler.name if writer is not None else None
+                venv = VecMonitor(venv, filename=filename, info_keywords=wrapper.info_keywords)
+            else:
+                venv = wrapper.batched(venv)
+        return venv
 
     # -- resets ---------------------------------------------------------------------------------------
     def _reset_slots(self, index: Iterable[int], seeds: list[int | None], options: list[dict]) -> None:
@@ -162,7 +243,9 @@ class QuadTrackVecEnv(VecEnv):
             if sequence.ndim != 2 or sequence.shape[1] != 3 or not np.all(np.isfinite(sequence)):
                 raise ValueError(f"disturbance_sequence of slot {i} must be a finite (T, 3) array")
             values = self._replay.values
-            if len(sequence) > len(values):  # zero after a slot's own sequence, as Sequence replays it
+            if len(sequence) > len(
+                values
+            ):  # zero after a slot's own sequence, as ReplayedSequence replays it
                 values = np.concatenate([values, np.zeros((len(sequence) - len(values), *values.shape[1:]))])
                 self._replay.values = values
             values[:, i] = 0.0
@@ -217,7 +300,10 @@ class QuadTrackVecEnv(VecEnv):
             w = np.where(self._has_sequence[:, None], replay, w)
         return w, "model"
 
-    def _observe(self, index: np.ndarray | slice | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def _observe(
+        self, index: np.ndarray | slice | None = None
+    ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+        """The frames, the cost terms and the position errors ``e_p`` (m) of the slots in ``index``."""
         index = slice(None) if index is None else index
         state = self.backend._state[index]
         rows = np.arange(self.num_envs)[index]
@@ -227,7 +313,7 @@ class QuadTrackVecEnv(VecEnv):
         q = canonical_quaternion(state[:, QUATERNION])
         costs = user_cost(e_p, e_v, quat_to_euler(q), self.cost_weights)
         frame = np.concatenate([e_p, e_v, q, state[:, BODY_RATES]], axis=1).astype(np.float32)
-        return frame, costs
+        return frame, costs, e_p
 
     def step_wait(self) -> VecEnvStepReturn:
         w, source = self._disturbance()
@@ -237,7 +323,7 @@ class QuadTrackVecEnv(VecEnv):
         self.backend.step(action_to_rpm(self.action_scale * np.clip(self._actions[:, :4], -1.0, 1.0)), w)
         self.backend._state[ended] = held
         self._k += 1
-        frame, costs = self._observe()
+        frame, costs, self.last_position_error = self._observe()  # this step's, before any reset
         self._frames[:, :-1] = self._frames[:, 1:]
         self._frames[:, -1] = frame
         observations = self._frames.reshape(self.num_envs, -1).copy()

@@ -42,7 +42,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gym_quad_adv.checks import all_finite, check_options, check_seed
-from gym_quad_adv.disturbances import DisturbanceModel, Sequence, make_disturbance
+from gym_quad_adv.disturbances import DisturbanceModel, ReplayedSequence, make_disturbance
 
 __all__ = ["DisturbanceChannel", "FlatFrameStack", "clip_disturbance", "split_joint_action"]
 
@@ -172,7 +172,9 @@ class DisturbanceChannel(gym.Wrapper):
                     "disturbance_sequence must be an array of shape (steps, "
                     f"{self._disturbance_dim}), one force per step; got shape {np.shape(sequence)}"
                 )
-        episode_model = self._model if sequence is None else Sequence(sequence, bound=self._model.bound)
+        episode_model = (
+            self._model if sequence is None else ReplayedSequence(sequence, bound=self._model.bound)
+        )
         if episode_model.dim != self._disturbance_dim:
             raise ValueError(
                 f"disturbance_sequence has {episode_model.dim} components per step; "

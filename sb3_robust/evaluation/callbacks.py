@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
 from sb3_robust.common.two_player import check_count
 
@@ -26,9 +27,15 @@ CURVE_COLUMNS = ("steps", "seconds", "bound", "trajectory", "mean_cost", "median
 
 
 def _monitor_folder(callback: BaseCallback) -> Path | None:
-    """The folder of the training env's ``Monitor`` file: rl-zoo3 puts it in the run's folder."""
+    """The folder of the training env's ``Monitor`` (or ``VecMonitor``) file: rl-zoo3 puts it in the run's
+    folder."""
+    env = callback.training_env
+    while isinstance(env, VecEnvWrapper):  # a batched env's VecMonitor sits among the VecEnv wrappers
+        if isinstance(env, VecMonitor) and env.results_writer is not None:
+            return Path(env.results_writer.file_handler.name).parent
+        env = env.venv
     try:
-        writers = callback.training_env.get_attr("results_writer")
+        writers = env.get_attr("results_writer")
     except AttributeError:
         return None
     handler = getattr(writers[0], "file_handler", None) if writers else None

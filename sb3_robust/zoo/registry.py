@@ -22,8 +22,10 @@ from sb3_robust.zoo import samplers, study
 __all__ = [
     "ALGORITHMS",
     "SEARCH_SPACES",
+    "VEC_ENV_CLASS_KEY",
     "ZooAlgorithm",
     "available_algorithms",
+    "check_batching",
     "load_algorithm",
     "register",
     "unavailable",
@@ -137,6 +139,64 @@ def _with_player_schedules(preprocess: Callable[[dict[str, Any]], dict[str, Any]
     return staticmethod(preprocess_schedules)
 
 
+#: the bridge's own yml key: the ``VecEnv`` class of the run's envs, as a ``module.Class`` path. rl-zoo3 2.9
+#: takes a VecEnv class only as ``--vec-env dummy|subproc``; a class with ``from_env_fns``
+#: (:class:`~gym_quad_adv.vector_env.QuadTrackVecEnv`) is built through it from rl-zoo3's env makers.
+VEC_ENV_CLASS_KEY = "vec_env_class"
+
+
+def check_batching(hyperparams: dict[str, Any]) -> None:
+    """Raise ``ValueError`` for an ``n_envs`` or a cadence that cannot train (one line, naming the fix).
+
+    ``n_envs`` is a whole number >= 1. SB3 counts ``train_freq`` in steps of all ``n_envs`` envs at once,
+    so a run trains every ``n_envs * train_freq`` env steps: that must fit in ``n_timesteps``, and a
+    ``train_freq`` in episodes needs ``n_envs = 1`` (SB3 trains on episodes of one env only).
+    """
+    n_envs = hyperparams.get("n_envs", 1)
+    if (
+        isinstance(n_envs, bool)
+        or not isinstance(n_envs, (int, float))
+        or n_envs != int(n_envs)
+        or n_envs < 1
+    ):
+        raise ValueError(f"n_envs={n_envs!r} must be a whole number >= 1 (the envs stepped together)")
+    n_envs = int(n_envs)
+    train_freq = hyperparams.get("train_freq", 1)
+    if isinstance(train_freq, (list, tuple)):
+        if train_freq[1] == "episode" and n_envs > 1:
+            raise ValueError(
+                f"train_freq={list(train_freq)} counts episodes, which SB3 trains on with one env only: "
+                f"use n_envs=1, or a train_freq in steps (each step is {n_envs} env steps at n_envs={n_envs})"
+            )
+        train_freq = train_freq[0] if train_freq[1] == "step" else 1
+    n_timesteps = hyperparams.get("n_timesteps")
+    if isinstance(train_freq, int) and n_timesteps is not None and n_envs * train_freq > n_timesteps:
+        raise ValueError(
+            f"train_freq={train_freq} at n_envs={n_envs} trains every {n_envs * train_freq} env steps, more "
+            f"than n_timesteps={int(n_timesteps)}: the model would never train; lower train_freq or n_envs"
+        )
+
+
+def _with_vec_env_class(preprocess: Callable[..., Any]) -> Callable[..., Any]:
+    """rl-zoo3's hyperparameter preprocessing, which also reads :data:`VEC_ENV_CLASS_KEY` and checks
+    :func:`check_batching`."""
+    from rl_zoo3.utils import get_class_by_name
+
+    def preprocess_hyperparams(self: Any, hyperparams: dict[str, Any]) -> Any:
+        hyperparams = dict(hyperparams)
+        name = hyperparams.pop(VEC_ENV_CLASS_KEY, None)
+        steps = self.n_timesteps if self.n_timesteps > 0 else hyperparams.get("n_timesteps")  # -n wins
+        check_batching({**hyperparams, "n_timesteps": steps})
+        result = preprocess(self, hyperparams)
+        if name is not None:
+            cls = get_class_by_name(name)
+            self.vec_env_class = getattr(cls, "from_env_fns", cls)
+        return result
+
+    preprocess_hyperparams._sb3_robust = True  # type: ignore[attr-defined]
+    return preprocess_hyperparams
+
+
 def register() -> list[str]:
     """Register the env ids and every importable algorithm with rl-zoo3; return the names registered.
 
@@ -150,6 +210,9 @@ def register() -> list[str]:
     if not getattr(ExperimentManager._preprocess_schedules, "_sb3_robust", False):
         zoo_schedules = ExperimentManager._preprocess_schedules
         ExperimentManager._preprocess_schedules = _with_player_schedules(zoo_schedules)
+    if not getattr(ExperimentManager._preprocess_hyperparams, "_sb3_robust", False):
+        zoo_preprocess = ExperimentManager._preprocess_hyperparams
+        ExperimentManager._preprocess_hyperparams = _with_vec_env_class(zoo_preprocess)
 
     registered = []
     for name, entry in ALGORITHMS.items():
