@@ -258,7 +258,6 @@ def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> 
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
         return
     valid = (set(parameters) - {"self", "env", "_init_setup_model"} - set(FLAG_KEYS)) | ZOO_KEYS
-    valid.add(registry.VEC_ENV_CLASS_KEY)  # the bridge's own key, read by its preprocessing
     for key in hyperparams:
         if key in FLAG_KEYS:
             raise ValueError(
