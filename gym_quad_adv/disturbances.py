@@ -18,13 +18,11 @@ name           ``w_k``
 =============  ==================================================================================
 
 :class:`ReplayedSequence` replays a given sequence (the channel's ``disturbance_sequence`` reset option).
-It was called ``Sequence``, which shadowed :class:`collections.abc.Sequence`; the old name still imports,
-with a :class:`DeprecationWarning`.
+It was called ``Sequence``, which shadowed :class:`collections.abc.Sequence`.
 """
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import numpy as np
@@ -254,17 +252,3 @@ def make_disturbance(
         raise ValueError(
             f"disturbance model {name!r}: bad keyword arguments {sorted(kwargs)}: {err}"
         ) from None
-
-
-def __getattr__(name: str) -> Any:
-    # the model's old name, for the modules that still import it (PEP 562: looked up only when the module
-    # has no such attribute, so ``Sequence`` no longer stands in this module's namespace)
-    if name == "Sequence":
-        warnings.warn(
-            "gym_quad_adv.disturbances.Sequence is now ReplayedSequence (Sequence shadowed "
-            "collections.abc.Sequence); import ReplayedSequence instead",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return ReplayedSequence
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -45,8 +45,8 @@ def test_the_replayed_sequence_no_longer_shadows_collections_abc_sequence() -> N
     draws = [model.sample(np.random.default_rng(0)) for _ in range(3)]
     np.testing.assert_array_equal(draws, [[0.1, 0.0, -0.1], [0.2, 0.2, 0.2], [0.0, 0.0, 0.0]])  # zero after
     assert model.bound == pytest.approx(0.2)  # the largest |value| when no bound is given
-    with pytest.warns(DeprecationWarning, match="now ReplayedSequence"):
-        assert disturbances.Sequence is disturbances.ReplayedSequence  # the old name, for a while
+    with pytest.raises(ImportError):  # every module of the package imports the new name
+        from gym_quad_adv.disturbances import Sequence  # noqa: F401
 
 
 def test_one_module_named_benchmark_the_evaluation_s() -> None:
