@@ -1,17 +1,18 @@
-"""``make quickstart``: train RDDPG with the learning-to-fly recipe briefly, then evaluate it beside the
-shipped RDDPG model and the classical controller.
+"""``make quickstart``: train RDDPG with the full recipe on the batched env, evaluate it beside the
+shipped RDDPG model and the classical controller, and show it fly.
 
 The main job on 2 CPU cores (``python -m sb3_robust.quickstart --help``):
 
 1. train RDDPG on ``QuadTrack-v0`` through the zoo entry point with the recipe of
-   ``hyperparams/rddpg.yml``, at a short budget (``--timesteps``), exactly as
-   ``python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 -n <timesteps>`` does; the run folder is
-   ``<out>/logs/rddpg/QuadTrack-v0_<n>``, and its ``best_model.zip`` is the model the recipe keeps;
+   ``hyperparams/rddpg.yml`` (20 batched drones, its full budget, the in-training evaluation on the
+   second core), exactly as ``python -m sb3_robust.train --algo rddpg --env QuadTrack-v0`` does; the run
+   folder is ``<out>/logs/rddpg/QuadTrack-v0_<n>``, and its ``best_model.zip`` is the model the recipe
+   keeps;
 2. evaluate that model, the shipped RDDPG model (``trained_agents/rddpg/QuadTrack-v0_1``) and the
    controller with ``python -m sb3_robust.benchmark`` on the paper's env: Traj (1) and Traj (2) under
    uniform +-0.2 N forces and nominal, on common random numbers;
-3. say plainly whether the short-budget model flies (no failed episode) and how far it is from the
-   controller.
+3. say plainly whether the model flies (no failed episode under the forces, and a cost at most twice the
+   controller's) and write the animation of its flight beside the controller's.
 """
 
 from __future__ import annotations
@@ -29,8 +30,14 @@ __all__ = ["SHIPPED_RDDPG", "main", "verdict"]
 SHIPPED_RDDPG = Path(__file__).resolve().parent.parent / "trained_agents" / "rddpg" / "QuadTrack-v0_1"
 
 
+#: a model "flies" when no episode fails and its mean cost is at most this many times the controller's
+FLIES_WITHIN = 2.0
+
+
 def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") -> str:
     """One plain sentence per trajectory: does ``label`` fly, and its cost against ``reference``'s."""
+    from sb3_robust.evaluation.report import percent
+
     lines = []
     for trajectory, group in summary.groupby("trajectory", sort=False):
         row = group.set_index("policy")
@@ -38,8 +45,13 @@ def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") ->
         ratio = mean / row.loc[reference, "mean"]
         if failures > 0:
             lines.append(
-                f"{trajectory}: {label} does NOT fly every episode yet: {failures:.0%} of its episodes fail "
-                f"(cost {mean:.0f}, {ratio:.1f}x the {reference}'s)."
+                f"{trajectory}: {label} does NOT fly every episode yet: {percent(failures)} of its episodes "
+                f"fail (cost {mean:.0f}, {ratio:.1f}x the {reference}'s)."
+            )
+        elif ratio > FLIES_WITHIN:
+            lines.append(
+                f"{trajectory}: {label} flies every episode but loosely: cost {mean:.0f}, {ratio:.2f}x the "
+                f"{reference}'s (more than {FLIES_WITHIN:g}x)."
             )
         else:
             lines.append(
@@ -54,29 +66,28 @@ def main(argv: Sequence[str] | None = None) -> None:
         prog="python -m sb3_robust.quickstart",
         description="Train RDDPG with the recipe briefly and evaluate it (make quickstart).",
     )
-    parser.add_argument("--timesteps", type=int, default=150_000, help="training env steps (default 150000)")
+    parser.add_argument(
+        "--timesteps", type=int, default=None, help="training env steps (default: the recipe's, 300000)"
+    )
     parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes per trajectory")
-    # seed 1 is the shipped seed 1's: its best in-training model came at 150 000 steps (seed 0 does not
-    # fly yet at this budget; docs/guide/learning_to_fly.md, the quickstart)
     parser.add_argument("--seed", type=int, default=1, help="training seed (default 1)")
     parser.add_argument("--out", type=Path, default=Path("runs/quickstart"), help="output folder")
     args = parser.parse_args(argv)
-    if args.timesteps < 1 or args.episodes < 1:
+    if (args.timesteps is not None and args.timesteps < 1) or args.episodes < 1:
         parser.error("--timesteps and --episodes must be positive")
 
     from sb3_robust import benchmark, train
     from sb3_robust.zoo.ship import newest_run
 
     logs = args.out / "logs"
-    print(
-        f"1/2 Training RDDPG on QuadTrack-v0 with the recipe (hyperparams/rddpg.yml), {args.timesteps} steps"
-    )
+    budget = "its full budget" if args.timesteps is None else f"{args.timesteps} steps"
+    print(f"1/3 Training RDDPG on QuadTrack-v0 with the recipe (hyperparams/rddpg.yml), {budget}")
     start = time.perf_counter()
+    steps = [] if args.timesteps is None else ["-n", str(args.timesteps)]
     train.main(
         [
-            "--algo", "rddpg", "--env", "QuadTrack-v0", "-n", str(args.timesteps), "-f", str(logs),
-            "--seed", str(args.seed), "--num-threads", "1", "--eval-freq", "-1", "--log-interval", "-2",
-            "--progress",
+            "--algo", "rddpg", "--env", "QuadTrack-v0", *steps, "-f", str(logs), "--seed", str(args.seed),
+            "--num-threads", "1", "--eval-freq", "-1", "--log-interval", "-2", "--progress",
         ]
     )  # fmt: skip
     run = newest_run(logs / "rddpg")
@@ -92,7 +103,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     else:
         print(f"(no shipped model at {shipped}: evaluating the new model and the controller only)")
     out = args.out / "benchmark"
-    print(f"2/2 Evaluating on Traj (1) and Traj (2), {args.episodes} episodes each, +-0.2 N and nominal")
+    print(f"2/3 Evaluating on Traj (1) and Traj (2), {args.episodes} episodes each, +-0.2 N and nominal")
     benchmark.main(
         [*specs, "--episodes", str(args.episodes), "--studies", "nominal", "--out", str(out), "--no-progress"]
     )
@@ -103,6 +114,13 @@ def main(argv: Sequence[str] | None = None) -> None:
             if label in set(summary["policy"]):
                 print(verdict(summary, label))
     print(f"\nTables and figures: {out}/report.md")
+    print("3/3 Filming the new model beside the controller on Traj (1) under +-0.2 N")
+    from sb3_robust.evaluation import video
+
+    animation = args.out / "fly_traj1.gif"
+    video.main([f"quickstart=rddpg:{model}", "controller", "--seconds", "6", "--out", str(animation)])
+    print(f"The animation: {animation}")
+    print(f"Done in {time.perf_counter() - start:.0f} s (training, evaluation and the animation).")
 
 
 if __name__ == "__main__":

@@ -93,17 +93,27 @@ def test_disturbance_ramp_rejects_bad_steps():
         DisturbanceRamp(gym.make("QuadTrack-v0"), length=-1)
 
 
-def test_paper_eval_callback_writes_the_curve_and_the_best_model(tmp_path):
+def _curve(tmp_path, asynchronous: bool) -> list[dict[str, str]]:
     from stable_baselines3 import TD3
 
-    from sb3_robust.evaluation.callbacks import CURVE_COLUMNS, PaperEvalCallback
+    from sb3_robust.evaluation.callbacks import PaperEvalCallback
 
     env = FlightReward(gym.make("QuadTrack-v0", max_position_error=1.0))
-    callback = PaperEvalCallback(eval_freq=100, n_episodes=2, log_path=str(tmp_path), verbose=0)
+    callback = PaperEvalCallback(
+        eval_freq=100, n_episodes=2, log_path=str(tmp_path), verbose=0, asynchronous=asynchronous
+    )
     model = TD3("MlpPolicy", env, learning_starts=50, train_freq=10, policy_kwargs={"net_arch": [8]}, seed=0)
     model.learn(200, callback=callback)
     with (tmp_path / "evaluations.csv").open() as f:
-        rows = list(csv.DictReader(f))
+        return list(csv.DictReader(f))
+
+
+def test_paper_eval_callback_writes_the_curve_and_the_best_model(tmp_path):
+    from stable_baselines3 import TD3
+
+    from sb3_robust.evaluation.callbacks import CURVE_COLUMNS
+
+    rows = _curve(tmp_path, asynchronous=False)
     assert tuple(rows[0]) == CURVE_COLUMNS
     # steps 100 and 200, each nominal and +-0.2 N on both trajectories; the end does not repeat 200
     assert [int(r["steps"]) for r in rows] == [100] * 4 + [200] * 4
@@ -114,6 +124,19 @@ def test_paper_eval_callback_writes_the_curve_and_the_best_model(tmp_path):
     assert all(float(r["mean_cost"]) > 1000 and float(r["failure_rate"]) == 1.0 for r in rows)
     assert (tmp_path / "best_model.zip").is_file()
     assert TD3.load(tmp_path / "best_model.zip").observation_space.shape == (52,)
+
+
+def test_an_asynchronous_evaluation_writes_the_same_curve_from_checkpoints(tmp_path):
+    """The worker flies the saved checkpoint of each step: the same model and episodes, the same rows."""
+    ignore = ("seconds",)
+    at_once = [{k: v for k, v in r.items() if k not in ignore} for r in _curve(tmp_path / "sync", False)]
+    beside = [{k: v for k, v in r.items() if k not in ignore} for r in _curve(tmp_path / "async", True)]
+    assert beside == at_once
+    assert sorted(p.name for p in (tmp_path / "async" / "checkpoints").iterdir()) == [
+        "paper_eval_100_steps.zip",
+        "paper_eval_200_steps.zip",
+    ]
+    assert (tmp_path / "async" / "best_model.zip").is_file()
 
 
 def test_eta_schedule_is_geometric_and_relabels_through_the_buffer():

@@ -10,8 +10,11 @@ killed run keeps every evaluation it made. ``sb3-robust`` reads that file for th
 from __future__ import annotations
 
 import csv
+import multiprocessing
 import os
+import shutil
 import time
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +23,13 @@ from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
 from sb3_robust.common.two_player import check_count
 
-__all__ = ["CURVE_COLUMNS", "PaperEvalCallback", "selection_score"]
+__all__ = ["CURVE_COLUMNS", "PaperEvalCallback", "evaluate_policy_file", "selection_score"]
 
-#: the columns of ``evaluations.csv``
-CURVE_COLUMNS = ("steps", "seconds", "bound", "trajectory", "mean_cost", "median_cost", "failure_rate")
+#: the columns of ``evaluations.csv``: ``seconds`` of training (a synchronous evaluation's own time left
+#: out), ``wall_seconds`` of wall clock since training started, when the evaluated model was taken
+CURVE_COLUMNS = (
+    "steps", "seconds", "bound", "trajectory", "mean_cost", "median_cost", "failure_rate", "wall_seconds"
+)  # fmt: skip
 
 
 def _monitor_folder(callback: BaseCallback) -> Path | None:
@@ -49,8 +55,69 @@ def selection_score(rows: list[dict[str, Any]]) -> float:
     return sum(costs) / len(costs)
 
 
+def evaluate_policy_file(
+    path: str | Path,
+    algorithm: type,
+    env_id: str,
+    bounds: tuple[float, ...],
+    trajectories: tuple[str, ...],
+    n_episodes: int,
+    seed: int,
+) -> list[dict[str, Any]]:
+    """The paper's cost of the model saved at ``path``: one row per (bound, trajectory), without ``steps``
+    and ``seconds``. Module-level, so that a worker process can run it on a checkpoint."""
+    import torch as th
+
+    th.set_num_threads(1)  # the worker shares the machine with the training process
+    return _evaluate(algorithm.load(path, device="cpu"), env_id, bounds, trajectories, n_episodes, seed)
+
+
+def _evaluate(
+    model: Any,
+    env_id: str,
+    bounds: tuple[float, ...],
+    trajectories: tuple[str, ...],
+    n_episodes: int,
+    seed: int,
+) -> list[dict[str, Any]]:
+    from sb3_robust.evaluation.stats import summarize
+    from sb3_robust.evaluation.studies import env_factory, evaluate
+
+    rows = []
+    for bound in bounds:
+        table, _ = evaluate(
+            {"policy": [model]},
+            env_factory(env_id),
+            trajectories=trajectories,
+            n_episodes=n_episodes,
+            disturbance="uniform" if bound > 0 else "none",
+            bound=bound,
+            seed=seed,
+            record=(),
+            progress=False,
+            backend="batched",
+        )
+        for summary in summarize(table).to_dict("records"):
+            rows.append(
+                {
+                    "bound": bound,
+                    "trajectory": summary["trajectory"],
+                    "mean_cost": round(summary["mean"], 3),
+                    "median_cost": round(summary["median"], 3),
+                    "failure_rate": summary["failure_rate"],
+                }
+            )
+    return rows
+
+
 class PaperEvalCallback(BaseCallback):
     """Evaluate the model on the paper's env every ``eval_freq`` env steps (and at the end).
+
+    With ``asynchronous`` (the recipes' setting) each evaluation runs in a worker process on the
+    second core: the model is saved as ``checkpoints/paper_eval_<steps>_steps.zip`` in the run's folder
+    and training goes on while the worker flies it. Its rows reach ``evaluations.csv`` as the worker
+    finishes them, in step order, and training waits for the last ones at its end. The rows are the same
+    as a synchronous evaluation's: the same episodes and the same model.
 
     :param eval_freq: env steps between evaluations (counted over all training envs).
     :param n_episodes: episodes per trajectory and condition (the protocol's common random numbers).
@@ -65,6 +132,8 @@ class PaperEvalCallback(BaseCallback):
     :param save_best: also save the model with the lowest selection score so far as ``best_model.zip``
         beside ``evaluations.csv``: the mean cost over every evaluated condition and trajectory, plus
         1000 times the failure rate (a model that fails is never "best" over one that flies).
+    :param asynchronous: evaluate checkpoints in a worker process while training goes on.
+    :param verbose: print each evaluation's line.
     """
 
     def __init__(
@@ -77,6 +146,7 @@ class PaperEvalCallback(BaseCallback):
         log_path: str | None = None,
         seed: int = 1000,
         save_best: bool = True,
+        asynchronous: bool = False,
         verbose: int = 1,
     ) -> None:
         super().__init__(verbose)
@@ -88,9 +158,13 @@ class PaperEvalCallback(BaseCallback):
         self._next = self.eval_freq
         self._start = 0.0
         self._elapsed = 0.0  # training seconds before this process (a resumed run)
+        self._wall_elapsed, self._wall_start = 0.0, 0.0
         self._last_step = -1
         self.save_best = bool(save_best)
+        self.asynchronous = bool(asynchronous)
         self.best_score = float("inf")
+        self._pool: ProcessPoolExecutor | None = None
+        self._pending: list[tuple[int, tuple[float, float], Path, Future]] = []  # steps, clocks, zip, rows
 
     def _init_callback(self) -> None:
         folder = Path(self.log_path) if self.log_path else _monitor_folder(self) or Path("runs/evaluations")
@@ -101,6 +175,7 @@ class PaperEvalCallback(BaseCallback):
                 rows = list(csv.DictReader(f))
             if rows:  # resumed: continue the clock and the best score where the file stops
                 self._elapsed = float(rows[-1]["seconds"])
+                self._wall_elapsed = float(rows[-1].get("wall_seconds") or self._elapsed)
                 by_step: dict[str, list[dict[str, str]]] = {}
                 for row in rows:
                     by_step.setdefault(row["steps"], []).append(row)
@@ -109,52 +184,59 @@ class PaperEvalCallback(BaseCallback):
             with self.path.open("w", newline="") as f:
                 csv.writer(f).writerow(CURVE_COLUMNS)
         self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
-        self._start = time.perf_counter()
+        self._start = self._wall_start = time.perf_counter()
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
             self._next += self.eval_freq
             self.evaluate_now()
+        self._collect(wait=False)
         return True
 
     def _on_training_end(self) -> None:
         # rl-zoo3 calls on_training_end a second time (its finally clause): evaluate each step once
         if self._last_step != self.num_timesteps:
             self.evaluate_now()
+        self._collect(wait=True)
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def _training_seconds(self) -> float:
+        return self._elapsed + time.perf_counter() - self._start
 
     def evaluate_now(self) -> list[dict[str, Any]]:
-        """Run the evaluation at the current step and append its rows to ``evaluations.csv``."""
-        from sb3_robust.evaluation.stats import summarize
-        from sb3_robust.evaluation.studies import env_factory, evaluate
-
-        seconds = self._elapsed + time.perf_counter() - self._start
+        """Evaluate the model at the current step: at once, or (asynchronous) by submitting its checkpoint
+        to the worker; return the rows written now (none yet when asynchronous)."""
+        seconds = self._training_seconds()
+        wall = self._wall_elapsed + time.perf_counter() - self._wall_start
         self._last_step = self.num_timesteps
-        rows = []
-        for bound in self.bounds:
-            table, _ = evaluate(
-                {"policy": [self.model]},
-                env_factory(self.env_id),
-                trajectories=self.trajectories,
-                n_episodes=self.n_episodes,
-                disturbance="uniform" if bound > 0 else "none",
-                bound=bound,
-                seed=self.seed,
-                record=(),
-                progress=False,
-                backend="batched",
-            )
-            for summary in summarize(table).to_dict("records"):
-                rows.append(
-                    {
-                        "steps": self.num_timesteps,
-                        "seconds": round(seconds, 1),
-                        "bound": bound,
-                        "trajectory": summary["trajectory"],
-                        "mean_cost": round(summary["mean"], 3),
-                        "median_cost": round(summary["median"], 3),
-                        "failure_rate": summary["failure_rate"],
-                    }
-                )
+        settings = (self.env_id, self.bounds, self.trajectories, self.n_episodes, self.seed)
+        if not self.asynchronous:
+            rows = _evaluate(self.model, *settings)
+            self._record(self.num_timesteps, (seconds, wall), rows, None)
+            # the evaluation's time is not training time
+            self._start = time.perf_counter() - (seconds - self._elapsed)
+            return rows
+        assert self.path is not None
+        checkpoint = self.path.parent / "checkpoints" / f"paper_eval_{self.num_timesteps}_steps.zip"
+        self.model.save(checkpoint)
+        if self._pool is None:  # spawn: a fresh interpreter, never a fork of torch's threads
+            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        future = self._pool.submit(evaluate_policy_file, checkpoint, type(self.model), *settings)
+        self._pending.append((self.num_timesteps, (seconds, wall), checkpoint, future))
+        return []
+
+    def _collect(self, wait: bool) -> None:
+        """Write the finished evaluations, in step order (all of them, with ``wait``)."""
+        while self._pending and (wait or self._pending[0][3].done()):
+            steps, clocks, checkpoint, future = self._pending.pop(0)
+            self._record(steps, clocks, future.result(), checkpoint)
+
+    def _record(
+        self, steps: int, seconds: float, rows: list[dict[str, Any]], checkpoint: Path | None
+    ) -> None:
+        rows = [{"steps": steps, "seconds": round(seconds, 1), **row} for row in rows]
         assert self.path is not None
         with self.path.open("a", newline="") as f:
             writer = csv.DictWriter(f, CURVE_COLUMNS)
@@ -164,13 +246,15 @@ class PaperEvalCallback(BaseCallback):
         score = selection_score(rows)
         if self.save_best and score < self.best_score:
             self.best_score = score
-            self.model.save(self.path.parent / "best_model.zip")
+            best = self.path.parent / "best_model.zip"
+            if checkpoint is None:
+                self.model.save(best)
+            else:  # the evaluated checkpoint itself, replaced in one step
+                shutil.copyfile(checkpoint, best.with_suffix(".tmp"))
+                os.replace(best.with_suffix(".tmp"), best)
         if self.verbose:
             text = ", ".join(
                 f"{r['trajectory']}@{r['bound']:g}N {r['mean_cost']:.0f} ({r['failure_rate']:.0%} fail)"
                 for r in rows
             )
-            print(f"[paper eval] {self.num_timesteps} steps: {text}")
-        # the evaluation's time is not training time
-        self._start = time.perf_counter() - (seconds - self._elapsed)
-        return rows
+            print(f"[paper eval] {steps} steps: {text}")

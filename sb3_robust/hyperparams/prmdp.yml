@@ -6,6 +6,10 @@
 QuadTrack-v0:
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  # Trains on a batch of 20 drones stepped together on the numpy backend (QuadTrackVecEnv, its channel
+  # batched); one batched drone trains bit for bit as one numpy env (docs/guide/performance.md)
+  n_envs: 20
+  vec_env_class: gym_quad_adv.vector_env.QuadTrackVecEnv
   # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
   env_kwargs:
     max_position_error: 1.0
@@ -26,6 +30,8 @@ QuadTrack-v0:
     - sb3_robust.evaluation.callbacks.PaperEvalCallback:
         eval_freq: 25000
         n_episodes: 50
+        # in a worker process on the second core, while training goes on
+        asynchronous: true
   # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
   learning_rate: lin_1e-3
   adversary_learning_rate: lin_1e-3
@@ -44,8 +50,10 @@ QuadTrack-v0:
   adversary_noise: 0.1
   learning_starts: 15000
   # Deviation: 0.1 updates per env step, the actors every second one (as td3.yml)
-  train_freq: 10
-  gradient_steps: 1
+  # 0.1 updates per env step as gradient_steps / (train_freq * n_envs) = 2 / (1 * 20): SB3 counts train_freq
+  # in steps of all the envs together
+  train_freq: 1
+  gradient_steps: 2
   policy_delay: 2
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
 

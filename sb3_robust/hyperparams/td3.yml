@@ -6,6 +6,10 @@
 QuadTrack-v0:
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
+  # Trains on a batch of 20 drones stepped together on the numpy backend (QuadTrackVecEnv, its channel
+  # batched); one batched drone trains bit for bit as one numpy env (docs/guide/performance.md)
+  n_envs: 20
+  vec_env_class: gym_quad_adv.vector_env.QuadTrackVecEnv
   # Training-side options only; the evaluation is the paper's env and cost. Episodes fail at 1 m instead
   # of 5 m (gym_quad_adv.training explains each option).
   env_kwargs:
@@ -23,6 +27,8 @@ QuadTrack-v0:
     - sb3_robust.evaluation.callbacks.PaperEvalCallback:
         eval_freq: 25000
         n_episodes: 50
+        # in a worker process on the second core, while training goes on
+        asynchronous: true
   # Deviation: SB3's TD3 has one learning rate for its actor and its critics: the paper's critic rate,
   # decayed linearly to 0 (a constant rate lets a flying policy drift off again).
   learning_rate: lin_1e-3
@@ -33,8 +39,10 @@ QuadTrack-v0:
   noise_std: 0.1
   learning_starts: 15000
   # Deviation: 0.1 updates per env step, the actor every second one (Learning to Fly in Seconds).
-  train_freq: 10
-  gradient_steps: 1
+  # 0.1 updates per env step as gradient_steps / (train_freq * n_envs) = 2 / (1 * 20): SB3 counts train_freq
+  # in steps of all the envs together
+  train_freq: 1
+  gradient_steps: 2
   policy_delay: 2
   # The paper gives no network size: [64, 64] tanh, as Learning to Fly in Seconds.
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
