@@ -1,0 +1,61 @@
+# RDDPG on the paper's game (python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --conf-file
+# hyperparams/game/rddpg.yml): hyperparams/rddpg.yml's recipe with the game cost c_user - eta^2 |w|^2 in
+# linear form at the paper's eta = 10, instead of the recipe's bounded exp shaping (whose J <= 0 holds for
+# every pair of policies, so the H-infinity certificate says nothing). Measured in docs/guide/robustness.md.
+QuadTrack-v0:
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  # Trains on a batch of 20 drones stepped together on the numpy backend (QuadTrackVecEnv, its channel
+  # batched); one batched drone trains bit for bit as one numpy env (docs/guide/performance.md)
+  n_envs: 20
+  vec_env_class: gym_quad_adv.vector_env.QuadTrackVecEnv
+  # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
+  env_kwargs:
+    max_position_error: 1.0
+  env_wrapper:
+    # The paper's game up to a positive scale and a constant: r = b - s c_user while flying, 0 on the
+    # failing step, and the buffer adds eta^2 |w|^2, so the learner maximises
+    #   b - s (c_user - (eta^2 / s) |w|^2),
+    # the paper's stage cost at eta_paper = eta / sqrt(s) = 5 / 0.5 = 10 (the paper's table), scaled by s and
+    # shifted by the survival bonus b. The bonus is what changes the game: a step survived is worth b to
+    # the user, so ending the episode costs the user b / (1 - gamma) = 200 in reward, 800 in c_user units,
+    # the same order as the paper's failure penalty zeta = 1000 it replaces; and the adversary has that
+    # same incentive to end episodes, as under the paper's penalty.
+    - gym_quad_adv.training.FlightReward:
+        bonus: 2.0
+        cost_scale: 0.25
+        position_weight: 0.0
+        shape: linear
+  callback:
+    # RDDPG's own setting: the adversary starts at mu(x) = 0 and does not learn for the first 100 000
+    # steps, so that the user learns to fly before it is pushed (without it, training episodes last about
+    # 40 steps: the adversary learns to push the drone out of the training ball at once)
+    - sb3_robust.common.callbacks.FreezeAdversary:
+        until: 100000
+    - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+        eval_freq: 25000
+        n_episodes: 50
+        # in a worker process on the second core, while training goes on
+        asynchronous: true
+  # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
+  learning_rate: lin_1e-3
+  adversary_learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
+  # eta = 5 on the scaled cost: the paper's eta = 10 (see env_wrapper)
+  eta: 5.0
+  # Deviation: TD3's clipped double Q (in reward terms); the paper's min_cost never flew
+  target_aggregation: 'max_cost'
+  batch_size: 256
+  gamma: 0.99
+  # Deviation: exploration 0.1 for both players instead of 0.2
+  action_noise: 0.1
+  adversary_noise: 0.1
+  learning_starts: 15000
+  # Deviation: 0.1 updates per env step, the actors every second one (as td3.yml)
+  # 0.1 updates per env step as gradient_steps / (train_freq * n_envs) = 2 / (1 * 20): SB3 counts train_freq
+  # in steps of all the envs together
+  train_freq: 1
+  gradient_steps: 2
+  policy_delay: 2
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
+
