@@ -128,7 +128,7 @@ def test_paper_eval_callback_writes_the_curve_and_the_best_model(tmp_path):
 
 def test_an_asynchronous_evaluation_writes_the_same_curve_from_checkpoints(tmp_path):
     """The worker flies the saved checkpoint of each step: the same model and episodes, the same rows."""
-    ignore = ("seconds",)
+    ignore = ("seconds", "wall_seconds")
     at_once = [{k: v for k, v in r.items() if k not in ignore} for r in _curve(tmp_path / "sync", False)]
     beside = [{k: v for k, v in r.items() if k not in ignore} for r in _curve(tmp_path / "async", True)]
     assert beside == at_once

@@ -234,9 +234,10 @@ class PaperEvalCallback(BaseCallback):
             self._record(steps, clocks, future.result(), checkpoint)
 
     def _record(
-        self, steps: int, seconds: float, rows: list[dict[str, Any]], checkpoint: Path | None
+        self, steps: int, clocks: tuple[float, float], rows: list[dict[str, Any]], checkpoint: Path | None
     ) -> None:
-        rows = [{"steps": steps, "seconds": round(seconds, 1), **row} for row in rows]
+        seconds, wall = (round(clock, 1) for clock in clocks)
+        rows = [{"steps": steps, "seconds": seconds, **row, "wall_seconds": wall} for row in rows]
         assert self.path is not None
         with self.path.open("a", newline="") as f:
             writer = csv.DictWriter(f, CURVE_COLUMNS)
