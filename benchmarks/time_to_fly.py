@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import time
@@ -66,7 +67,8 @@ def train(algos: list[str], seeds: list[int], names: list[str]) -> None:
                 if (folder / f"{ENV}.zip").is_file():
                     continue
                 base = OUT / name / f"{algo}_{seed}"
-                base.mkdir(parents=True, exist_ok=True)
+                shutil.rmtree(base, ignore_errors=True)  # an interrupted run starts afresh
+                base.mkdir(parents=True)
                 conf = base / "recipe.yml"
                 conf.write_text(yaml.dump({ENV: recipe(algo, name)}))
                 command = [

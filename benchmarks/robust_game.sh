@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# RDDPG on the paper's game (hyperparams/game/rddpg.yml), seed by seed, then the robustness conditions of
+# docs/guide/robustness.md on the final models: the wind study at the training bound (0.1 N) and a fresh
+# attacker at 0.1 N, beside the shipped recipe's RDDPG and TD3 of the same seeds and the controller.
+#
+#   bash benchmarks/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)
+#
+# Resumable: a seed whose final model exists is not trained again (an unfinished run folder is started
+# afresh), and a study whose summary exists is not run again.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+OUT=runs/game
+EPISODES=${EPISODES:-20}
+mkdir -p "$OUT"
+seeds=("$@")
+game=() shipped_rddpg=() shipped_td3=()
+for seed in "${seeds[@]}"; do
+    folder="$OUT/rddpg_$seed"
+    model="$folder/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip"
+    if [[ ! -f $model ]]; then
+        rm -rf "$folder"
+        echo "$(date -u +%FT%TZ) train seed $seed" | tee -a "$OUT/log.txt"
+        start=$SECONDS
+        $PY -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --seed "$seed" -f "$folder" \
+            --conf-file hyperparams/game/rddpg.yml --num-threads 1 >"$OUT/train_$seed.log" 2>&1
+        echo "$(date -u +%FT%TZ) trained seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
+    fi
+    game+=("rddpg_game=rddpg:$model")
+    shipped_rddpg+=("rddpg=rddpg:trained_agents/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+    shipped_td3+=("td3=td3:trained_agents/td3/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+done
+tag=$(IFS=_; echo "${seeds[*]}")
+if [[ ! -f $OUT/wind_$tag/summary.csv ]]; then
+    $PY -m sb3_robust.evaluation.wind controller "${game[@]}" "${shipped_rddpg[@]}" "${shipped_td3[@]}" \
+        --bound 0.1 --episodes "$EPISODES" --out "$OUT/wind_$tag" >"$OUT/wind_$tag.log" 2>&1
+    echo "$(date -u +%FT%TZ) wind study seeds $tag" | tee -a "$OUT/log.txt"
+fi
+if [[ ! -f $OUT/protocol_$tag/episodes.csv && ! -d $OUT/protocol_$tag/done ]]; then
+    $PY -m sb3_robust.benchmark controller "${game[@]}" "${shipped_rddpg[@]}" --episodes 100 \
+        --bound 0.2 --out "$OUT/protocol_$tag" --no-progress >"$OUT/protocol_$tag.log" 2>&1
+    mkdir -p "$OUT/protocol_$tag/done"
+    echo "$(date -u +%FT%TZ) protocol seeds $tag" | tee -a "$OUT/log.txt"
+fi
+if [[ ! -d $OUT/attack_$tag/done ]]; then
+    $PY -m sb3_robust.benchmark controller "${game[@]}" "${shipped_rddpg[@]}" --studies attack --bound 0.1 \
+        --attack-steps 10000 --trajectories traj1 --study-episodes "$EPISODES" --episodes "$EPISODES" \
+        --out "$OUT/attack_$tag" --no-progress >"$OUT/attack_$tag.log" 2>&1
+    mkdir -p "$OUT/attack_$tag/done"
+    echo "$(date -u +%FT%TZ) attack seeds $tag" | tee -a "$OUT/log.txt"
+fi
