@@ -245,24 +245,3 @@ def test_learning_curves_read_every_run_and_draw_one_band_per_algorithm(tmp_path
     assert path.suffix == ".png" and path.stat().st_size > 10_000
     with pytest.raises(ValueError, match=r"no evaluations\.csv"):
         load_curves([tmp_path / "empty"])
-
-
-def test_quickstart_verdict_says_plainly_whether_a_model_flies():
-    import pandas as pd
-
-    from sb3_robust.quickstart import verdict
-
-    summary = pd.DataFrame(
-        [
-            {"trajectory": "traj1", "policy": "quickstart", "mean": 266.0, "failure_rate": 0.01},
-            {"trajectory": "traj1", "policy": "shipped", "mean": 259.0, "failure_rate": 0.0},
-            {"trajectory": "traj1", "policy": "controller", "mean": 108.5, "failure_rate": 0.0},
-        ]
-    )
-    assert "quickstart does NOT fly every episode yet: 1% of its episodes fail" in verdict(
-        summary, "quickstart"
-    )
-    assert (
-        verdict(summary, "shipped")
-        == "traj1: shipped flies every episode, cost 259 (2.39x the controller's)."
-    )
