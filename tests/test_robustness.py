@@ -110,3 +110,35 @@ def test_prune_for_shipping_keeps_the_csvs_and_pngs(tmp_path: Path) -> None:
     prune_for_shipping(tmp_path)
     kept = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
     assert kept == ["sweep/curve.png", "sweep/episodes.csv", "sweep/summary.json"]
+
+
+def test_the_l2_summary_takes_gains_from_runs_that_flew_and_counts_crashes_apart():
+    """A crashed run's gain (over the steps before the crash) enters no gain; it is counted instead."""
+    import pandas as pd
+
+    from sb3_robust.evaluation.study_table import l2_summary
+
+    sweep = pd.DataFrame(
+        {
+            "policy": ["a", "a", "a", "b", "b"],
+            "model": [0, 0, 0, 0, 0],
+            "frequency": [0.0, 1.0, 2.0, 0.0, 1.0],
+            "gain": [3.0, 50.0, 4.0, 7.0, 9.0],
+            "failed": [False, True, False, True, True],
+        }
+    )
+    attack = pd.DataFrame(
+        {
+            "policy": ["a", "b"],
+            "model": [0, 0],
+            "gain": [6.0, 30.0],
+            "failed": [False, True],
+            "steps": [240, 28],
+        }
+    )
+    summary = l2_summary(sweep, attack).set_index("policy")
+    assert summary.loc["a", "peak_sinusoid_gain"] == 4.0  # not the crashed 50
+    assert summary.loc["a", "sinusoid_crashes"] == 1 and summary.loc["b", "sinusoid_crashes"] == 2
+    assert pd.isna(summary.loc["b", "peak_sinusoid_gain"]) and pd.isna(summary.loc["b", "attack_gain"])
+    assert summary.loc["a", "attack_gain"] == 6.0 and not summary.loc["a", "attack_crashed"]
+    assert summary.loc["b", "attack_crashed"] and summary.loc["b", "attack_steps"] == 28

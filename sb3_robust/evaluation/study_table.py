@@ -326,15 +326,37 @@ def _run_l2(run: BenchmarkRun) -> _L2:
     return _L2(sweep, attack, dt)
 
 
+def l2_summary(sweep: pd.DataFrame, attack: pd.DataFrame) -> pd.DataFrame:
+    """Per model, the peak sinusoid gain and the attacker's gain over the runs that flew; crashes apart.
+
+    A run that crashes reports its gain over the steps before the crash, which measures how soon the
+    drone fell as much as how it attenuates: such runs are left out of the gains (NaN when none flew)
+    and counted in ``sinusoid_crashes`` (frequencies of the sweep with a failed axis) and
+    ``attack_crashed``.
+    """
+    keys = ["policy", "model"]
+    failed = sweep["failed"].astype(bool)
+    peak = (
+        sweep.assign(flown_gain=sweep["gain"].where(~failed), crashed=failed)
+        .groupby(keys, sort=False)
+        .agg(peak_sinusoid_gain=("flown_gain", "max"), sinusoid_crashes=("crashed", "sum"))
+        .reset_index()
+    )
+    if not attack.empty:
+        crashed = attack["failed"].astype(bool)
+        attack_rows = attack[keys].assign(
+            attack_gain=attack["gain"].where(~crashed), attack_crashed=crashed, attack_steps=attack["steps"]
+        )
+        peak = peak.merge(attack_rows)
+    return peak
+
+
 def _write_l2(folder: Path, result: _L2, run: BenchmarkRun) -> dict[str, Any]:
     eta = run.config.l2.eta
     report.write_table(result.sweep, folder / "sweep")
     report.write_table(result.attack, folder / "attack")
     report.plot_gain(result.sweep, folder / "gain_vs_frequency", run.config.l2.frequencies, result.dt, eta)
-    peak = result.sweep.groupby(["policy", "model"])["gain"].max().reset_index(name="peak_sinusoid_gain")
-    if not result.attack.empty:
-        attack_gain = result.attack[["policy", "model", "gain"]].rename(columns={"gain": "attack_gain"})
-        peak = peak.merge(attack_gain)
+    peak = l2_summary(result.sweep, result.attack)
     if eta is not None:  # a loop that meets the H-infinity design has every gain <= eta
         peak["eta"] = float(eta)
         peak["within_eta"] = (
