@@ -227,7 +227,13 @@ def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() ->
     callbacks = eval(params[0].partition(":")[2])
     assert callbacks == [
         {"sb3_robust.common.callbacks.FreezeAdversary": {"until": 100000}},
-        {"sb3_robust.evaluation.callbacks.PaperEvalCallback": {"eval_freq": 200, "n_episodes": 1}},
+        {
+            "sb3_robust.evaluation.callbacks.PaperEvalCallback": {
+                "eval_freq": 200,
+                "n_episodes": 1,
+                "asynchronous": True,
+            }
+        },
     ]
     full = reproduce.parse_args([])
     assert full.algos == list(reproduce.ALGORITHMS) and full.seeds == [1, 2, 3, 4, 5]

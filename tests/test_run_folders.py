@@ -46,7 +46,10 @@ def _start_together(argvs: list[list[str]], logs: list[Path]) -> list[int]:
     running = {process.sentinel: process for process in processes}
     while running:
         for sentinel in wait(list(running)):
-            if running.pop(sentinel).exitcode != 0:
+            process = running.pop(sentinel)
+            # a ready sentinel can precede the exit status: join() reaps it (exitcode may read None before)
+            process.join()
+            if process.exitcode != 0:
                 barrier.abort()  # the others would wait for it for ever
     return [process.exitcode for process in processes]
 

@@ -525,7 +525,10 @@ def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(al
         learned_adversary = algo not in ("td3", "td3_dr")
         freeze = callbacks.get("sb3_robust.common.callbacks.FreezeAdversary")
         assert freeze == ({"until": 100000} if learned_adversary else None)
-        assert (quad["batch_size"], quad["learning_starts"], quad["train_freq"]) == (256, 15000, 10)
+        assert (quad["batch_size"], quad["learning_starts"]) == (256, 15000)
+        # 20 batched drones, 0.1 updates per env step: SB3 counts train_freq in steps of the whole batch
+        assert quad["n_envs"] == 20 and quad["vec_env_class"] == "gym_quad_adv.vector_env.QuadTrackVecEnv"
+        assert quad["gradient_steps"] / (quad["train_freq"] * quad["n_envs"]) == 0.1
         assert quad["n_timesteps"] == 3e5 and quad.get("target_aggregation", "max_cost") == "max_cost"
         paper = yaml.safe_load((zoo.hyperparams_dir() / "paper" / f"{algo}.yml").read_text())
         _check_paper_table(algo, paper["QuadTrack-v0"])

@@ -15,14 +15,16 @@ QuadTrack-v0:
   env_wrapper:
     # The paper's game up to a positive scale and a constant: r = b - s c_user while flying, 0 on the
     # failing step, and the buffer adds eta^2 |w|^2, so the learner maximises
-    #   b - s (c_user - (eta^2 / s) |w|^2),
-    # the paper's stage cost at eta_paper = eta / sqrt(s) = 5 / 0.5 = 10 (the paper's table), scaled by s and
-    # shifted by the survival bonus b. The bonus is what changes the game: a step survived is worth b to
-    # the user, so ending the episode costs the user b / (1 - gamma) = 200 in reward, 800 in c_user units,
-    # the same order as the paper's failure penalty zeta = 1000 it replaces; and the adversary has that
-    # same incentive to end episodes, as under the paper's penalty.
+    #   b / (1 - gamma) - s [sum_k gamma^k (c_user - (eta^2 / s) |w|^2) + gamma^T b / (s (1 - gamma))],
+    # the paper's discounted game cost at eta_paper = eta / sqrt(s) = 5 / 0.5 = 10 (the paper's table), with
+    # a failure penalty zeta' = b / (s (1 - gamma)) at the failing step T (docs/guide/robustness.md).
+    # Deviation: b = 10, zeta' = 4000 instead of the paper's 1000 (b = 2.5). With zeta = 1000 and
+    # gamma = 0.99 a crash is the cheaper end once a step costs more than zeta (1 - gamma) = 10, which
+    # alpha ||e_p||^2 reaches at 1 m: b = 2 (zeta' = 800) drifted off tracking before its adversary
+    # learned (robustness.md, "The survival bonus"). At b = 10 a flown step beats the crash up to
+    # c_user = b / s = 40, everywhere in the 1 m training ball.
     - gym_quad_adv.training.FlightReward:
-        bonus: 2.0
+        bonus: 10.0
         cost_scale: 0.25
         position_weight: 0.0
         shape: linear
