@@ -12,8 +12,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 #: the longest a function may be, from its ``def`` to its last line; constructors aside
 MAX_LINES = 80
-#: longer today, each in a file that another change owns; remove an entry once its function is split
-KNOWN_LONG = {("sb3_robust/rddpg/rddpg.py", "train")}
 
 
 def _long_functions() -> dict[tuple[str, str], int]:
@@ -30,10 +28,7 @@ def _long_functions() -> dict[tuple[str, str], int]:
 
 def test_no_function_is_longer_than_80_lines_constructors_aside() -> None:
     found = _long_functions()
-    new = {key: lines for key, lines in found.items() if key not in KNOWN_LONG}
-    assert not new, f"split these functions to at most {MAX_LINES} lines: {new}"
-    fixed = KNOWN_LONG - set(found)
-    assert not fixed, f"these are short now: remove them from KNOWN_LONG in {Path(__file__).name}: {fixed}"
+    assert not found, f"split these functions to at most {MAX_LINES} lines: {found}"
 
 
 def test_the_replayed_sequence_no_longer_shadows_collections_abc_sequence() -> None:

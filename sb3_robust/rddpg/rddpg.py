@@ -186,36 +186,14 @@ class RDDPG(ChannelTD3):
             batch: GameReplayBufferSamples = self.replay_buffer.sample(
                 batch_size, env=self._vec_normalize_env
             )  # type: ignore[union-attr,assignment]
-            obs, next_obs = batch.observations, batch.next_observations
             # The critics estimate the cost c = c_user - eta^2 ||w||^2, the buffer's game reward negated
             cost = -batch.rewards
             costs.append(cost.mean().item())
             abs_w.append(batch.disturbances.abs().mean().item())
 
-            with th.no_grad():
-                # u~ = pi_theta'(x') + clip(eps_1, -delta, delta)
-                # w~ = mu_phi'(x') + clip(eps_2, -delta, delta)
-                next_u = smooth_target_action(
-                    self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip
-                )
-                next_w = smooth_target_action(
-                    self.adversary_target(next_obs),
-                    self.adversary_target_noise,
-                    self.adversary_target_noise_clip,
-                )
-                next_q = th.cat(self.critic_target(next_obs, th.cat([next_u, next_w], dim=1)), dim=1)
-                # y = c + gamma * min_i Q'_i(x', u~, w~)   (max_i for "max_cost"; y = c at terminal states)
-                if self.target_aggregation == "min_cost":
-                    next_q, _ = th.min(next_q, dim=1, keepdim=True)
-                else:
-                    next_q, _ = th.max(next_q, dim=1, keepdim=True)
-                target_q = cost + (1 - batch.dones) * self.gamma * next_q
-
-            # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2
+            # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2,  y = c + gamma * min_i Q'_i(x', u~, w~)
             # psi_i <- psi_i - alpha_critic grad L_critic
-            current_q = self.critic(obs, batch.actions)
-            critic_loss = sum(F.mse_loss(q, target_q) for q in current_q)
-            assert isinstance(critic_loss, th.Tensor)
+            critic_loss = self._critic_loss(batch, cost)
             critic_losses.append(critic_loss.item())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
@@ -225,30 +203,7 @@ class RDDPG(ChannelTD3):
                 # L_actor(theta, phi; B) = 1/|B| sum Q_psi_1(x, pi_theta(x), mu_phi(x))
                 # theta <- theta - alpha_actor grad_theta L_actor   (the user minimizes the cost)
                 # phi <- phi + beta_actor grad_phi L_actor          (the adversary maximizes it)
-                # Gradients go to the actors' parameters only (backward's inputs): the critic's are unused.
-                user, adversary = list(self.actor.parameters()), list(self.adversary.parameters())
-                self.actor.optimizer.zero_grad()
-                self.adversary.optimizer.zero_grad()
-                w = self.adversary(obs)
-                if self.actor_update == "simultaneous":
-                    # Both players at the same (theta, phi): one backward pass gives both gradients
-                    actor_loss = self.critic.q1_forward(obs, th.cat([self.actor(obs), w], dim=1)).mean()
-                    actor_loss.backward(inputs=user + adversary)
-                    self.actor.optimizer.step()
-                    adversary_q = actor_loss
-                else:
-                    # Sequential: the user steps first, then the adversary answers the updated user
-                    actor_loss = self.critic.q1_forward(obs, th.cat([self.actor(obs), w.detach()], 1)).mean()
-                    actor_loss.backward(inputs=user)
-                    self.actor.optimizer.step()
-                    with th.no_grad():
-                        u = self.actor(obs)
-                    adversary_q = self.critic.q1_forward(obs, th.cat([u, w], dim=1)).mean()
-                    adversary_q.backward(inputs=adversary)
-                for param in adversary:  # ascent: Adam descends -L_actor
-                    if param.grad is not None:
-                        param.grad.neg_()
-                self.adversary.optimizer.step()
+                actor_loss, adversary_q = self._update_actors(batch.observations)
                 actor_losses.append(actor_loss.item())
                 q_values.append(adversary_q.item())
 
@@ -263,3 +218,64 @@ class RDDPG(ChannelTD3):
             self.logger.record("train/actor_loss", np.mean(actor_losses))
             self.logger.record("train/adversary_loss", -np.mean(q_values))
             self.logger.record("train/q_value", np.mean(q_values))
+
+    def _critic_loss(self, batch: GameReplayBufferSamples, cost: th.Tensor) -> th.Tensor:
+        """``L_critic = sum_i 1/|B| sum (y - Q_psi_i(x, u, w))^2``, with the target ``y`` held fixed."""
+        with th.no_grad():
+            # u~ = pi_theta'(x') + clip(eps_1, -delta, delta)
+            # w~ = mu_phi'(x') + clip(eps_2, -delta, delta)
+            next_obs = batch.next_observations
+            next_u = smooth_target_action(
+                self.actor_target(next_obs), self.target_policy_noise, self.target_noise_clip
+            )
+            next_w = smooth_target_action(
+                self.adversary_target(next_obs),
+                self.adversary_target_noise,
+                self.adversary_target_noise_clip,
+            )
+            next_q = th.cat(self.critic_target(next_obs, th.cat([next_u, next_w], dim=1)), dim=1)
+            # y = c + gamma * min_i Q'_i(x', u~, w~)   (max_i for "max_cost"; y = c at terminal states)
+            if self.target_aggregation == "min_cost":
+                next_q, _ = th.min(next_q, dim=1, keepdim=True)
+            else:
+                next_q, _ = th.max(next_q, dim=1, keepdim=True)
+            target_q = cost + (1 - batch.dones) * self.gamma * next_q
+
+        current_q = self.critic(batch.observations, batch.actions)
+        critic_loss = sum(F.mse_loss(q, target_q) for q in current_q)
+        assert isinstance(critic_loss, th.Tensor)
+        return critic_loss
+
+    def _update_actors(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """One step of both players on ``L_actor = 1/|B| sum Q_psi_1(x, pi_theta(x), mu_phi(x))``.
+
+        The user descends and the adversary ascends, at the same ``(theta, phi)`` ("simultaneous") or
+        against the updated user ("sequential"). Gradients go to the actors' parameters only (backward's
+        inputs): the critic's are unused.
+
+        :return: the user's loss and the ``Q_psi_1`` the adversary ascended (one tensor when simultaneous).
+        """
+        user, adversary = list(self.actor.parameters()), list(self.adversary.parameters())
+        self.actor.optimizer.zero_grad()
+        self.adversary.optimizer.zero_grad()
+        w = self.adversary(obs)
+        if self.actor_update == "simultaneous":
+            # Both players at the same (theta, phi): one backward pass gives both gradients
+            actor_loss = self.critic.q1_forward(obs, th.cat([self.actor(obs), w], dim=1)).mean()
+            actor_loss.backward(inputs=user + adversary)
+            self.actor.optimizer.step()
+            adversary_q = actor_loss
+        else:
+            # Sequential: the user steps first, then the adversary answers the updated user
+            actor_loss = self.critic.q1_forward(obs, th.cat([self.actor(obs), w.detach()], 1)).mean()
+            actor_loss.backward(inputs=user)
+            self.actor.optimizer.step()
+            with th.no_grad():
+                u = self.actor(obs)
+            adversary_q = self.critic.q1_forward(obs, th.cat([u, w], dim=1)).mean()
+            adversary_q.backward(inputs=adversary)
+        for param in adversary:  # ascent: Adam descends -L_actor
+            if param.grad is not None:
+                param.grad.neg_()
+        self.adversary.optimizer.step()
+        return actor_loss, adversary_q
