@@ -86,6 +86,34 @@ def test_rollout_game_statistics_equal_the_hand_computed_sums() -> None:
     venv.close()
 
 
+def test_rollout_user_cost_is_the_envs_c_user_not_the_shaped_reward() -> None:
+    """Under FlightReward the training reward is shaped; rollout/user_cost is still info's c_user."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from gym_quad_adv.training import FlightReward
+
+    class RecordSteps(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.costs: list[float] = []
+            self.rewards: list[float] = []
+
+        def _on_step(self) -> bool:
+            self.costs += [info["cost_user"] for info in self.locals["infos"]]
+            self.rewards += [float(r) for r in self.locals["rewards"]]
+            return True
+
+    env = FlightReward(gym.make("QuadTrack-v0", trajectory="hover"), bonus=0.5, cost_scale=2.0)
+    model = RDDPG("MlpPolicy", env, seed=0, **{**SMALL, "learning_starts": 1_000})  # no update: cheap
+    steps, logger = RecordSteps(), RecordingLogger()
+    model.set_logger(logger)
+    model.learn(40, callback=steps, log_interval=None)  # no dump during learn: all 40 steps count
+    model.dump_logs()
+    assert len(steps.costs) == 40
+    assert logger.seen["rollout/user_cost"] == pytest.approx(np.mean(steps.costs), rel=1e-12)
+    assert not np.isclose(np.mean(steps.costs), -np.mean(steps.rewards))  # the shaped reward differs
+
+
 def test_rdpg_is_the_single_critic_undelayed_form() -> None:
     rdpg, rddpg = RDPG("MlpPolicy", make_env(), **SMALL), RDDPG("MlpPolicy", make_env(), **SMALL)
     assert len(rdpg.critic.q_networks) == 1 and len(rddpg.critic.q_networks) == 2

@@ -385,8 +385,11 @@ class ChannelTD3(TwoPlayerTD3):
       for the replay buffer (normalized).
     * The :class:`~sb3_robust.common.buffers.GameReplayBuffer`: it stores ``[u, w]`` and samples the game
       reward ``-c = -(c_user - eta^2 ||w||^2)``, consistently scaled under ``VecNormalize``.
-    * Logging: ``rollout/mean_abs_w`` (mean ``|w_i|`` in physical units over the steps since the last
-      dump), ``rollout/game_cost`` (mean per-step game cost) and ``rollout/user_cost``.
+    * Logging, per step averaged over the steps since the last dump: ``rollout/mean_abs_w`` (mean
+      ``|w_i|`` in physical units), ``rollout/user_cost``, the env's own ``c_user`` read from
+      ``info["cost_user"]`` (unchanged by a reward wrapper such as ``FlightReward``; the negated original
+      reward where an env's info lacks it), and ``rollout/game_cost``, the cost of the game the critics
+      learn, ``-r - eta^2 ||w||^2`` from the training reward ``r`` (the shaped one under a reward wrapper).
 
     The parameters are :class:`TwoPlayerTD3`'s, and ``eta``, the attenuation level of the game cost
     (``> 0``; ``eta_zero_allowed`` admits 0, for baselines that do not penalize ``w``). The replay buffer
@@ -509,11 +512,14 @@ class ChannelTD3(TwoPlayerTD3):
             requested = unscale_from_unit(buffer_action[:, -d:], self.disturbance_space)
             applied = [requested[i] if w is None else w for i, w in enumerate(applied)]
         w = np.array(applied, dtype=np.float64).reshape(len(applied), d)
-        user_cost = -float(np.sum(user_reward, dtype=np.float64))
+        trained_cost = -np.asarray(user_reward, dtype=np.float64).reshape(-1)  # -r, shaped or not
+        # c_user from the env's info: a reward wrapper (FlightReward) changes the reward, not the info
+        user_costs = [info.get("cost_user", cost) for info, cost in zip(infos, trained_cost, strict=True)]
         stats = self._game_stats
         stats[0] += float(np.abs(w).sum()) / d  # sum over envs of mean_i |w_i|
-        stats[1] += user_cost - self.eta**2 * float(np.vdot(w, w))  # c = c_user - eta^2 ||w||^2, summed
-        stats[2] += user_cost
+        # the trained game's c = -r - eta^2 ||w||^2, summed
+        stats[1] += float(trained_cost.sum()) - self.eta**2 * float(np.vdot(w, w))
+        stats[2] += float(np.sum(user_costs, dtype=np.float64))
         stats[3] += len(applied)
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
