@@ -122,8 +122,10 @@ class DisturbanceChannel(gym.Wrapper):
         super().__init__(env)
         if not isinstance(env.action_space, spaces.Box):
             raise ValueError(f"the disturbance channel needs a Box action space, got {env.action_space}")
+        default_hook = getattr(env.unwrapped, "set_disturbance", None)
+        uses_default_hook = hook is None or hook == default_hook
         if hook is None:
-            hook = getattr(env.unwrapped, "set_disturbance", None)
+            hook = default_hook
         if not callable(hook):
             raise ValueError(
                 f"{type(env.unwrapped).__name__} has no external-input hook: give DisturbanceChannel a "
@@ -135,9 +137,10 @@ class DisturbanceChannel(gym.Wrapper):
             raise ValueError("pass disturbance_dim: the env does not define disturbance_dim")
         self._hook = hook
         # the fused entry point (see the module docstring), only when the default hook is in use and
-        # nothing sits between this wrapper and the environment that would miss the step
+        # nothing sits between this wrapper and the environment that would miss the step; an env with a
+        # given hook need not have set_disturbance at all
         fused = getattr(env, "step_with_disturbance", None)
-        self._fused_step = fused if env is env.unwrapped and hook == env.unwrapped.set_disturbance else None
+        self._fused_step = fused if env is env.unwrapped and uses_default_hook else None
         self._model = make_disturbance(
             disturbance, dim=int(disturbance_dim), bound=disturbance_bound, **(disturbance_kwargs or {})
         )

@@ -129,6 +129,27 @@ def test_an_env_without_a_hook_gets_an_error_that_names_the_contract():
         DisturbanceChannel(gym.make("Pendulum-v1"))
 
 
+def test_a_given_hook_serves_an_env_without_set_disturbance():
+    # the channel directly around the env, the case where it looks for the fused entry point
+    applied = []
+    env = DisturbanceChannel(gym.make("Pendulum-v1").unwrapped, hook=applied.append, disturbance_dim=1)
+    assert env._fused_step is None
+    env.reset(seed=0)
+    info = env.step(np.array([0.0, 0.05]))[4]
+    np.testing.assert_allclose(info["disturbance"], [0.05])
+    np.testing.assert_allclose(applied, [[0.05]])
+
+
+def test_a_given_hook_replaces_the_envs_fused_step():
+    applied = []
+    env = DisturbanceChannel(_FusedWithoutInfo(), disturbance_bound=0.5, hook=applied.append)
+    assert env._fused_step is None
+    env.reset(seed=0)
+    env.step(np.array([0.0, 0.3]))
+    np.testing.assert_allclose(applied, [[0.3]])
+    assert not hasattr(env.unwrapped, "w")  # neither set_disturbance nor step_with_disturbance ran
+
+
 @pytest.mark.parametrize("vec_env_cls", [DummyVecEnv, SubprocVecEnv])
 def test_contract_holds_through_vec_envs(vec_env_cls):
     venv = make_vec_env("gym_quad_adv:LinearGame-v0", n_envs=2, seed=0, vec_env_cls=vec_env_cls)
