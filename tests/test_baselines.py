@@ -13,7 +13,6 @@ from stable_baselines3.common.logger import configure
 
 import gym_quad_adv  # noqa: F401  (registers LinearGame-v0)
 from sb3_robust import NRMDP, PRMDP, RARL
-from sb3_robust.common.buffers import scale_to_unit
 
 pytestmark = (
     pytest.mark.cpu_sensitive
@@ -321,7 +320,7 @@ def test_rarl_the_other_players_current_policy_acts() -> None:
                 return True
             obs, buffer_action = model._last_obs, self.locals["buffer_actions"]
             u = model.policy.scale_action(model.predict(obs, deterministic=True)[0])
-            w = scale_to_unit(model.predict_disturbance(obs), model.disturbance_space)
+            w = model.adversary.scale_action(model.predict_disturbance(obs))
             learner = model.learner_at(step)
             seen[learner] += 1
             if learner == "user":
@@ -345,7 +344,7 @@ def test_rarl_adversary_reward_is_the_users_cost() -> None:
     rng = np.random.default_rng(0)
     for _ in range(64):
         obs, w = rng.uniform(-1, 1, (1, 1)), rng.uniform(-0.3, 0.3, (1, 1))
-        action = np.concatenate([rng.uniform(-1, 1, (1, 1)), scale_to_unit(w, model.disturbance_space)], 1)
+        action = np.concatenate([rng.uniform(-1, 1, (1, 1)), model.adversary.scale_action(w)], 1)
         info = {"disturbance": w[0]}
         model.replay_buffer.add(obs, obs, action, np.array([-2.0]), np.array([True]), [info])
     x = th.as_tensor(rng.uniform(-1, 1, (32, 1)), dtype=th.float32)

@@ -43,16 +43,20 @@ from sb3_robust.common.channel import check_disturbance_space, joint_action_spac
 __all__ = ["GameReplayBuffer", "GameReplayBufferSamples", "scale_to_unit", "unscale_from_unit"]
 
 
+# SB3's BasePolicy.scale_action and unscale_action on a Box, for the buffer, which has no policy: SB3 builds
+# a replay buffer from the spaces alone and saves it apart from the model (save_replay_buffer), so it
+# cannot call the adversary's. The algorithms call the adversary's own (ChannelTD3._joint_action); the
+# formulas are SB3's, in its order of operations, so both give the same bits.
 def scale_to_unit(value: np.ndarray, space: spaces.Box) -> np.ndarray:
     """Map ``[low, high]`` to ``[-1, 1]`` (as SB3's ``BasePolicy.scale_action``)."""
     low, high = space.low, space.high
-    return 2.0 * (value - low) / (high - low) - 1.0
+    return 2.0 * ((value - low) / (high - low)) - 1.0
 
 
 def unscale_from_unit(value: np.ndarray, space: spaces.Box) -> np.ndarray:
     """Map ``[-1, 1]`` back to ``[low, high]`` (as SB3's ``BasePolicy.unscale_action``)."""
     low, high = space.low, space.high
-    return low + 0.5 * (value + 1.0) * (high - low)
+    return low + (0.5 * (value + 1.0) * (high - low))
 
 
 class GameReplayBufferSamples(NamedTuple):

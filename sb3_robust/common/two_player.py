@@ -44,7 +44,7 @@ from stable_baselines3.common.utils import (
 )
 from stable_baselines3.td3 import TD3
 
-from sb3_robust.common.buffers import GameReplayBuffer, unscale_from_unit
+from sb3_robust.common.buffers import GameReplayBuffer
 from sb3_robust.common.channel import get_disturbance_space
 from sb3_robust.common.noise import check_noise_scales, make_noise
 from sb3_robust.common.policies import AdversarialTD3Policy
@@ -483,9 +483,8 @@ class ChannelTD3(TwoPlayerTD3):
     def _joint_action(self, u: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[u, w]`` for ``env.step`` (physical units) and for the buffer, from the normalized players."""
         w = w.astype(np.float32)
-        action = np.concatenate(
-            [self.policy.unscale_action(u), unscale_from_unit(w, self.disturbance_space)], 1
-        )
+        # each player's own SB3 policy maps [-1, 1] to its box: the adversary is an Actor on disturbance_space
+        action = np.concatenate([self.policy.unscale_action(u), self.adversary.unscale_action(w)], 1)
         return action, np.concatenate([u, w], axis=1)
 
     # --- storing and logging ------------------------------------------------------------------------
@@ -509,7 +508,7 @@ class ChannelTD3(TwoPlayerTD3):
         d = self.disturbance_space.shape[0]
         applied = [info.get("disturbance") for info in infos]
         if any(w is None for w in applied):
-            requested = unscale_from_unit(buffer_action[:, -d:], self.disturbance_space)
+            requested = self.adversary.unscale_action(buffer_action[:, -d:])
             applied = [requested[i] if w is None else w for i, w in enumerate(applied)]
         w = np.array(applied, dtype=np.float64).reshape(len(applied), d)
         trained_cost = -np.asarray(user_reward, dtype=np.float64).reshape(-1)  # -r, shaped or not
