@@ -22,9 +22,10 @@ from typing import Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from scipy.spatial.transform import Rotation
 
 from gym_quad_adv.crazyflie import CF2X, MOTOR_SIGNS_X, MOTOR_SIGNS_Y
-from gym_quad_adv.physics.base import POSITION, QUATERNION, quat_to_matrix
+from gym_quad_adv.physics.base import POSITION, QUATERNION
 
 __all__ = ["DRONE_COLOUR", "QuadRenderer"]
 
@@ -93,7 +94,7 @@ class QuadRenderer:
         """One frame of the drone at ``state`` (the 13-vector ``[p, v, q, omega]``)."""
         state = np.asarray(state, dtype=np.float64)
         position = state[POSITION]
-        rotation = quat_to_matrix(state[QUATERNION])
+        rotation = Rotation.from_quat(state[QUATERNION], scalar_first=True).as_matrix()  # per frame
         ax = self._axes
         ax.cla()
         center = position if self.follow else self.center

@@ -183,14 +183,21 @@ def test_reset_sets_the_state_and_rejects_bad_ones(bare):
 
 
 def test_quaternion_helpers_agree_with_scipy():
+    """The hot path's helpers (kept for speed, see physics/base.py) are scipy's Rotation to 1e-12."""
     rng = np.random.default_rng(2)
-    rotations = Rotation.random(20, random_state=3)
+    rotations = Rotation.random(1024, random_state=3)
     q = quat_xyzw_to_wxyz(rotations.as_quat())
+    np.testing.assert_array_equal(q, rotations.as_quat(scalar_first=True))
     np.testing.assert_allclose(quat_wxyz_to_xyzw(q), rotations.as_quat())
-    np.testing.assert_allclose(quat_to_matrix(q), rotations.as_matrix(), atol=1e-12)
-    np.testing.assert_allclose(quat_to_euler(q), rotations.as_euler("xyz"), atol=1e-9)
-    rpy = rng.uniform([-3, -1.5, -3], [3, 1.5, 3], size=(20, 3))
-    np.testing.assert_allclose(quat_to_euler(euler_to_quat(rpy)), rpy, atol=1e-9)
+    np.testing.assert_allclose(quat_to_matrix(q), rotations.as_matrix(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(quat_to_euler(q), rotations.as_euler("xyz"), rtol=0, atol=1e-12)
+    rpy = rng.uniform([-3, -1.5, -3], [3, 1.5, 3], size=(1024, 3))
+    expected = canonical_quaternion(Rotation.from_euler("xyz", rpy).as_quat(scalar_first=True))
+    np.testing.assert_allclose(canonical_quaternion(euler_to_quat(rpy)), expected, rtol=0, atol=1e-12)
+    for i in range(0, 1024, 64):  # one list of floats, math's functions: the single env's reset
+        one = euler_to_quat(rpy[i].tolist())
+        assert all(type(x) is float for x in one)
+        np.testing.assert_allclose(canonical_quaternion(one), expected[i], rtol=0, atol=1e-12)
     assert np.all(canonical_quaternion(-q)[:, 0] >= 0)
 
 
@@ -207,7 +214,7 @@ def test_rotate_and_the_angles_agree_with_scipy_on_arrays_and_on_floats():
     for i in range(20):
         angles = euler_angles(*q[i].tolist())
         assert all(type(a) is float for a in angles)
-        np.testing.assert_allclose(angles, rotations[i].as_euler("xyz"), atol=1e-9)
+        np.testing.assert_allclose(angles, rotations[i].as_euler("xyz"), rtol=0, atol=1e-12)
         np.testing.assert_allclose(
             canonical_quaternion(euler_to_quat(list(angles))), canonical_quaternion(q[i]), atol=1e-12
         )

@@ -55,6 +55,7 @@ import abc
 import math
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
 
@@ -73,7 +74,6 @@ __all__ = [
     "euler_angles",
     "euler_to_quat",
     "make_state",
-    "quat_multiply",
     "quat_to_euler",
     "quat_to_matrix",
     "quat_wxyz_to_xyzw",
@@ -95,6 +95,14 @@ BODY_RATES = slice(10, 13)
 
 # ----------------------------------------------------------------------------------------------------
 # Quaternions (w, x, y, z), vectorized over leading dimensions
+#
+# Off the hot path the package uses scipy.spatial.transform.Rotation (the reference model below, the
+# renderer). The helpers here stay because they run on every step of a batch of drones (quat_to_euler
+# in the batched env's cost, quat_to_matrix in the controller's) or at every env's reset (euler_to_quat),
+# where scipy's Rotation costs 3 to 20 times as much. Measured on a batch of 1024 (scipy 1.16, numpy 2,
+# one busy core): quat_to_matrix 264 us, scipy from_quat().as_matrix() 866 us; quat_to_euler 181 us,
+# as_euler("xyz") 1072 us; euler_to_quat 151 us, from_euler().as_quat() 2846 us, and on one list of
+# three floats 2.4 us against 47 us. tests/test_crazyflie.py holds them equal to scipy's to 1e-12.
 # ----------------------------------------------------------------------------------------------------
 def quat_wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
     """``(w, x, y, z)`` -> ``(x, y, z, w)`` (pybullet's and scipy's order)."""
@@ -112,21 +120,6 @@ def canonical_quaternion(q: np.ndarray) -> np.ndarray:
     """``q`` or ``-q``, whichever has ``w >= 0`` (the sign every backend reports)."""
     q = np.asarray(q, dtype=np.float64)
     return np.where(q[..., :1] < 0.0, -q, q)
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a ⊗ b`` of ``(w, x, y, z)`` quaternions."""
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
 
 
 def rotate(q: tuple, v: tuple, inverse: bool = False) -> tuple:
@@ -204,6 +197,16 @@ def euler_to_quat(rpy: np.ndarray) -> np.ndarray:
     return q if one else np.stack(q, axis=-1)
 
 
+def _attitude(q: np.ndarray) -> Rotation:
+    """scipy's ``Rotation`` of ``(w, x, y, z)`` quaternions of any leading shape, as one flat stack."""
+    return Rotation.from_quat(np.reshape(q, (-1, 4)), scalar_first=True)
+
+
+def _rotation_matrix(attitude: Rotation, batch_shape: tuple[int, ...]) -> np.ndarray:
+    """The body-to-world matrices of :func:`_attitude`'s stack, shape ``(*batch_shape, 3, 3)``."""
+    return attitude.as_matrix().reshape(*batch_shape, 3, 3)
+
+
 def make_state(
     position: np.ndarray = (0.0, 0.0, 0.0),
     velocity: np.ndarray = (0.0, 0.0, 0.0),
@@ -240,7 +243,7 @@ def body_wrench(
     force, torque = rotor_wrench(rpm, params)
     force = force + np.asarray(w_body, dtype=np.float64)
     if drag:
-        rotation = quat_to_matrix(state[..., QUATERNION])
+        rotation = _rotation_matrix(_attitude(state[..., QUATERNION]), state.shape[:-1])
         velocity_body = np.einsum("...ji,...j->...i", rotation, state[..., VELOCITY])
         force = force + rotor_drag(rpm, velocity_body, params)
     return force, torque
@@ -258,14 +261,16 @@ def reference_substep(
 
     Semi-implicit Euler with the gyroscopic term and an exact exponential map for the attitude: the
     integration pybullet's multibody solver performs for one free body, so a vectorized backend that
-    loops this function reproduces the pybullet backend.
+    loops this function reproduces the pybullet backend. Its rotations are scipy's ``Rotation``, apart
+    from the hot path's :func:`rotate`, so the fused backend's test checks one against the other.
     """
     state = np.asarray(state, dtype=np.float64)
     force_b, torque_b = body_wrench(state, rpm, w_body, params, drag)
     inertia = np.asarray(params.inertia, dtype=np.float64)
     q = state[..., QUATERNION]
     omega = state[..., BODY_RATES]
-    rotation = quat_to_matrix(q)
+    attitude = _attitude(q)
+    rotation = _rotation_matrix(attitude, q.shape[:-1])
     acceleration = np.einsum("...ij,...j->...i", rotation, force_b) / params.mass
     acceleration[..., 2] -= params.gravity
     omega_dot = (torque_b - np.cross(omega, inertia * omega)) / inertia
@@ -277,7 +282,7 @@ def reference_substep(
     half = 0.5 * angle
     axis_scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5) * h
     delta = np.concatenate([np.cos(half), axis_scale * omega], axis=-1)
-    q = quat_multiply(q, delta)
+    q = (attitude * _attitude(delta)).as_quat(scalar_first=True).reshape(delta.shape)
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
     return np.concatenate([position, velocity, q, omega], axis=-1)
 
