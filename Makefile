@@ -22,8 +22,13 @@ quickstart: $(STAMP)
 
 test: lint pytest pytest-other-cpu docs
 
+# Two pytest workers, one per core of the CI machine; each test file runs whole in one worker (its module
+# fixtures and its PostgreSQL study names stay its own). PYTEST_WORKERS=0 runs everything in this process.
+PYTEST_WORKERS ?= 2
+PYTEST := $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
+
 pytest: $(STAMP)
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 # The tests that compare against stored or seeded numbers, again under another CPU's kernels: numpy
 # without its AVX2, FMA3 and AVX-512 routines and torch's default (non-AVX) ones. Whatever CPU runs it, this
@@ -32,7 +37,7 @@ pytest: $(STAMP)
 OTHER_CPU := NPY_DISABLE_CPU_FEATURES="AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX \
 	AVX512_CNL AVX512_ICL AVX512_SPR AVX2 FMA3" ATEN_CPU_CAPABILITY=default
 pytest-other-cpu: $(STAMP)
-	$(OTHER_CPU) $(PY) -m pytest -q -m cpu_sensitive
+	$(OTHER_CPU) $(PYTEST) -m cpu_sensitive
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
