@@ -13,20 +13,19 @@ QuadTrack-v0:
   env_kwargs:
     max_position_error: 1.0
   env_wrapper:
-    # The paper's game up to a positive scale and a constant: r = b - s c_user while flying, 0 on the
-    # failing step, and the buffer adds eta^2 |w|^2, so the learner maximises
-    #   b / (1 - gamma) - s [sum_k gamma^k (c_user - (eta^2 / s) |w|^2) + gamma^T b / (s (1 - gamma))],
+    # The paper's game up to a positive scale and a constant: r = b - s (c_user + (k / s) ||e_p||^2) while
+    # flying, 0 on the failing step, and the buffer adds eta^2 |w|^2, so the learner maximises
+    #   b / (1 - gamma) - s [sum_k gamma^k (c_user' - (eta^2 / s) |w|^2) + gamma^T b / (s (1 - gamma))],
     # the paper's discounted game cost at eta_paper = eta / sqrt(s) = 5 / 0.5 = 10 (the paper's table), with
-    # a failure penalty zeta' = b / (s (1 - gamma)) at the failing step T (docs/guide/robustness.md).
-    # Deviation: b = 10, zeta' = 4000 instead of the paper's 1000 (b = 2.5). With zeta = 1000 and
-    # gamma = 0.99 a crash is the cheaper end once a step costs more than zeta (1 - gamma) = 10, which
-    # alpha ||e_p||^2 reaches at 1 m: b = 2 (zeta' = 800) drifted off tracking before its adversary
-    # learned (robustness.md, "The survival bonus"). At b = 10 a flown step beats the crash up to
-    # c_user = b / s = 40, everywhere in the 1 m training ball.
+    # a failure penalty zeta' = b / (s (1 - gamma)) = 800 at the failing step T (the paper's 1000 is
+    # bonus 2.5) and c_user' = c_user + 8 ||e_p||^2, the paper's cost at alpha = 18 instead of 10
+    # (docs/guide/robustness.md has the argument and the ablation of each setting).
+    # Deviation: position_weight 2 (alpha 18): at alpha 10 (position_weight 0) seed 1 lost its tracking
+    # before its adversary learned (nominal 289 at 75 000 steps, 1653 at 100 000).
     - gym_quad_adv.training.FlightReward:
-        bonus: 10.0
+        bonus: 2.0
         cost_scale: 0.25
-        position_weight: 0.0
+        position_weight: 2.0
         shape: linear
   callback:
     # RDDPG's own setting: the adversary starts at mu(x) = 0 and does not learn for the first 100 000
@@ -41,7 +40,10 @@ QuadTrack-v0:
         asynchronous: true
   # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
   learning_rate: lin_1e-3
-  adversary_learning_rate: lin_1e-3
+  # Deviation: the adversary at the paper's actor rate, a tenth of the user's (the user's at the critics'
+  # rate as in the recipe): the slower player, so that the user is not chasing a moving push (at lin_1e-3
+  # the probe's cost drifted from 145 to 277 after its best checkpoint, docs/guide/robustness.md)
+  adversary_learning_rate: lin_1e-4
   critic_learning_rate: lin_1e-3
   # eta = 5 on the scaled cost: the paper's eta = 10 (see env_wrapper)
   eta: 5.0
