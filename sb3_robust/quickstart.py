@@ -64,7 +64,7 @@ def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") ->
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_robust.quickstart",
-        description="Train RDDPG with the recipe briefly and evaluate it (make quickstart).",
+        description="Train RDDPG with the full recipe, judge it, film it (make quickstart).",
     )
     parser.add_argument(
         "--timesteps", type=int, default=None, help="training env steps (default: the recipe's, 300000)"
