@@ -43,12 +43,7 @@ SHORTER: dict[str, list[tuple[str, str]]] = {
 }
 #: pages whose code fails today, with the error it fails with (in a file this change does not own): the
 #: test holds each to that error, so that the fix is noticed and its entry removed
-KNOWN_BROKEN = {
-    # wrappers.DisturbanceChannel reads env.unwrapped.set_disturbance even when given a hook
-    "docs/guide/disturbance_channel.md": "AttributeError: 'MyEnv' object has no attribute 'set_disturbance'",
-    # its predict(obs) has no obs defined before it
-    "docs/guide/deploy.md": "NameError: name 'obs' is not defined",
-}
+KNOWN_BROKEN: dict[str, str] = {}  # page -> the error it is known to fail with, until it is fixed
 
 
 def fences(page: str, language: str) -> list[str]:
