@@ -1,0 +1,90 @@
+"""The tables of docs/guide/robustness.md from ``benchmarks/robust_game.sh``'s outputs in ``runs/game/``.
+
+For each study (the wind at 0.1 N, the paper's protocol at +-0.2 N, the fresh attacker at 0.1 N), per
+policy: the failure rate pooled over its seeds and episodes, the worst seed's, and the mean cost of the
+episodes that flew to the end (a failed episode's cost holds the failure penalty, so it is left out).
+
+    python benchmarks/robust_game_report.py 1 2 3      # the seeds robust_game.sh ran; writes the table
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parent.parent
+GAME = ROOT / "runs" / "game"
+TABLE = ROOT / "docs" / "_static" / "robust_game.md"
+ORDER = ["controller", "rddpg_game", "rddpg", "td3"]
+
+
+def per_policy(episodes: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Failures pooled and by worst seed, and the flown episodes' mean cost, per ``keys`` and policy."""
+    groups = [*keys, "policy"]
+    by_seed = episodes.groupby([*groups, "model"], sort=False)["failed"].mean()
+    table = episodes.groupby(groups, sort=False).agg(failed=("failed", "mean"), episodes=("failed", "size"))
+    table["worst_seed_failed"] = by_seed.groupby(level=groups, sort=False).max()
+    table["flown_cost"] = episodes[~episodes["failed"]].groupby(groups, sort=False)["cost"].mean()
+    table = table.reset_index()
+    table["policy"] = pd.Categorical(table["policy"], [p for p in ORDER if p in set(table["policy"])])
+    return table.sort_values([*keys, "policy"])
+
+
+def _percent(rate: float) -> str:
+    return f"{100 * rate:.0f} %" if rate == 0 or rate >= 0.01 else f"{100 * rate:.1f} %"
+
+
+def _markdown(table: pd.DataFrame, keys: list[str]) -> str:
+    """One row per ``keys``, one column per policy: "failed (worst seed) · flown cost"."""
+    cells = table.assign(
+        cell=[
+            f"{_percent(r.failed)} ({_percent(r.worst_seed_failed)}) · {r.flown_cost:.0f}"
+            for r in table.itertuples()
+        ]
+    )
+    wide = cells.pivot(index=keys, columns="policy", values="cell")
+    return wide.reset_index().to_markdown(index=False)
+
+
+def report(seeds: list[int]) -> str:
+    tag = "_".join(str(s) for s in seeds)
+    parts = [
+        f"Seeds {', '.join(map(str, seeds))} of each learned policy, final models (`runs/game/*_{tag}`). "
+        "Each cell: the failed episodes pooled over seeds (the worst seed's) · the mean cost of the episodes "
+        "that flew to the end.\n"
+    ]
+    studies = {
+        "Wind at 0.1 N, both trajectories (20 episodes per condition, trajectory and seed)": (
+            GAME / f"wind_{tag}" / "episodes.csv",
+            ["condition"],
+        ),
+        "The paper's protocol, i.i.d. +-0.2 N (100 episodes per trajectory and seed)": (
+            GAME / f"protocol_{tag}" / "protocol" / "episodes.csv",
+            ["trajectory"],
+        ),
+        "A fresh 10 000-step TD3 attacker at 0.1 N, Traj (1) (20 episodes per seed)": (
+            GAME / f"attack_{tag}" / "attack" / "episodes.csv",
+            ["attack", "trajectory"],
+        ),
+    }
+    for title, (path, keys) in studies.items():
+        if path.is_file():
+            table = per_policy(pd.read_csv(path), keys)
+            parts.append(f"**{title}**\n\n{_markdown(table, keys)}\n")
+    return "\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("seeds", nargs="+", type=int)
+    text = report(parser.parse_args(argv).seeds)
+    TABLE.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
