@@ -32,6 +32,16 @@ def per_policy(episodes: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     return table.sort_values([*keys, "policy"])
 
 
+def by_seed(episodes: pd.DataFrame, keys: list[str], seeds: list[int]) -> str:
+    """The failed fraction of each learned policy's seeds, one column per (policy, seed)."""
+    learned = episodes[episodes["policy"] != "controller"]
+    rates = learned.groupby([*keys, "policy", "model"], sort=False)["failed"].mean().map(_percent)
+    wide = rates.unstack(["policy", "model"])
+    wide.columns = [f"{policy} {seeds[model]}" for policy, model in wide.columns]
+    ordered = [f"{p} {s}" for p in ORDER for s in seeds if f"{p} {s}" in wide.columns]
+    return wide[ordered].reset_index().to_markdown(index=False)
+
+
 def _percent(rate: float) -> str:
     return f"{100 * rate:.0f} %" if rate == 0 or rate >= 0.01 else f"{100 * rate:.1f} %"
 
@@ -71,8 +81,9 @@ def report(seeds: list[int]) -> str:
     }
     for title, (path, keys) in studies.items():
         if path.is_file():
-            table = per_policy(pd.read_csv(path), keys)
-            parts.append(f"**{title}**\n\n{_markdown(table, keys)}\n")
+            episodes = pd.read_csv(path)
+            parts.append(f"**{title}**\n\n{_markdown(per_policy(episodes, keys), keys)}\n")
+            parts.append(f"Failed episodes by seed:\n\n{by_seed(episodes, keys, seeds)}\n")
     return "\n".join(parts)
 
 
