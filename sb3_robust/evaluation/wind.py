@@ -134,10 +134,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1 or not args.bound > 0:
         parser.error("--episodes must be >= 1 and --bound > 0")
-    import gym_quad_adv
+    import gymnasium as gym
 
+    import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
+
+    # a registered env: a zoo log folder's models are found by the env's id (QuadTrack-v0.zip)
+    probe = gym.make("QuadTrack-v0")
     try:
-        policies = parse_policies(args.policies, gym_quad_adv.make_quad_track())
+        policies = parse_policies(args.policies, probe)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -148,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary.to_csv(args.out / "summary.csv", index=False)
     print(summary.to_markdown(index=False, floatfmt=".3g"))
     if args.calibrate:
-        calibration = controller_calibration(parse_policies(["controller"], gym_quad_adv.make_quad_track()))
+        calibration = controller_calibration(parse_policies(["controller"], probe))
         calibration.to_csv(args.out / "calibration.csv", index=False)
         print(calibration.to_markdown(index=False))
     return 0
