@@ -5,6 +5,7 @@ policy: the failure rate pooled over its seeds and episodes, the worst seed's, a
 episodes that flew to the end (a failed episode's cost holds the failure penalty, so it is left out).
 
     python benchmarks/robust_game_report.py 1 2 3      # the seeds robust_game.sh ran; writes the table
+    python benchmarks/robust_game_report.py --merge-wind 1_2_3 4_5   # wind studies run on groups of seeds
 """
 
 from __future__ import annotations
@@ -58,41 +59,62 @@ def _markdown(table: pd.DataFrame, keys: list[str]) -> str:
     return wide.reset_index().to_markdown(index=False)
 
 
+def _study_seeds(study: str, seeds: list[int]) -> list[int] | None:
+    """The longest leading run of ``seeds`` that has a ``<study>_<tag>`` folder (``None`` if none)."""
+    for n in range(len(seeds), 0, -1):
+        if (GAME / f"{study}_{'_'.join(map(str, seeds[:n]))}").is_dir():
+            return seeds[:n]
+    return None
+
+
 def report(seeds: list[int]) -> str:
-    tag = "_".join(str(s) for s in seeds)
     parts = [
-        f"Seeds {', '.join(map(str, seeds))} of each learned policy, final models (`runs/game/*_{tag}`). "
-        "Each cell: the failed episodes pooled over seeds (the worst seed's) · the mean cost of the episodes "
-        "that flew to the end.\n"
+        "Final models of each learned policy (`runs/game/`). Each cell: the failed episodes pooled over "
+        "seeds (the worst seed's) · the mean cost of the episodes that flew to the end.\n"
     ]
     studies = {
-        "Wind at 0.1 N, both trajectories (20 episodes per condition, trajectory and seed)": (
-            GAME / f"wind_{tag}" / "episodes.csv",
-            ["condition"],
-        ),
-        "The paper's protocol, i.i.d. +-0.2 N (100 episodes per trajectory and seed)": (
-            GAME / f"protocol_{tag}" / "protocol" / "episodes.csv",
-            ["trajectory"],
-        ),
-        "A fresh 10 000-step TD3 attacker at 0.1 N, Traj (1) (20 episodes per seed)": (
-            GAME / f"attack_{tag}" / "attack" / "episodes.csv",
-            ["attack", "trajectory"],
-        ),
-    }
-    for title, (path, keys) in studies.items():
-        if path.is_file():
-            episodes = pd.read_csv(path)
-            parts.append(f"**{title}**\n\n{_markdown(per_policy(episodes, keys), keys)}\n")
-            parts.append(f"Failed episodes by seed:\n\n{by_seed(episodes, keys, seeds)}\n")
+        "wind": ("Wind at 0.1 N, both trajectories, 20 episodes per condition, trajectory and seed",
+                 "episodes.csv", ["condition"]),
+        "protocol": ("The paper's protocol, i.i.d. +-0.2 N, 100 episodes per trajectory and seed",
+                     "protocol/episodes.csv", ["trajectory"]),
+        "attack": ("A fresh 10 000-step TD3 attacker at 0.1 N, Traj (1), 20 episodes per seed",
+                   "attack/episodes.csv", ["attack", "trajectory"]),
+    }  # fmt: skip
+    for study, (title, file, keys) in studies.items():
+        ran = _study_seeds(study, seeds)
+        if ran is None:
+            continue
+        episodes = pd.read_csv(GAME / f"{study}_{'_'.join(map(str, ran))}" / file)
+        table = _markdown(per_policy(episodes, keys), keys)
+        parts.append(f"**{title}; seeds {', '.join(map(str, ran))}**\n\n{table}\n")
+        parts.append(f"Failed episodes by seed:\n\n{by_seed(episodes, keys, ran)}\n")
     return "\n".join(parts)
+
+
+def merge_wind(groups: list[str]) -> list[int]:
+    """One ``wind_<all seeds>`` table from studies run on groups of seeds (``1_2_3``, ``4_5``), in order."""
+    tables: list[pd.DataFrame] = []
+    seeds: list[int] = []
+    for group in groups:
+        table = pd.read_csv(GAME / f"wind_{group}" / "episodes.csv")
+        learned = table["policy"] != "controller"
+        table.loc[learned, "model"] += len(seeds)  # each group's models follow the earlier groups'
+        tables.append(table if not seeds else table[learned])  # the controller once
+        seeds += [int(seed) for seed in group.split("_")]
+    folder = GAME / f"wind_{'_'.join(map(str, seeds))}"
+    folder.mkdir(exist_ok=True)
+    pd.concat(tables, ignore_index=True).to_csv(folder / "episodes.csv", index=False)
+    return seeds
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("seeds", nargs="+", type=int)
-    text = report(parser.parse_args(argv).seeds)
+    parser.add_argument("seeds", nargs="*", type=int)
+    parser.add_argument("--merge-wind", nargs="+", metavar="GROUP", help="e.g. 1_2_3 4_5: their wind studies")
+    args = parser.parse_args(argv)
+    text = report(merge_wind(args.merge_wind) if args.merge_wind else args.seeds)
     TABLE.write_text(text)
     print(text)
 
