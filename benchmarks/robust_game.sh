@@ -6,7 +6,7 @@
 #   bash benchmarks/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)
 #
 # Resumable: a seed whose final model exists is not trained again (an unfinished run folder is started
-# afresh), and a study whose summary exists is not run again.
+# afresh), and a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -36,7 +36,7 @@ if [[ ! -f $OUT/wind_$tag/summary.csv ]]; then
         --bound 0.1 --episodes "$EPISODES" --out "$OUT/wind_$tag" >"$OUT/wind_$tag.log" 2>&1
     echo "$(date -u +%FT%TZ) wind study seeds $tag" | tee -a "$OUT/log.txt"
 fi
-if [[ ! -f $OUT/protocol_$tag/episodes.csv && ! -d $OUT/protocol_$tag/done ]]; then
+if [[ ! -d $OUT/protocol_$tag/done ]]; then
     $PY -m sb3_robust.benchmark controller "${game[@]}" "${shipped_rddpg[@]}" --episodes 100 \
         --bound 0.2 --out "$OUT/protocol_$tag" --no-progress >"$OUT/protocol_$tag.log" 2>&1
     mkdir -p "$OUT/protocol_$tag/done"

@@ -15,18 +15,24 @@ from pathlib import Path
 
 import pandas as pd
 
+from sb3_robust.evaluation.report import percent
+
 ROOT = Path(__file__).resolve().parent.parent
 GAME = ROOT / "runs" / "game"
 TABLE = ROOT / "docs" / "_static" / "robust_game.md"
 ORDER = ["controller", "rddpg_game", "rddpg", "td3"]
 
 
+def seed_failures(episodes: pd.DataFrame, keys: list[str]) -> pd.Series:
+    """The failed fraction of each (``keys``, policy, model): one model per seed."""
+    return episodes.groupby([*keys, "policy", "model"], sort=False)["failed"].mean()
+
+
 def per_policy(episodes: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """Failures pooled and by worst seed, and the flown episodes' mean cost, per ``keys`` and policy."""
     groups = [*keys, "policy"]
-    by_seed = episodes.groupby([*groups, "model"], sort=False)["failed"].mean()
     table = episodes.groupby(groups, sort=False).agg(failed=("failed", "mean"), episodes=("failed", "size"))
-    table["worst_seed_failed"] = by_seed.groupby(level=groups, sort=False).max()
+    table["worst_seed_failed"] = seed_failures(episodes, keys).groupby(level=groups, sort=False).max()
     table["flown_cost"] = episodes[~episodes["failed"]].groupby(groups, sort=False)["cost"].mean()
     table = table.reset_index()
     table["policy"] = pd.Categorical(table["policy"], [p for p in ORDER if p in set(table["policy"])])
@@ -35,8 +41,7 @@ def per_policy(episodes: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
 
 def by_seed(episodes: pd.DataFrame, keys: list[str], seeds: list[int]) -> str:
     """The failed fraction of each learned policy's seeds, one column per (policy, seed)."""
-    learned = episodes[episodes["policy"] != "controller"]
-    rates = learned.groupby([*keys, "policy", "model"], sort=False)["failed"].mean().map(_percent)
+    rates = seed_failures(episodes[episodes["policy"] != "controller"], keys).map(_percent)
     wide = rates.unstack(["policy", "model"])
     wide.columns = [f"{policy} {seeds[model]}" for policy, model in wide.columns]
     ordered = [f"{p} {s}" for p in ORDER for s in seeds if f"{p} {s}" in wide.columns]
@@ -44,7 +49,7 @@ def by_seed(episodes: pd.DataFrame, keys: list[str], seeds: list[int]) -> str:
 
 
 def _percent(rate: float) -> str:
-    return f"{100 * rate:.0f} %" if rate == 0 or rate >= 0.01 else f"{100 * rate:.1f} %"
+    return percent(rate, decimals=0, unit=" %")  # a rate that is not 0 never reads as 0
 
 
 def _markdown(table: pd.DataFrame, keys: list[str]) -> str:

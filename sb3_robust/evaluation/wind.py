@@ -142,9 +142,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     probe = gym.make("QuadTrack-v0")
     try:
         policies = parse_policies(args.policies, probe)
+        controller = parse_policies(["controller"], probe)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    finally:
+        probe.close()  # it only checked the models' spaces; the studies make their own envs
     args.out.mkdir(parents=True, exist_ok=True)
     episodes = wind_study(policies, args.bound, args.episodes)
     episodes.to_csv(args.out / "episodes.csv", index=False)
@@ -152,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary.to_csv(args.out / "summary.csv", index=False)
     print(summary.to_markdown(index=False, floatfmt=".3g"))
     if args.calibrate:
-        calibration = controller_calibration(parse_policies(["controller"], probe))
+        calibration = controller_calibration(controller)
         calibration.to_csv(args.out / "calibration.csv", index=False)
         print(calibration.to_markdown(index=False))
     return 0
