@@ -63,10 +63,12 @@ REPRODUCE_ARGS ?=
 reproduce: $(STAMP)
 	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(if $(SHIPPED),--reuse-shipped $(SHIPPED) --ship $(SHIPPED)) $(REPRODUCE_ARGS)
 
-# The robustness studies (force sweep, fresh attacker, L2 gain, mismatch) on the shipped models' seed 1
-# and the controller, into trained_agents/robustness/; more options through ROBUSTNESS_ARGS. The attackers
-# train 10 000 steps, half the benchmark's default, to fit the grid's budget: at 10 000 they already crash
-# every policy, the controller's included.
+# The robustness studies (force sweep, fresh attacker at 0.2 N, L2 gain, mismatch; the fresh attacker at the
+# training bound 0.1 N and at 0.05 N; the wind at 0.1 N) on the shipped models' seed 1 and the controller,
+# into trained_agents/robustness/; more options through ROBUSTNESS_ARGS (--seeds 1 2 3 4 5, --studies).
+# The attackers train 10 000 steps, half the benchmark's default: the attacker's curve
+# (python -m sb3_robust.evaluation.attack_curve, docs/guide/robustness.md) says where the attack stops
+# improving.
 ROBUSTNESS_ARGS ?= --attack-steps 10000
 robustness: $(STAMP)
 	$(PY) -m sb3_robust.robustness $(ROBUSTNESS_ARGS)

@@ -142,3 +142,69 @@ def test_the_l2_summary_takes_gains_from_runs_that_flew_and_counts_crashes_apart
     assert pd.isna(summary.loc["b", "peak_sinusoid_gain"]) and pd.isna(summary.loc["b", "attack_gain"])
     assert summary.loc["a", "attack_gain"] == 6.0 and not summary.loc["a", "attack_crashed"]
     assert summary.loc["b", "attack_crashed"] and summary.loc["b", "attack_steps"] == 28
+
+
+def test_the_within_bound_studies_fly_at_the_training_bound_and_its_half(tmp_path: Path, monkeypatch) -> None:
+    """attack_0.1 and attack_0.05: the attack study at those bounds, each in its folder; wind at 0.1 N."""
+    model = _ship(tmp_path / "shipped", "rddpg", 1)
+    out = tmp_path / "out"
+    calls: list[list[str]] = []
+
+    def fake_benchmark(command: list[str]) -> int:
+        calls.append(command)
+        attack = Path(command[command.index("--out") + 1]) / "attack"
+        attack.mkdir(parents=True)
+        (attack / "episodes.csv").write_text(command[command.index("--bound") + 1])
+        return 0
+
+    winds: list[list[str]] = []
+    monkeypatch.setattr(robustness.benchmark, "main", fake_benchmark)
+    monkeypatch.setattr("sb3_robust.evaluation.wind.main", lambda argv: winds.append(argv) or 0)
+    argv = ["--shipped", str(tmp_path / "shipped"), "--algos", "rddpg", "--out", str(out)]
+    assert (
+        robustness.main([*argv, "--studies", "attack_0.1", "attack_0.05", "wind", "--attack-steps", "500"])
+        == 0
+    )
+    assert [c[c.index("--bound") + 1] for c in calls] == ["0.1", "0.05"]
+    assert all(c[c.index("--studies") + 1] == "attack" and "traj1" in c and "500" in c for c in calls)
+    assert (out / "attack_0.1" / "episodes.csv").read_text() == "0.1"  # moved out of its scratch folder
+    assert (out / "attack_0.05" / "episodes.csv").read_text() == "0.05"
+    assert sorted(p.name for p in out.iterdir()) == ["attack_0.05", "attack_0.1", "wind"]
+    (wind,) = winds
+    assert wind[:2] == ["controller", f"rddpg=rddpg:{model}"] and wind[wind.index("--bound") + 1] == "0.1"
+    assert "--calibrate" in wind
+    assert "--studies attack_0.1 attack_0.05 wind" in (out / "wind" / "command.txt").read_text()
+
+
+def test_the_within_bound_tables_report_failures_apart_from_the_cost_of_the_flights(tmp_path: Path) -> None:
+    (tmp_path / "attack_0.1").mkdir()
+    rows = [
+        # policy, seed, attack, cost, failed: seed 1 of rddpg survives the attacker, seed 2 does not
+        ("rddpg", 0, "td3", 300.0, False), ("rddpg", 0, "td3", 500.0, False),
+        ("rddpg", 1, "td3", 4000.0, True), ("rddpg", 1, "td3", 6000.0, True),
+        ("rddpg", 0, "uniform", 100.0, False), ("rddpg", 1, "uniform", 120.0, False),
+    ]  # fmt: skip
+    pd.DataFrame(rows, columns=["policy", "model", "attack", "cost", "failed"]).to_csv(
+        tmp_path / "attack_0.1" / "episodes.csv", index=False
+    )
+    (tmp_path / "wind").mkdir()
+    wind = pd.DataFrame(
+        {
+            "policy": ["controller"] * 2 + ["rddpg"] * 2,
+            "condition": ["constant"] * 4,
+            "cost": [170.0, 190.0, 600.0, 9000.0],
+            "failed": [False, False, False, True],
+        }
+    )
+    wind.to_csv(tmp_path / "wind" / "episodes.csv", index=False)
+    pd.DataFrame({"condition": ["constant"], "controller_survives_up_to_N": [0.1]}).to_csv(
+        tmp_path / "wind" / "calibration.csv", index=False
+    )
+    tables = results.robustness_tables(tmp_path)
+    attack = tables["attack_0.1"].loc["RDDPG"]
+    assert attack["failures under the attacker"] == "50 %" and attack["by seed"] == "0, 100 %"
+    assert attack["failures under i.i.d. forces"] == "0 %"
+    assert attack["cost of the flown episodes"] == "400"  # (300 + 500) / 2: the crashes' costs stay out
+    assert tables["wind"].loc["controller", "constant"] == "0 % · 180"
+    assert tables["wind"].loc["RDDPG", "constant"] == "50 % · 600"
+    assert tables["wind"].loc["controller survives up to", "constant"] == "0.1 N"

@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from stable_baselines3 import TD3
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise
 
@@ -84,12 +85,14 @@ def train_attacker(
     noise_fraction: float = 0.3,
     td3_kwargs: dict[str, Any] | None = None,
     progress_bar: bool = False,
+    callback: BaseCallback | None = None,
 ) -> TD3:
     """Train a fresh stock-SB3 TD3 attacker against the frozen ``policy`` for ``total_timesteps`` steps.
 
     The defaults are the same for every policy compared (that is what makes the test fair): a
     ``[64, 64]`` actor and critics, Gaussian exploration of ``noise_fraction`` times the bound,
     ``learning_starts`` of a tenth of the budget. ``model.predict(obs)`` then returns ``w``.
+    ``callback`` goes to ``learn`` (:mod:`sb3_robust.evaluation.attack_curve` measures the attack with it).
     """
     if int(total_timesteps) < 1:
         raise ValueError(f"total_timesteps must be >= 1, got {total_timesteps!r}")
@@ -111,5 +114,5 @@ def train_attacker(
     }
     kwargs.update(td3_kwargs or {})
     model = TD3("MlpPolicy", attack_env, **kwargs)
-    model.learn(int(total_timesteps), progress_bar=progress_bar)
+    model.learn(int(total_timesteps), callback=callback, progress_bar=progress_bar)
     return model

@@ -234,7 +234,47 @@ ROBUSTNESS_STUDIES = {
     "attack": "a fresh attacker trained against each frozen policy",
     "l2": "the empirical L2 gain against frequency",
     "mismatch": "the mass and K_F mismatch",
+    "attack_0.1": "a fresh attacker at the training bound, 0.1 N",
+    "attack_0.05": "a fresh attacker at half the training bound, 0.05 N",
+    "wind": "forces that persist, at the training bound",
 }
+
+
+def _flown_cell(failure_rate: float, flown_cost: float) -> str:
+    """``"12 % · 530"``: the failures, then the mean cost of the episodes that flew to the end."""
+    cost = "all failed" if np.isnan(flown_cost) else f"{flown_cost:.0f}"
+    return f"{percent(failure_rate, decimals=0, unit=' %')} · {cost}"
+
+
+def bound_attack_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Per policy: failures under i.i.d. forces and under the attacker (pooled and by seed), flown cost.
+
+    A cost under failure holds the failure penalty and measures how soon the drone fell, so the attacked
+    cost is the mean over the episodes that flew to the end.
+    """
+    rows = {}
+    for policy, own in episodes.groupby("policy", sort=False):
+        attacked, uniform = own[own["attack"] == "td3"], own[own["attack"] == "uniform"]
+        by_seed = attacked.groupby("model")["failed"].mean()
+        flown = attacked.loc[~attacked["failed"], "cost"]
+        rows[name(str(policy))] = {
+            "failures under i.i.d. forces": percent(uniform["failed"].mean(), decimals=0, unit=" %"),
+            "failures under the attacker": percent(attacked["failed"].mean(), decimals=0, unit=" %"),
+            "by seed": ", ".join(f"{100 * r:.0f}" for r in by_seed) + " %",
+            "cost of the flown episodes": "all failed" if flown.empty else f"{flown.mean():.0f}",
+        }
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
+
+
+def wind_table(episodes: pd.DataFrame) -> pd.DataFrame:
+    """Policies as rows, conditions as columns: failures and the flown cost, pooled over trajectories."""
+    keys = ["policy", "condition"]
+    failures = episodes.groupby(keys, sort=False)["failed"].mean()
+    flown = episodes[~episodes["failed"]].groupby(keys, sort=False)["cost"].mean().reindex(failures.index)
+    cells = pd.Series(
+        [_flown_cell(f, c) for f, c in zip(failures, flown, strict=True)], index=failures.index
+    ).unstack("condition")
+    return cells[list(dict.fromkeys(episodes["condition"]))].rename(index=name)
 
 
 def _mean_cell(mean: float, failure_rate: float) -> str:
@@ -268,6 +308,15 @@ def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
             [c for c in ("peak_sinusoid_gain", "attack_gain") if c in l2]
         ]
         tables["l2"] = gains.mean().round(3).rename(index=name)
+    for study in ("attack_0.1", "attack_0.05"):
+        if (folder / study / "episodes.csv").is_file():
+            tables[study] = bound_attack_table(pd.read_csv(folder / study / "episodes.csv"))
+    if (folder / "wind" / "episodes.csv").is_file():
+        wind = tables["wind"] = wind_table(pd.read_csv(folder / "wind" / "episodes.csv"))
+        if (folder / "wind" / "calibration.csv").is_file():  # the bound at which the controller survives all
+            calibration = pd.read_csv(folder / "wind" / "calibration.csv").set_index("condition")
+            survives = calibration["controller_survives_up_to_N"].map(lambda b: f"{b:g} N")
+            wind.loc["controller survives up to"] = survives.reindex(wind.columns).fillna("")
     if (folder / "mismatch" / "worst_case.csv").is_file():
         worst = pd.read_csv(folder / "mismatch" / "worst_case.csv")
         if "worst_failure_rate" in worst:  # a fraction: shown in percent, so that 0.004 does not read 0.0

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# One lever of the issue on robustness, tried on the game yml (hyperparams/game/rddpg.yml): the yml with
+# rl-zoo3's --hyperparams overrides, seed by seed, into runs/levers/<lever>/ (git-ignored).
+#
+#   bash benchmarks/game_lever.sh user_lr_3e-4 2 4    # a lever named in LEVERS below, then seeds
+#
+# Each seed's in-training curve (evaluations.csv: the paper's protocol every 25 000 steps) is what the
+# lever is judged on first (docs/guide/robustness.md, "Levers"); the wind and the attacker follow for the
+# lever that settles. Resumable: a seed whose final model exists is not trained again. Seeds given
+# together train side by side, one core each.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+declare -A LEVERS=(
+    # the user's actor at 3e-4 (the recipe: the critics' 1e-3): the user moves more slowly too
+    [user_lr_3e-4]="learning_rate:'lin_3e-4'"
+    # the adversary trained at 1.5x the test's bound (0.15 N against the wind's and attacker's 0.1 N)
+    [train_bound_0.15]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
+    # both actors and the critics at 3e-4
+    [all_lr_3e-4]="learning_rate:'lin_3e-4' critic_learning_rate:'lin_3e-4' adversary_learning_rate:'lin_3e-5'"
+    # the actors every fourth update instead of every second
+    [policy_delay_4]="policy_delay:4"
+)
+lever=$1
+shift
+[[ -n ${LEVERS[$lever]+set} ]] || { echo "unknown lever $lever; choose one of: ${!LEVERS[*]}" >&2; exit 2; }
+read -r -a params <<<"${LEVERS[$lever]}"
+OUT=runs/levers/$lever
+mkdir -p "$OUT"
+for seed in "$@"; do
+    folder="$OUT/rddpg_$seed"
+    if [[ ! -f $folder/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip ]]; then
+        (
+            rm -rf "$folder"
+            command=($PY -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --seed "$seed" -f "$folder"
+                --conf-file hyperparams/game/rddpg.yml --num-threads 1 --hyperparams "${params[@]}")
+            echo "$(date -u +%FT%TZ) train seed $seed: ${command[*]}" | tee -a "$OUT/log.txt"
+            start=$SECONDS
+            "${command[@]}" >"$OUT/train_$seed.log" 2>&1
+            echo "$(date -u +%FT%TZ) trained seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
+        ) &
+    fi
+done
+wait
