@@ -3,6 +3,7 @@
 # rl-zoo3's --hyperparams overrides, seed by seed, into runs/levers/<lever>/ (git-ignored).
 #
 #   bash benchmarks/game_lever.sh user_lr_3e-4 2 4    # a lever named in LEVERS below, then seeds
+#   ALGO=td3 bash benchmarks/game_lever.sh none 1 2   # another algorithm's game yml (hyperparams/game/)
 #
 # Each seed's in-training curve (evaluations.csv: the paper's protocol every 25 000 steps) is what the
 # lever is judged on first (docs/guide/robustness.md, "Levers"); the wind and the attacker follow for the
@@ -11,7 +12,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
+ALGO=${ALGO:-rddpg}
 declare -A LEVERS=(
+    # the game yml as it is
+    [none]=""
     # the user's actor at 3e-4 (the recipe: the critics' 1e-3): the user moves more slowly too
     [user_lr_3e-4]="learning_rate:'lin_3e-4'"
     # the adversary trained at 1.5x the test's bound (0.15 N against the wind's and attacker's 0.1 N)
@@ -28,16 +32,17 @@ read -r -a params <<<"${LEVERS[$lever]}"
 OUT=runs/levers/$lever
 mkdir -p "$OUT"
 for seed in "$@"; do
-    folder="$OUT/rddpg_$seed"
-    if [[ ! -f $folder/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip ]]; then
+    folder="$OUT/${ALGO}_$seed"
+    if [[ ! -f $folder/$ALGO/QuadTrack-v0_1/QuadTrack-v0.zip ]]; then
         (
             rm -rf "$folder"
-            command=($PY -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --seed "$seed" -f "$folder"
-                --conf-file hyperparams/game/rddpg.yml --num-threads 1 --hyperparams "${params[@]}")
-            echo "$(date -u +%FT%TZ) train seed $seed: ${command[*]}" | tee -a "$OUT/log.txt"
+            command=($PY -m sb3_robust.train --algo "$ALGO" --env QuadTrack-v0 --seed "$seed" -f "$folder"
+                --conf-file "hyperparams/game/$ALGO.yml" --num-threads 1)
+            ((${#params[@]})) && command+=(--hyperparams "${params[@]}")
+            echo "$(date -u +%FT%TZ) train $ALGO seed $seed: ${command[*]}" | tee -a "$OUT/log.txt"
             start=$SECONDS
             "${command[@]}" >"$OUT/train_$seed.log" 2>&1
-            echo "$(date -u +%FT%TZ) trained seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
+            echo "$(date -u +%FT%TZ) trained $ALGO seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
         ) &
     fi
 done

@@ -4,13 +4,20 @@
 # attacker at 0.1 N, beside the shipped recipe's RDDPG and TD3 of the same seeds and the controller.
 #
 #   bash benchmarks/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)
+#   LEVER=user_lr_3e-4 bash benchmarks/robust_game.sh 1 2 3 4 5
+#
+# With LEVER, the models are a lever's of benchmarks/game_lever.sh (trained there if missing), the studies
+# go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes are
+# the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
 #
 # Resumable: a seed whose final model exists is not trained again (an unfinished run folder is started
 # afresh), and a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
+LEVER=${LEVER:-}
 OUT=runs/game
+[[ -n $LEVER ]] && OUT=runs/levers/$LEVER
 EPISODES=${EPISODES:-20}
 mkdir -p "$OUT"
 seeds=("$@")
@@ -18,7 +25,9 @@ game=() shipped_rddpg=() shipped_td3=()
 for seed in "${seeds[@]}"; do
     folder="$OUT/rddpg_$seed"
     model="$folder/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip"
-    if [[ ! -f $model ]]; then
+    if [[ -n $LEVER && ! -f $model ]]; then
+        bash benchmarks/game_lever.sh "$LEVER" "$seed"
+    elif [[ ! -f $model ]]; then
         rm -rf "$folder"
         echo "$(date -u +%FT%TZ) train seed $seed" | tee -a "$OUT/log.txt"
         start=$SECONDS
@@ -27,25 +36,35 @@ for seed in "${seeds[@]}"; do
         echo "$(date -u +%FT%TZ) trained seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
     fi
     game+=("rddpg_game=rddpg:$model")
-    shipped_rddpg+=("rddpg=rddpg:trained_agents/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip")
-    shipped_td3+=("td3=td3:trained_agents/td3/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+    if [[ -z $LEVER ]]; then
+        shipped_rddpg+=("rddpg=rddpg:trained_agents/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+        shipped_td3+=("td3=td3:trained_agents/td3/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+    fi
 done
 tag=$(IFS=_; echo "${seeds[*]}")
 if [[ ! -f $OUT/wind_$tag/summary.csv ]]; then
-    $PY -m sb3_robust.evaluation.wind controller "${game[@]}" "${shipped_rddpg[@]}" "${shipped_td3[@]}" \
+    $PY -m sb3_robust.evaluation.wind controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} ${shipped_td3[@]+"${shipped_td3[@]}"} \
         --bound 0.1 --episodes "$EPISODES" --out "$OUT/wind_$tag" >"$OUT/wind_$tag.log" 2>&1
     echo "$(date -u +%FT%TZ) wind study seeds $tag" | tee -a "$OUT/log.txt"
 fi
 if [[ ! -d $OUT/protocol_$tag/done ]]; then
-    $PY -m sb3_robust.benchmark controller "${game[@]}" "${shipped_rddpg[@]}" --episodes 100 \
+    $PY -m sb3_robust.benchmark controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} --episodes 100 \
         --bound 0.2 --out "$OUT/protocol_$tag" --no-progress >"$OUT/protocol_$tag.log" 2>&1
     mkdir -p "$OUT/protocol_$tag/done"
     echo "$(date -u +%FT%TZ) protocol seeds $tag" | tee -a "$OUT/log.txt"
 fi
 if [[ ! -d $OUT/attack_$tag/done ]]; then
-    $PY -m sb3_robust.benchmark controller "${game[@]}" "${shipped_rddpg[@]}" --studies attack --bound 0.1 \
+    $PY -m sb3_robust.benchmark controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} --studies attack --bound 0.1 \
         --attack-steps 10000 --trajectories traj1 --study-episodes "$EPISODES" --episodes "$EPISODES" \
         --out "$OUT/attack_$tag" --no-progress >"$OUT/attack_$tag.log" 2>&1
     mkdir -p "$OUT/attack_$tag/done"
     echo "$(date -u +%FT%TZ) attack seeds $tag" | tee -a "$OUT/log.txt"
+fi
+# the fresh attacker at half the training bound (the issue's second within-bound attack)
+if [[ ! -d $OUT/attack05_$tag/done ]]; then
+    $PY -m sb3_robust.benchmark controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} --studies attack \
+        --bound 0.05 --attack-steps 10000 --trajectories traj1 --study-episodes "$EPISODES" --episodes "$EPISODES" \
+        --out "$OUT/attack05_$tag" --no-progress >"$OUT/attack05_$tag.log" 2>&1
+    mkdir -p "$OUT/attack05_$tag/done"
+    echo "$(date -u +%FT%TZ) attack at 0.05 N seeds $tag" | tee -a "$OUT/log.txt"
 fi

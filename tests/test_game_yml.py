@@ -15,8 +15,8 @@ from gym_quad_adv.training import FlightReward
 from sb3_robust.zoo import hyperparams_dir
 
 
-def _game_entry() -> dict:
-    with (hyperparams_dir() / "game" / "rddpg.yml").open() as f:
+def _game_entry(path: str = "game/rddpg.yml") -> dict:
+    with (hyperparams_dir() / path).open() as f:
         return yaml.load(f, Loader=yaml.UnsafeLoader)["QuadTrack-v0"]
 
 
@@ -57,3 +57,12 @@ def test_the_learners_return_is_an_affine_map_of_the_papers_game_cost():
     # on the failing step the learner gets 0 + eta_r^2 |w_T|^2: the page's "failing step's running cost
     # dropped"; the buffer's eta term of that step is the one term outside the identity
     assert np.isclose(learner - gamma**failed_at * eta_r**2 * float(w @ w), expected, rtol=1e-12, atol=1e-9)
+
+
+def test_the_game_s_td3_baseline_is_the_td3_recipe_on_the_game_s_reward():
+    """TD3 is compared with the game's RDDPG on one reward: the recipe's TD3 with the game yml's wrapper."""
+    game_td3, recipe_td3 = _game_entry("game/td3.yml"), _game_entry("td3.yml")
+    assert game_td3["env_wrapper"] == _game_entry()["env_wrapper"]
+    assert {k: v for k, v in game_td3.items() if k != "env_wrapper"} == {
+        k: v for k, v in recipe_td3.items() if k != "env_wrapper"
+    }

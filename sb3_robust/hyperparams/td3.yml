@@ -45,7 +45,9 @@ QuadTrack-v0:
   gradient_steps: 2
   policy_delay: 2
   # The paper gives no network size: [64, 64] tanh, as Learning to Fly in Seconds.
-  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
+  # Adam's fused kernel, as the robust algorithms' policies use by default (the same update to float
+  # rounding, about a quarter less time per gradient step here: benchmarks/fused_adam.py)
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, optimizer_kwargs=dict(fused=True))"
 
 LinearGame-v0:
   # The 1-D game learns in a few thousand steps; small networks suffice for linear gains.

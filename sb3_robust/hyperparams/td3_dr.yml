@@ -49,7 +49,9 @@ QuadTrack-v0:
   train_freq: 1
   gradient_steps: 2
   policy_delay: 2
-  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
+  # Adam's fused kernel, as the robust algorithms' policies use by default (the same update to float
+  # rounding, about a quarter less time per gradient step here: benchmarks/fused_adam.py)
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, optimizer_kwargs=dict(fused=True))"
 
 LinearGame-v0:
   n_timesteps: !!float 2e4
