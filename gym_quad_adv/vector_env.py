@@ -186,6 +186,18 @@ class QuadTrackVecEnv(VecEnv):
         self.last_position_error = np.zeros((n, 3))
         self.trajectories: list[Any] = [None] * n
 
+    @property
+    def neutral_observation(self) -> np.ndarray:
+        """The observation of a drone hovering on its target, every frame: ``e_p = e_v = 0``, ``q = 1``.
+
+        What an evaluation shows the policy for a slot whose episode is over (its action is discarded):
+        a valid state, so that a policy such as the controller, which normalises ``q``, sees no zero
+        quaternion.
+        """
+        frame = np.zeros(STATE_DIM, dtype=np.float32)
+        frame[6] = 1.0  # q = (w, x, y, z) = (1, 0, 0, 0)
+        return np.tile(frame, self.frame_stack)
+
     @classmethod
     def from_env_fns(cls, env_fns: list[Callable[[], gym.Env]], **vec_env_kwargs: Any) -> VecEnv:
         """``len(env_fns)`` drones in one batch, configured as ``env_fns[0]()`` is: SB3's ``vec_env_cls``.

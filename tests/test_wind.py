@@ -47,3 +47,17 @@ def test_the_iid_condition_is_the_protocol_and_a_steady_push_costs_the_controlle
     assert not episodes["failed"].any()
     # a push that persists moves the stateless controller off the track: it costs more than i.i.d. forces
     assert steady["cost"].mean() > 2 * iid["cost"].mean()
+
+
+def test_a_crashed_drone_leaves_the_batch_without_a_zero_quaternion_warning():
+    """Ended slots show the policy a drone hovering on its target, not zeros the controller divides by."""
+    import warnings
+
+    controller = parse_policies(["controller"], gym_quad_adv.make_quad_track())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # numpy's "invalid value in divide" fails the test
+        episodes = wind_study(
+            controller, bound=0.5, n_episodes=4, trajectories=["traj1"], conditions=["constant"]
+        )
+    # a steady 0.5 N push is 5x the controller's calibrated bound: its drones fall, at different steps
+    assert episodes["failed"].any() and episodes["length"].nunique() > 1

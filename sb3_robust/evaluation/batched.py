@@ -109,11 +109,12 @@ def batched_rollout(
         traces: dict[str, list] = {"obs": [obs.copy()], "act": [], "w": [], "c": []}
         for t in range(horizon):
             # Ended episodes keep stepping with the batch. Their drones get a zero command (hover thrust)
-            # and the policy sees zeros for them: a failed drone left to the policy can spin up until its
-            # state overflows, and a NaN there would stop the whole batch. No active slot depends on them.
+            # and the policy sees a drone hovering on its target for them: a failed drone left to the
+            # policy can spin up until its state overflows, and a NaN there would stop the whole batch.
+            # No active slot depends on them.
             some_ended = not active.all()
             if some_ended:
-                obs = np.where(active[:, None], obs, 0).astype(obs.dtype)
+                obs = np.where(active[:, None], obs, venv.neutral_observation).astype(obs.dtype)
             u = policy_action(policy, obs).reshape(len(index), -1)
             action = (
                 u
