@@ -208,3 +208,27 @@ def test_the_within_bound_tables_report_failures_apart_from_the_cost_of_the_flig
     assert tables["wind"].loc["controller", "constant"] == "0 % · 180"
     assert tables["wind"].loc["RDDPG", "constant"] == "50 % · 600"
     assert tables["wind"].loc["controller survives up to", "constant"] == "0.1 N"
+
+
+def _attacked(rates: dict[str, list[float]], episodes: int = 10) -> pd.DataFrame:
+    """Episodes under the attacker with the given failed fraction per (policy, seed)."""
+    rows = [
+        {"policy": p, "model": j, "attack": "td3", "failed": i < round(rate * episodes), "cost": 1.0}
+        for p, seeds in rates.items()
+        for j, rate in enumerate(seeds)
+        for i in range(episodes)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_the_third_claim_is_decided_by_the_failures_under_the_attacker_over_seeds() -> None:
+    from sb3_robust.results.compute import worst_force_verdict
+
+    robust = {"controller": [0.0], "rddpg": [0.0, 0.0, 0.1, 0.0, 0.0], "td3": [0.5, 0.4, 0.6, 0.3, 0.5]}
+    verdict, numbers = worst_force_verdict(_attacked(robust))
+    assert verdict == "reproduced"  # the controller is not a learned policy: it is not a baseline here
+    assert "RDDPG 2 % vs TD3 46 % failed (5 / 5 seeds)" in numbers and "Controller" not in numbers
+    fragile = {**robust, "prmdp": [0.0, 0.0, 0.0, 0.0, 0.0], "rddpg": [0.8, 0.9, 0.7, 1.0, 0.8]}
+    assert worst_force_verdict(_attacked(fragile))[0] == "not reproduced"
+    assert worst_force_verdict(_attacked({"rddpg": [0.0], "td3": [1.0]}))[0] == "inconclusive"  # one seed
+    assert worst_force_verdict(None)[0] == "inconclusive"

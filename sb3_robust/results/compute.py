@@ -41,6 +41,7 @@ __all__ = [
     "robustness",
     "robustness_tables",
     "time_to_policy",
+    "worst_force_verdict",
 ]
 
 FORCES, NOMINAL = CONDITIONS["protocol"], CONDITIONS["nominal"]
@@ -327,6 +328,39 @@ def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
             .round(1)
         )
     return tables
+
+
+def worst_force_verdict(episodes: pd.DataFrame | None, reference: str = REFERENCE) -> tuple[str, str]:
+    """``(verdict, numbers)`` of "RDDPG is the most robust learned policy under the worst force within its
+    bound": the fresh attacker at the training bound (``attack_0.1``), failure rates per seed.
+
+    Against each other learned policy of the study, the 95 % bootstrap interval over seeds of RDDPG's
+    failure rate minus the policy's decides, as for the paper's claims: *reproduced* when every interval
+    lies below zero, *not reproduced* as soon as one lies above, *inconclusive* otherwise (fewer than 2
+    seeds, an interval containing zero, or no study).
+    """
+    if episodes is None or reference not in set(episodes["policy"]):
+        return "inconclusive", f"no {name(reference)} episodes under the fresh attacker at 0.1 N"
+    attacked = episodes[episodes["attack"] == "td3"]
+    rates = attacked.groupby(["policy", "model"], sort=False)["failed"].mean()
+    ours = rates.loc[reference].to_numpy()
+    parts, above, all_below = [], False, True
+    for policy in dict.fromkeys(attacked["policy"]):
+        if policy in (reference, "controller"):
+            continue
+        theirs = rates.loc[policy].to_numpy()
+        low, high = difference_ci(100 * ours, 100 * theirs)
+        above = above or bool(low > 0)
+        all_below = all_below and bool(high < 0)
+        ci = "no CI (fewer than 2 seeds)" if np.isnan(low) else f"[{low:+.0f}, {high:+.0f}] points"
+        parts.append(
+            f"{name(reference)} {100 * ours.mean():.0f} % vs {name(str(policy))} {100 * theirs.mean():.0f} % "
+            f"failed ({len(ours)} / {len(theirs)} seeds): {ci}"
+        )
+    if not parts:
+        return "inconclusive", "no other learned policy under the fresh attacker at 0.1 N"
+    verdict = "not reproduced" if above else "reproduced" if all_below else "inconclusive"
+    return verdict, "; ".join(parts)
 
 
 @dataclass

@@ -29,6 +29,7 @@ from sb3_robust.results.compute import (
     claim_verdict,
     eta_comparison,
     name,
+    worst_force_verdict,
 )
 
 __all__ = ["SECTIONS", "eta_lines", "render", "robustness_lines"]
@@ -212,13 +213,20 @@ def claims(results: Results, figures: Figures) -> list[str]:
     rows = [
         [claim, f"**{verdict}**", numbers] for claim, d in claimed for verdict, numbers in [claim_verdict(d)]
     ]
+    studies = results.robustness
+    attack = studies.folder / "attack_0.1" / "episodes.csv" if studies is not None else None
+    verdict, numbers = worst_force_verdict(pd.read_csv(attack) if attack and attack.is_file() else None)
+    rows.append(["the most robust learned policy under the worst force within its bound (0.1 N)",
+                 f"**{verdict}**", numbers])  # fmt: skip
     return [
-        "\n## The paper's two claims\n",
+        "\n## The paper's two claims, and a third\n",
         f"Under uniform +-0.2 N, against the paper's baselines ({', '.join(map(name, PAPER_BASELINES))}). "
         "Per trajectory and baseline, the 95 % bootstrap interval over seeds of the difference decides: "
         "**reproduced** when every interval lies below zero; **not reproduced** as soon as one lies above "
         "zero (a baseline is lower); **inconclusive** otherwise. The std is each seed's standard deviation "
-        "over its episodes.\n",
+        "over its episodes. The third claim is this project's, the one robustness is for: the failure rate "
+        "under a fresh attacker at the training bound (the `attack_0.1` study below), against every other "
+        "learned policy in that study, decided the same way over seeds.\n",
         _table("claim | verdict | numbers (difference, 95 % CI over seeds)", rows),
     ]
 
