@@ -6,6 +6,8 @@ episodes that flew to the end (a failed episode's cost holds the failure penalty
 
     python benchmarks/robust_game_report.py 1 2 3      # the seeds robust_game.sh ran; writes the table
     python benchmarks/robust_game_report.py --merge-wind 1_2_3 4_5   # wind studies run on groups of seeds
+    python benchmarks/robust_game_report.py 1 2 3 4 5 --runs runs/levers/user_lr_3e-4 \
+        --table docs/_static/robust_game_user_lr.md       # a lever's (LEVER=... robust_game.sh)
 """
 
 from __future__ import annotations
@@ -64,18 +66,18 @@ def _markdown(table: pd.DataFrame, keys: list[str]) -> str:
     return wide.reset_index().to_markdown(index=False)
 
 
-def _study_seeds(study: str, seeds: list[int]) -> list[int] | None:
+def _study_seeds(runs: Path, study: str, seeds: list[int]) -> list[int] | None:
     """The longest leading run of ``seeds`` that has a ``<study>_<tag>`` folder (``None`` if none)."""
     for n in range(len(seeds), 0, -1):
-        if (GAME / f"{study}_{'_'.join(map(str, seeds[:n]))}").is_dir():
+        if (runs / f"{study}_{'_'.join(map(str, seeds[:n]))}").is_dir():
             return seeds[:n]
     return None
 
 
-def report(seeds: list[int]) -> str:
+def report(runs: Path, seeds: list[int]) -> str:
     parts = [
-        "Final models of each learned policy (`runs/game/`). Each cell: the failed episodes pooled over "
-        "seeds (the worst seed's) · the mean cost of the episodes that flew to the end.\n"
+        f"Final models of each learned policy (`{runs.relative_to(ROOT)}/`). Each cell: the failed episodes "
+        "pooled over seeds (the worst seed's) · the mean cost of the episodes that flew to the end.\n"
     ]
     studies = {
         "wind": ("Wind at 0.1 N, both trajectories, 20 episodes per condition, trajectory and seed",
@@ -84,29 +86,31 @@ def report(seeds: list[int]) -> str:
                      "protocol/episodes.csv", ["trajectory"]),
         "attack": ("A fresh 10 000-step TD3 attacker at 0.1 N, Traj (1), 20 episodes per seed",
                    "attack/episodes.csv", ["attack", "trajectory"]),
+        "attack05": ("A fresh 10 000-step TD3 attacker at 0.05 N, Traj (1), 20 episodes per seed",
+                     "attack/episodes.csv", ["attack", "trajectory"]),
     }  # fmt: skip
     for study, (title, file, keys) in studies.items():
-        ran = _study_seeds(study, seeds)
-        if ran is None:
+        ran = _study_seeds(runs, study, seeds)
+        if ran is None or not (runs / f"{study}_{'_'.join(map(str, ran))}" / file).is_file():
             continue
-        episodes = pd.read_csv(GAME / f"{study}_{'_'.join(map(str, ran))}" / file)
+        episodes = pd.read_csv(runs / f"{study}_{'_'.join(map(str, ran))}" / file)
         table = _markdown(per_policy(episodes, keys), keys)
         parts.append(f"**{title}; seeds {', '.join(map(str, ran))}**\n\n{table}\n")
         parts.append(f"Failed episodes by seed:\n\n{by_seed(episodes, keys, ran)}\n")
     return "\n".join(parts)
 
 
-def merge_wind(groups: list[str]) -> list[int]:
+def merge_wind(runs: Path, groups: list[str]) -> list[int]:
     """One ``wind_<all seeds>`` table from studies run on groups of seeds (``1_2_3``, ``4_5``), in order."""
     tables: list[pd.DataFrame] = []
     seeds: list[int] = []
     for group in groups:
-        table = pd.read_csv(GAME / f"wind_{group}" / "episodes.csv")
+        table = pd.read_csv(runs / f"wind_{group}" / "episodes.csv")
         learned = table["policy"] != "controller"
         table.loc[learned, "model"] += len(seeds)  # each group's models follow the earlier groups'
         tables.append(table if not seeds else table[learned])  # the controller once
         seeds += [int(seed) for seed in group.split("_")]
-    folder = GAME / f"wind_{'_'.join(map(str, seeds))}"
+    folder = runs / f"wind_{'_'.join(map(str, seeds))}"
     folder.mkdir(exist_ok=True)
     pd.concat(tables, ignore_index=True).to_csv(folder / "episodes.csv", index=False)
     return seeds
@@ -118,9 +122,12 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("seeds", nargs="*", type=int)
     parser.add_argument("--merge-wind", nargs="+", metavar="GROUP", help="e.g. 1_2_3 4_5: their wind studies")
+    parser.add_argument("--runs", type=Path, default=GAME, help="robust_game.sh's output (default runs/game)")
+    parser.add_argument("--table", type=Path, default=TABLE, help="the Markdown file written")
     args = parser.parse_args(argv)
-    text = report(merge_wind(args.merge_wind) if args.merge_wind else args.seeds)
-    TABLE.write_text(text)
+    runs = args.runs.resolve()
+    text = report(runs, merge_wind(runs, args.merge_wind) if args.merge_wind else args.seeds)
+    args.table.write_text(text)
     print(text)
 
 

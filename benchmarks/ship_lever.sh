@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Copy a lever's final models, curves and studies from runs/levers/<lever>/ (git-ignored) into
+# trained_agents/robustness/levers/<lever>/ (committed), in rl-zoo3's layout: <algo>/QuadTrack-v0_<seed>/.
+#
+#   bash benchmarks/ship_lever.sh user_lr_3e-4
+set -euo pipefail
+cd "$(dirname "$0")/.."
+lever=$1
+from=runs/levers/$lever
+to=trained_agents/robustness/levers/$lever
+mkdir -p "$to"
+for run in "$from"/*_[0-9]*/; do
+    name=$(basename "$run")
+    algo=${name%_*} seed=${name##*_}
+    model=$run$algo/QuadTrack-v0_1
+    [[ -f $model/QuadTrack-v0.zip ]] || continue
+    mkdir -p "$to/$algo/QuadTrack-v0_$seed"
+    cp "$model/QuadTrack-v0.zip" "$model/evaluations.csv" "$to/$algo/QuadTrack-v0_$seed/"
+    cp -r "$model/QuadTrack-v0" "$to/$algo/QuadTrack-v0_$seed/" 2>/dev/null || true  # config.yml, args.yml
+done
+for study in "$from"/{wind,protocol,attack,attack05}_*/; do
+    [[ -d $study ]] || continue
+    name=$(basename "$study")
+    file=$(find "$study" -name episodes.csv | head -1)
+    [[ -n $file ]] && cp "$file" "$to/${name%%_*}_episodes.csv"
+done
+[[ -f $from/log.txt ]] && cp "$from/log.txt" "$to/train_log.txt"
+du -sh "$to"
