@@ -1,0 +1,94 @@
+"""One row per lever of the game yml: its final models against the wind, the protocol and the attacker.
+
+Read from the committed episodes (``trained_agents/robustness/game/`` for the game yml,
+``trained_agents/robustness/levers/<lever>/`` for each lever, ``benchmarks/ship_lever.sh``), so that the
+table is rebuilt from the repository alone:
+
+    python benchmarks/levers_summary.py --out docs/_static/levers_summary.md
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from sb3_robust.evaluation.report import percent
+
+ROOT = Path(__file__).resolve().parent.parent
+ROBUSTNESS = ROOT / "trained_agents" / "robustness"
+#: the wind's five hardest conditions for the learned policies (docs/guide/robustness.md)
+HARDEST = ("constant", "gusts 0.5 s", "gusts 2 s", "sine 0.2 Hz", "sine 0.5 Hz")
+
+
+def _pct(rate: float) -> str:
+    return percent(rate, decimals=0, unit=" %")
+
+
+def _episodes(path: Path, policy: str) -> pd.DataFrame | None:
+    if not path.is_file():
+        return None
+    episodes = pd.read_csv(path)
+    episodes = episodes[episodes["policy"] == policy]
+    return episodes if len(episodes) else None
+
+
+def lever_row(folder: Path, policy: str = "rddpg_game") -> dict[str, str]:
+    """The cells of ``policy``'s models in ``folder``: each a pooled rate or cost."""
+    row: dict[str, str] = {}
+    _learned = lambda path: _episodes(path, policy)  # noqa: E731
+    wind = _learned(folder / "wind_episodes.csv")
+    if wind is not None:
+        per_seed = wind.groupby(["model", "condition"])["failed"].mean().unstack()
+        hardest = wind[wind["condition"].isin(HARDEST)]
+        row["seeds that fail no wind episode"] = (
+            f"{int((per_seed.max(axis=1) == 0).sum())} of {len(per_seed)}"
+        )
+        row["wind, failed per seed (worst condition)"] = ", ".join(_pct(r) for r in per_seed.max(axis=1))
+        row["wind, five hardest: failed, pooled"] = _pct(hardest["failed"].mean())
+        row["wind, five hardest: flown cost"] = f"{hardest.loc[~hardest['failed'], 'cost'].mean():.0f}"
+    protocol = _learned(folder / "protocol_episodes.csv")
+    if protocol is not None:
+        seeds = protocol["model"].nunique()
+        flown = protocol[~protocol["failed"]].groupby("trajectory")["cost"].mean()
+        row["±0.2 N: failed"] = f"{_pct(protocol['failed'].mean())} ({seeds} models)"
+        row["±0.2 N: flown cost, Traj (1) / (2)"] = " / ".join(f"{c:.0f}" for c in flown)
+    for study, label in (("attack", "0.1 N"), ("attack05", "0.05 N")):
+        attack = _learned(folder / f"{study}_episodes.csv")
+        if attack is None:
+            continue
+        attacked = attack[attack["attack"] == "td3"]
+        by_seed = attacked.groupby("model")["failed"].mean()
+        flown = attacked.loc[~attacked["failed"], "cost"]
+        row[f"attacker {label}: failed by seed"] = ", ".join(f"{100 * r:.0f}" for r in by_seed) + " %"
+        row[f"attacker {label}: flown cost"] = f"{flown.mean():.0f}" if len(flown) else "all failed"
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    game = ROBUSTNESS / "game"
+    columns = {"controller": lever_row(game, "controller"), "the recipe's TD3": lever_row(game, "td3"),
+               "the recipe's RDDPG": lever_row(game, "rddpg"), "the game yml": lever_row(game)}  # fmt: skip
+    for folder in sorted((ROBUSTNESS / "levers").glob("*")):
+        for policy in ("rddpg_game", "td3_game"):
+            if (row := lever_row(folder, policy)) and folder.is_dir():
+                columns[f"`{folder.name}`" + (" (TD3)" if policy == "td3_game" else "")] = row
+    table = pd.DataFrame(columns).fillna("")
+    text = (
+        "Final models, seeds 1 to 5 unless a cell says otherwise; wind at 0.1 N (20 episodes per condition, "
+        "trajectory and seed), the protocol at ±0.2 N, the fresh 10 000-step attacker on Traj (1) (20 "
+        "episodes per seed). Flown cost: the mean over the episodes that flew to the end.\n\n"
+        + table.rename_axis("").reset_index().to_markdown(index=False)
+        + "\n"
+    )
+    print(text)
+    if args.out:
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
