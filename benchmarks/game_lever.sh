@@ -22,6 +22,8 @@ declare -A LEVERS=(
     [train_bound_0.15]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
     # user_lr_3e-4 with the adversary trained at 1.5x the test's bound
     [user_lr_3e-4_bound_0.15]="learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
+    # user_lr_3e-4 with the actors every fourth critic update instead of every second
+    [user_lr_3e-4_delay_4]="learning_rate:'lin_3e-4' policy_delay:4"
     # both actors and the critics at 3e-4
     [all_lr_3e-4]="learning_rate:'lin_3e-4' critic_learning_rate:'lin_3e-4' adversary_learning_rate:'lin_3e-5'"
     # the actors every fourth update instead of every second

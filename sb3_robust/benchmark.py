@@ -27,6 +27,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
+import torch
 
 import gym_quad_adv  # noqa: F401  (registers the environments)
 from sb3_robust.evaluation.benchmark_config import STUDIES, BenchmarkConfig
@@ -199,6 +200,7 @@ def _load_for(config: BenchmarkConfig, specs: Sequence[str]) -> dict[str, list[P
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; exit status 2, with one line on stderr, on bad input."""
     args = build_parser().parse_args(argv)
+    torch.set_num_threads(1)  # small networks on batches of <= 500: a second thread only spins beside others
     problem = _cli_problem(args)
     if problem:
         print(f"error: {problem}", file=sys.stderr)

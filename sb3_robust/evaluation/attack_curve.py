@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_robust.evaluation.attacks import train_attacker
@@ -173,6 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--trajectory", default="traj1")
     parser.add_argument("--out", type=Path, default=Path("runs/attack_curve"))
     args = parser.parse_args(argv)
+    torch.set_num_threads(1)  # the attacker's [64, 64] networks: a second thread only spins
     if not args.bound > 0 or args.episodes < 1 or not 0 < args.every <= args.budget:
         parser.error("need --bound > 0, --episodes >= 1 and 0 < --every <= --budget")
     import gymnasium as gym

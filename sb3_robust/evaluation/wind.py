@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import torch
 
 from sb3_robust.evaluation.policy_specs import parse_policies
 from sb3_robust.evaluation.studies import PolicySet, env_factory, evaluate
@@ -132,6 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--calibrate", action="store_true", help="also the controller's surviving bounds")
     parser.add_argument("--out", type=Path, default=Path("runs/wind"))
     args = parser.parse_args(argv)
+    torch.set_num_threads(1)  # small networks on batches of 20 to 500: a second thread only spins
     if args.episodes < 1 or not args.bound > 0:
         parser.error("--episodes must be >= 1 and --bound > 0")
     import gymnasium as gym
