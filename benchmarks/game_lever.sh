@@ -16,8 +16,11 @@ ALGO=${ALGO:-rddpg}
 declare -A LEVERS=(
     # the game yml as it is
     [none]=""
-    # the user's actor at 3e-4 (the recipe: the critics' 1e-3): the user moves more slowly too
+    # the user's actor at 3e-4 (the first game yml: the critics' 1e-3): the user moves more slowly too; the
+    # game yml's setting since it was measured, so this lever is the game yml itself
     [user_lr_3e-4]="learning_rate:'lin_3e-4'"
+    # the first game yml's user rate, the ablation of user_lr_3e-4 (its 5 seeds: trained_agents/robustness/game)
+    [user_lr_1e-3]="learning_rate:'lin_1e-3'"
     # the adversary trained at 1.5x the test's bound (0.15 N against the wind's and attacker's 0.1 N)
     [train_bound_0.15]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
     # user_lr_3e-4 with the adversary trained at 1.5x the test's bound

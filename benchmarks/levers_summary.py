@@ -72,11 +72,13 @@ def main() -> None:
     args = parser.parse_args()
     game = ROBUSTNESS / "game"
     columns = {"controller": lever_row(game, "controller"), "the recipe's TD3": lever_row(game, "td3"),
-               "the recipe's RDDPG": lever_row(game, "rddpg"), "the game yml": lever_row(game)}  # fmt: skip
+               "the recipe's RDDPG": lever_row(game, "rddpg"),
+               "the first game yml (user at 1e-3)": lever_row(game)}  # fmt: skip
     for folder in sorted((ROBUSTNESS / "levers").glob("*")):
         for policy in ("rddpg_game", "td3_game"):
             if (row := lever_row(folder, policy)) and folder.is_dir():
-                columns[f"`{folder.name}`" + (" (TD3)" if policy == "td3_game" else "")] = row
+                label = f"`{folder.name}`" + (" (TD3)" if policy == "td3_game" else "")
+                columns[label + (" = the game yml" if folder.name == "user_lr_3e-4" else "")] = row
     table = pd.DataFrame(columns).fillna("")
     text = (
         "Final models, seeds 1 to 5 unless a cell says otherwise; wind at 0.1 N (20 episodes per condition, "

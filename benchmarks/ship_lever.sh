@@ -18,11 +18,15 @@ for run in "$from"/*_[0-9]*/; do
     cp "$model/QuadTrack-v0.zip" "$model/evaluations.csv" "$to/$algo/QuadTrack-v0_$seed/"
     cp -r "$model/QuadTrack-v0" "$to/$algo/QuadTrack-v0_$seed/" 2>/dev/null || true  # config.yml, args.yml
 done
+# each finished study's own episodes (robust_game.sh marks a finished benchmark with done/)
+declare -A FILES=([wind]=episodes.csv [protocol]=protocol/episodes.csv [attack]=attack/episodes.csv
+    [attack05]=attack/episodes.csv)
 for study in "$from"/{wind,protocol,attack,attack05}_*/; do
     [[ -d $study ]] || continue
-    name=$(basename "$study")
-    file=$(find "$study" -name episodes.csv | head -1)
-    [[ -n $file ]] && cp "$file" "$to/${name%%_*}_episodes.csv"
+    kind=$(basename "$study")
+    kind=${kind%%_*}
+    [[ $kind == wind || -d $study/done ]] || continue
+    [[ -f $study${FILES[$kind]} ]] && cp "$study${FILES[$kind]}" "$to/${kind}_episodes.csv"
 done
 [[ -f $from/log.txt ]] && cp "$from/log.txt" "$to/train_log.txt"
 du -sh "$to"

@@ -38,8 +38,11 @@ QuadTrack-v0:
         n_episodes: 50
         # in a worker process on the second core, while training goes on
         asynchronous: true
-  # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
-  learning_rate: lin_1e-3
+  # Deviation: the user's actor at 3e-4 (the paper: 1e-4 for both actors; the recipe: 1e-3, the critics'
+  # rate), decayed linearly to 0. At lin_1e-3 seed 2 lost the game (100 % failures from 200 000 steps on)
+  # and 2 of 5 seeds flew every wind episode; at lin_3e-4 no seed fails the protocol, 3 of 5 fly every wind
+  # episode and 4 of 5 survive the fresh attacker at 0.1 N (docs/guide/robustness.md, "Levers")
+  learning_rate: lin_3e-4
   # Deviation: the adversary at the paper's actor rate, a tenth of the user's (the user's at the critics'
   # rate as in the recipe): the slower player, so that the user is not chasing a moving push (at lin_1e-3
   # the probe's cost drifted from 145 to 277 after its best checkpoint, docs/guide/robustness.md)
