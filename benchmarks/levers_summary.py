@@ -77,7 +77,7 @@ def main() -> None:
     for folder in sorted((ROBUSTNESS / "levers").glob("*")):
         for policy in ("rddpg_game", "td3_game"):
             if (row := lever_row(folder, policy)) and folder.is_dir():
-                label = f"`{folder.name}`" + (" (TD3)" if policy == "td3_game" else "")
+                label = f"`{folder.name}`" + (" = TD3 on the game's reward" if policy == "td3_game" else "")
                 columns[label + (" = the game yml" if folder.name == "user_lr_3e-4" else "")] = row
     table = pd.DataFrame(columns).fillna("")
     text = (
