@@ -37,6 +37,7 @@ from sb3_robust.evaluation.policy_specs import (
     algorithms,
     load_policy,
     parse_policies,
+    parse_policies_on,
 )
 from sb3_robust.evaluation.protocol import PolicyLike
 from sb3_robust.evaluation.study_table import run_studies
@@ -188,13 +189,9 @@ def _load_for(config: BenchmarkConfig, specs: Sequence[str]) -> dict[str, list[P
     if config.trajectories[0] is not None:
         kwargs["trajectory"] = config.trajectories[0]
     try:
-        probe = gym.make(config.env_id, **kwargs)
+        return parse_policies_on(config.env_id, specs, **kwargs)
     except TypeError as error:  # an unknown keyword, as gymnasium reports it
         raise ValueError(f"--env-kwargs {config.env_kwargs}: {str(error).split(' was raised')[0]}") from None
-    try:
-        return parse_policies(specs, probe)
-    finally:
-        probe.close()
 
 
 def main(argv: Sequence[str] | None = None) -> int:

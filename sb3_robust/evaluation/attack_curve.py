@@ -22,9 +22,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -32,20 +31,23 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_robust.evaluation.attacks import train_attacker
-from sb3_robust.evaluation.policy_specs import parse_policies
+from sb3_robust.evaluation.policy_specs import parse_policies_on
 from sb3_robust.evaluation.protocol import PolicyLike
 from sb3_robust.evaluation.studies import EnvFactory, env_factory, evaluate
 
 __all__ = ["AttackCheckpoints", "attack_curve", "converged_budget", "plot_curves"]
 
 
-class AttackCheckpoints(BaseCallback):
-    """Every ``every`` attacker steps, the current attacker flown against ``policy`` on ``episodes``.
+Measure = Callable[[PolicyLike | None], dict[str, float]]
 
-    :param measure: ``measure(attacker) -> (failure_rate, flown_mean_cost, mean_cost)``.
+
+class AttackCheckpoints(BaseCallback):
+    """Every ``every`` attacker steps, the current attacker flown against the policy: one row each.
+
+    :param measure: ``measure(attacker) -> {"failure_rate", "flown_mean_cost", "mean_cost"}``.
     """
 
-    def __init__(self, every: int, measure: Any) -> None:
+    def __init__(self, every: int, measure: Measure) -> None:
         super().__init__()
         self.every = int(every)
         self.measure = measure
@@ -53,15 +55,7 @@ class AttackCheckpoints(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.num_timesteps % self.every == 0:
-            failure_rate, flown_cost, mean_cost = self.measure(self.model)
-            self.rows.append(
-                {
-                    "steps": self.num_timesteps,
-                    "failure_rate": failure_rate,
-                    "flown_mean_cost": flown_cost,
-                    "mean_cost": mean_cost,
-                }
-            )
+            self.rows.append({"steps": self.num_timesteps, **self.measure(self.model)})
         return True
 
 
@@ -86,7 +80,7 @@ def attack_curve(
     if not 0 < every <= budget:
         raise ValueError(f"need 0 < every <= budget, got every={every}, budget={budget}")
 
-    def measure(attacker: PolicyLike | None) -> tuple[float, float, float]:
+    def measure(attacker: PolicyLike | None) -> dict[str, float]:
         adversaries = {} if attacker is None else {("policy", 0, trajectory): attacker}
         episodes, _ = evaluate(
             {"policy": [policy]},
@@ -102,13 +96,13 @@ def attack_curve(
             backend="batched",
         )
         flown = episodes.loc[~episodes["failed"], "cost"]
-        return (
-            float(episodes["failed"].mean()),
-            float(flown.mean()) if len(flown) else float("nan"),
-            float(episodes["cost"].mean()),
-        )
+        return {
+            "failure_rate": float(episodes["failed"].mean()),
+            "flown_mean_cost": float(flown.mean()) if len(flown) else float("nan"),
+            "mean_cost": float(episodes["cost"].mean()),
+        }
 
-    nominal = measure(None)
+    nominal = {"steps": 0, **measure(None)}
     checkpoints = AttackCheckpoints(every, measure)
     attacker = train_attacker(
         policy,
@@ -119,8 +113,7 @@ def attack_curve(
         callback=checkpoints,
     )
     attacker.get_env().close()
-    start = {"steps": 0, "failure_rate": nominal[0], "flown_mean_cost": nominal[1], "mean_cost": nominal[2]}
-    return pd.DataFrame([start, *checkpoints.rows])
+    return pd.DataFrame([nominal, *checkpoints.rows])
 
 
 def converged_budget(
@@ -177,18 +170,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(1)  # the attacker's [64, 64] networks: a second thread only spins
     if not args.bound > 0 or args.episodes < 1 or not 0 < args.every <= args.budget:
         parser.error("need --bound > 0, --episodes >= 1 and 0 < --every <= --budget")
-    import gymnasium as gym
-
     import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
 
-    probe = gym.make("QuadTrack-v0")
     try:
-        policies = parse_policies(args.policies, probe)
+        policies = parse_policies_on("QuadTrack-v0", args.policies)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    finally:
-        probe.close()
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "curve.csv"
     done = pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=["policy", "model"])

@@ -36,6 +36,7 @@ __all__ = [
     "algorithms",
     "load_policy",
     "parse_policies",
+    "parse_policies_on",
     "parse_spec",
 ]
 
@@ -137,6 +138,19 @@ def parse_policies(specs: Sequence[str], env: gym.Env) -> dict[str, list[PolicyL
         for label, model in _load(parse_spec(text), env):
             policies.setdefault(label, []).append(model)
     return policies
+
+
+def parse_policies_on(env_id: str, specs: Sequence[str], **env_kwargs: Any) -> dict[str, list[PolicyLike]]:
+    """:func:`parse_policies` against a fresh ``gymnasium.make(env_id, **env_kwargs)``, closed afterwards.
+
+    The env only checks the models' spaces (and names a zoo log folder's models by its id); the studies
+    make their own envs.
+    """
+    probe = gym.make(env_id, **env_kwargs)
+    try:
+        return parse_policies(specs, probe)
+    finally:
+        probe.close()
 
 
 def _load(spec: PolicySpec, env: gym.Env) -> list[tuple[str, PolicyLike]]:

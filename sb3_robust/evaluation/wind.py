@@ -35,7 +35,7 @@ from typing import Any
 import pandas as pd
 import torch
 
-from sb3_robust.evaluation.policy_specs import parse_policies
+from sb3_robust.evaluation.policy_specs import parse_policies_on
 from sb3_robust.evaluation.studies import PolicySet, env_factory, evaluate
 
 __all__ = [
@@ -136,20 +136,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(1)  # small networks on batches of 20 to 500: a second thread only spins
     if args.episodes < 1 or not args.bound > 0:
         parser.error("--episodes must be >= 1 and --bound > 0")
-    import gymnasium as gym
+    import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0: a zoo log folder's models are found by its id)
 
-    import gym_quad_adv  # noqa: F401  (registers QuadTrack-v0)
-
-    # a registered env: a zoo log folder's models are found by the env's id (QuadTrack-v0.zip)
-    probe = gym.make("QuadTrack-v0")
     try:
-        policies = parse_policies(args.policies, probe)
-        controller = parse_policies(["controller"], probe)
+        policies = parse_policies_on("QuadTrack-v0", args.policies)
+        controller = parse_policies_on("QuadTrack-v0", ["controller"])
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    finally:
-        probe.close()  # it only checked the models' spaces; the studies make their own envs
     args.out.mkdir(parents=True, exist_ok=True)
     episodes = wind_study(policies, args.bound, args.episodes)
     episodes.to_csv(args.out / "episodes.csv", index=False)

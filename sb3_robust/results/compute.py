@@ -241,10 +241,19 @@ ROBUSTNESS_STUDIES = {
 }
 
 
+def _rate(failure_rate: float) -> str:
+    """``"12 %"``; a rate that is not 0 never reads as 0 (:func:`percent`)."""
+    return percent(failure_rate, decimals=0, unit=" %")
+
+
+def _flown(flown_cost: float) -> str:
+    """The mean cost of the episodes that flew to the end, or ``"all failed"`` when none did (NaN)."""
+    return "all failed" if np.isnan(flown_cost) else f"{flown_cost:.0f}"
+
+
 def _flown_cell(failure_rate: float, flown_cost: float) -> str:
     """``"12 % · 530"``: the failures, then the mean cost of the episodes that flew to the end."""
-    cost = "all failed" if np.isnan(flown_cost) else f"{flown_cost:.0f}"
-    return f"{percent(failure_rate, decimals=0, unit=' %')} · {cost}"
+    return f"{_rate(failure_rate)} · {_flown(flown_cost)}"
 
 
 def bound_attack_table(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -257,12 +266,11 @@ def bound_attack_table(episodes: pd.DataFrame) -> pd.DataFrame:
     for policy, own in episodes.groupby("policy", sort=False):
         attacked, uniform = own[own["attack"] == "td3"], own[own["attack"] == "uniform"]
         by_seed = attacked.groupby("model")["failed"].mean()
-        flown = attacked.loc[~attacked["failed"], "cost"]
         rows[name(str(policy))] = {
-            "failures under i.i.d. forces": percent(uniform["failed"].mean(), decimals=0, unit=" %"),
-            "failures under the attacker": percent(attacked["failed"].mean(), decimals=0, unit=" %"),
+            "failures under i.i.d. forces": _rate(uniform["failed"].mean()),
+            "failures under the attacker": _rate(attacked["failed"].mean()),
             "by seed": ", ".join(f"{100 * r:.0f}" for r in by_seed) + " %",
-            "cost of the flown episodes": "all failed" if flown.empty else f"{flown.mean():.0f}",
+            "cost of the flown episodes": _flown(attacked.loc[~attacked["failed"], "cost"].mean()),
         }
     return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
 
