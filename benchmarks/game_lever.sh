@@ -31,6 +31,9 @@ declare -A LEVERS=(
     [all_lr_3e-4]="learning_rate:'lin_3e-4' critic_learning_rate:'lin_3e-4' adversary_learning_rate:'lin_3e-5'"
     # the actors every fourth update instead of every second
     [policy_delay_4]="policy_delay:4"
+    # both players see 16 stacked frames (0.33 s) instead of 4 (63 ms): enough history to sense a force
+    # that persists; the studies stack 16 frames for it (sb3_robust.evaluation.protocol.make_env_for)
+    [history_16]="env_kwargs:dict(max_position_error=1.0,frame_stack=16)"
 )
 lever=$1
 shift

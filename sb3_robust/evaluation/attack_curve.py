@@ -32,7 +32,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_robust.evaluation.attacks import train_attacker
 from sb3_robust.evaluation.policy_specs import parse_policies_on
-from sb3_robust.evaluation.protocol import PolicyLike
+from sb3_robust.evaluation.protocol import PolicyLike, make_env_for
 from sb3_robust.evaluation.studies import EnvFactory, env_factory, evaluate
 
 __all__ = ["AttackCheckpoints", "attack_curve", "converged_budget", "plot_curves"]
@@ -106,7 +106,7 @@ def attack_curve(
     checkpoints = AttackCheckpoints(every, measure)
     attacker = train_attacker(
         policy,
-        make_env(trajectory, bound),
+        make_env_for([policy], make_env, trajectory, bound),
         budget,
         seed=seed,
         td3_kwargs={"learning_starts": min(int(learning_starts), int(budget))},

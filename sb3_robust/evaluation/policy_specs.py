@@ -27,7 +27,7 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from sb3_robust.evaluation.protocol import PolicyLike
+from sb3_robust.evaluation.protocol import PolicyLike, frames_read
 
 __all__ = [
     "NormalizedPolicy",
@@ -266,11 +266,21 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> tuple[str, Policy
     return name, model
 
 
+def _stacks_other_frames(model: Any, env: gym.Env) -> bool:
+    """Whether the model reads another number of ``env``'s stacked frames (the studies stack them for it)."""
+    try:
+        return frames_read(model, env) > 0
+    except ValueError:
+        return False
+
+
 def _check_spaces(model: Any, env: gym.Env, where: str) -> None:
     for name in ("observation_space", "action_space"):
         mine, theirs = getattr(model, name, None), getattr(env, name)
         if mine is None:
             continue
+        if name == "observation_space" and mine.shape != theirs.shape and _stacks_other_frames(model, env):
+            continue  # a longer or shorter history of the same frames: make_env_for stacks what it reads
         same = mine.shape == theirs.shape
         if same and isinstance(mine, gym.spaces.Box) and isinstance(theirs, gym.spaces.Box):
             same = np.allclose(mine.low, theirs.low) and np.allclose(mine.high, theirs.high)

@@ -36,6 +36,8 @@ __all__ = [
     "Scenarios",
     "draw_scenarios",
     "episode_horizon",
+    "frames_read",
+    "make_env_for",
     "policy_action",
     "register_backend",
     "rollout",
@@ -55,6 +57,7 @@ def policy_action(policy: PolicyLike | Callable[[np.ndarray], Any], observation:
     Accepts SB3 models and controllers (``predict`` returns ``(action, state)``), objects whose
     ``predict`` returns the action alone, and plain callables ``f(obs) -> action``.
     """
+    observation = newest_frames(policy, observation)
     if hasattr(policy, "predict"):
         out = policy.predict(observation, deterministic=True)
     elif callable(policy):
@@ -67,6 +70,71 @@ def policy_action(policy: PolicyLike | Callable[[np.ndarray], Any], observation:
     if isinstance(out, tuple):
         out = out[0]
     return np.asarray(out, dtype=np.float64)
+
+
+def _width(policy: Any) -> int | None:
+    """The length of the flat observation ``policy`` reads, or None when it reads any (a controller)."""
+    space = getattr(policy, "observation_space", None)
+    if isinstance(space, gym.spaces.Box) and len(space.shape) == 1:
+        return int(space.shape[0])
+    return None
+
+
+def newest_frames(policy: Any, observation: Any) -> Any:
+    """The newest frames of a flat frame-stacked ``observation`` that ``policy`` reads.
+
+    A policy trained on ``k`` stacked frames flies in an env that stacks more (:func:`make_env_for`
+    stacks as many as the longest-sighted policy of a comparison reads): the frames are flattened oldest
+    first and padded with the reset observation, so the last ``k`` frames of a longer stack are exactly
+    the ``k``-frame stack.
+    """
+    width = _width(policy)
+    obs = np.asarray(observation)
+    if width is None or obs.shape[-1] == width:
+        return observation
+    if obs.shape[-1] < width:
+        raise ValueError(
+            f"{type(policy).__name__} reads observations of {width} values, the env gives {obs.shape[-1]}: "
+            "make the env with the frame_stack the policy was trained with (make_env_for does)"
+        )
+    return obs[..., -width:]
+
+
+def frames_read(policy: Any, env: gym.Env) -> int:
+    """How many of ``env``'s unstacked frames the observation of ``policy`` holds (0: any, a controller).
+
+    :raises ValueError: when the policy's observation is not a whole number of the env's frames.
+    """
+    width = _width(policy)
+    frame = env.unwrapped.observation_space.shape
+    if width is None or len(frame) != 1:
+        return 0
+    if width % frame[0]:
+        raise ValueError(
+            f"{type(policy).__name__} reads observations of {width} values, not a stack of "
+            f"{env.spec.id if env.spec else type(env).__name__}'s {frame[0]}-value frames: evaluate it on "
+            "the env it was trained on"
+        )
+    return width // frame[0]
+
+
+def make_env_for(
+    policies: Sequence[Any], make_env: Callable[..., gym.Env], *args: Any, **kwargs: Any
+) -> gym.Env:
+    """``make_env(*args, **kwargs)``, stacking as many frames as the longest-sighted of ``policies`` reads.
+
+    The env's default stack (four frames on ``QuadTrack-v0``) is kept when it is long enough; otherwise
+    the env is made again with ``frame_stack`` set, and each policy reads its newest frames of it
+    (:func:`newest_frames`): a policy trained on a longer history flies beside the others on the same
+    episodes.
+    """
+    env = make_env(*args, **kwargs)
+    needed = max((frames_read(policy, env) for policy in policies if policy is not None), default=0)
+    frame = env.unwrapped.observation_space.shape
+    if len(frame) == 1 and needed * frame[0] > env.observation_space.shape[0]:
+        env.close()
+        env = make_env(*args, **{**kwargs, "frame_stack": needed})
+    return env
 
 
 @dataclass(frozen=True)

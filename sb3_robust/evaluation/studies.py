@@ -17,7 +17,14 @@ from tqdm.auto import tqdm
 
 from sb3_robust.evaluation.attacks import train_attacker
 from sb3_robust.evaluation.l2_gain import measure_l2_gain, sinusoid_sweep
-from sb3_robust.evaluation.protocol import EpisodeRecord, PolicyLike, draw_scenarios, episode_horizon, rollout
+from sb3_robust.evaluation.protocol import (
+    EpisodeRecord,
+    PolicyLike,
+    draw_scenarios,
+    episode_horizon,
+    make_env_for,
+    rollout,
+)
 
 __all__ = [
     "EnvFactory",
@@ -92,7 +99,9 @@ def evaluate(
     records: dict[tuple[str, int, str | None], EpisodeRecord] = {}
     entries = _labels(policies)
     for trajectory in trajectories:
-        env = make_env(trajectory, bound, **(env_kwargs or {}))
+        # as many stacked frames as the longest-sighted model (or attacker) reads
+        readers = [model for _, _, model in entries] + list((adversaries or {}).values())
+        env = make_env_for(readers, make_env, trajectory, bound, **(env_kwargs or {}))
         dim = env.get_wrapper_attr("disturbance_space").shape[0]
         scenarios = draw_scenarios(
             n_episodes, episode_horizon(env, horizon), dim, disturbance, bound, seed, disturbance_kwargs
@@ -199,7 +208,11 @@ def worst_case_study(
     ):
         for trajectory in trajectories:
             attacker = train_attacker(
-                model, make_env(trajectory, bound), attack_steps, seed=seed, **(attack_kwargs or {})
+                model,
+                make_env_for([model], make_env, trajectory, bound),
+                attack_steps,
+                seed=seed,
+                **(attack_kwargs or {}),
             )
             attacker.get_env().close()  # only its predict is needed from here on
             adversaries[(label, j, trajectory)] = attacker
@@ -229,13 +242,15 @@ def l2_gain_study(
     """
     sweep_rows, attack_rows = [], []
     for label, j, model in tqdm(_labels(policies), desc="L2 gain", disable=not progress):
-        env = make_env(amplitude)
+        env = make_env_for([model], make_env, amplitude)
         for row in sinusoid_sweep(
             model, env, frequencies, amplitude, dt=dt, reset_options=reset_options, seed=seed, **sweep_kwargs
         ):
             sweep_rows.append({"policy": label, "model": j, **row})
         if attack_steps > 0:
-            attacker = train_attacker(model, make_env(amplitude), attack_steps, seed=seed)
+            attacker = train_attacker(
+                model, make_env_for([model], make_env, amplitude), attack_steps, seed=seed
+            )
             attacker.get_env().close()
             res = measure_l2_gain(
                 model, env, adversary=attacker, horizon=attack_horizon, reset_options=reset_options, seed=seed
