@@ -17,6 +17,7 @@ from gym_quad_adv.vector_env import QuadTrackVecEnv
 from sb3_robust.evaluation.policy_specs import parse_policies_on
 from sb3_robust.evaluation.protocol import frames_read, make_env_for, newest_frames
 from sb3_robust.evaluation.studies import env_factory, evaluate
+from sb3_robust.evaluation.video import fly
 
 pytestmark = pytest.mark.cpu_sensitive  # seeded numbers compared bit for bit across two code paths
 
@@ -74,6 +75,8 @@ def test_a_saved_longer_history_model_loads_from_its_spec(tmp_path):
     _untrained(16, seed=2).save(path)
     policies = parse_policies_on("QuadTrack-v0", [f"long=td3:{path}", "controller"])
     assert policies["long"][0].observation_space.shape == (208,)
+    frames = fly({"long": policies["long"][0], "controller": policies["controller"][0]}, steps=3)
+    assert len(frames) == 4 and frames[0].shape == (360, 2 * 480, 3)  # filmed side by side
 
 
 def test_a_history_that_is_not_whole_frames_or_too_short_is_named():

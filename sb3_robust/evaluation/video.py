@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from gym_quad_adv.physics import CONTROL_HZ
+from sb3_robust.evaluation.protocol import make_env_for
 
 __all__ = ["CONTROL_HZ", "fly", "main", "write_video"]
 
@@ -43,7 +44,9 @@ def fly(
     forces = np.random.default_rng(seed).uniform(-bound, bound, size=(steps, 3)) if bound > 0 else None
     columns: list[list[np.ndarray]] = []
     for label, policy in policies.items():
-        env = gym.make(env_id, render_mode="rgb_array", trajectory=trajectory, **(env_kwargs or {}))
+        env = make_env_for(  # as many stacked frames as the policy reads
+            [policy], gym.make, env_id, render_mode="rgb_array", trajectory=trajectory, **(env_kwargs or {})
+        )
         options = {} if forces is None else {"disturbance_sequence": forces}
         obs, _ = env.reset(seed=seed, options=options)
         frames = [_labelled(env.render(), label)]
