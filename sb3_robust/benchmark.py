@@ -70,7 +70,7 @@ def run_benchmark(
         ``env_id``, ``trajectories``, ``episodes``, ``disturbance``, ``bound``, ``seed``,
         ``studies_to_run``, ``env_kwargs``, ``horizon``, ``backend``, ``progress``, ``video_seconds``,
         and per study ``sweep_bounds``, ``sweep_episodes``, ``attack_steps``, ``attack_episodes``,
-        ``mismatch_scales``, ``mismatch_episodes``, ``mismatch_kwargs``, ``l2_frequencies``,
+        ``attack_eta``, ``mismatch_scales``, ``mismatch_episodes``, ``mismatch_kwargs``, ``l2_frequencies``,
         ``l2_amplitude``, ``l2_env_kwargs``, ``l2_reset_options``, ``l2_dt``, ``l2_sweep_kwargs``, ``eta``.
     :return: per study, its tables and ``"markdown"``.
 
@@ -122,6 +122,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="episodes per condition in the studies (default: --episodes)",
     )
     add("--attack-steps", type=int, default=20_000, help="attacker training budget per policy")
+    add(
+        "--attack-eta",
+        type=float,
+        default=0.0,
+        help="the attacker's reward is c_user - eta^2 |w|^2 (default 0: the worst force within the bound)",
+    )
     add("--mismatch-scales", type=float, nargs="+", default=[0.7, 0.85, 1.0, 1.15, 1.3])
     add("--l2-frequencies", type=float, nargs="+", default=[0.0, 0.25, 0.5, 1, 2, 4, 8, 16, 24])
     add("--l2-amplitude", type=float, default=None, help="sinusoid amplitude (default: --bound)")

@@ -78,7 +78,8 @@ def test_every_flag_reaches_its_config_field():
         "controller", "--env", "LinearGame-v0", "--env-kwargs", '{"u_max": 3}', "--trajectories", "none",
         "--episodes", "7", "--disturbance", "gusts", "--bound", "0.5", "--seed", "3", "--horizon", "50",
         "--out", "somewhere", "--studies", "all", "--sweep-bounds", "0", "0.5", "--study-episodes", "4",
-        "--attack-steps", "9", "--mismatch-scales", "0.9", "1.1", "--l2-frequencies", "0", "0.1",
+        "--attack-steps", "9", "--attack-eta", "1.5", "--mismatch-scales", "0.9", "1.1",
+        "--l2-frequencies", "0", "0.1",
         "--l2-amplitude", "0.3", "--l2-env-kwargs", '{"x0_scale": 0}', "--l2-reset-options",
         '{"state": [0]}', "--eta", "2", "--backend", "sequential", "--no-progress", "--video", "3",
     ]  # fmt: skip
@@ -98,7 +99,7 @@ def test_every_flag_reaches_its_config_field():
         video_seconds=3.0,
         studies=STUDIES,
         sweep=SweepConfig(bounds=(0.0, 0.5), episodes=4),
-        attack=AttackConfig(steps=9, episodes=4),
+        attack=AttackConfig(steps=9, episodes=4, eta=1.5),
         mismatch=MismatchConfig(scales=(0.9, 1.1), episodes=4),
         l2=L2Config(
             frequencies=(0.0, 0.1),
@@ -196,3 +197,25 @@ def test_every_zoo_algorithm_name_loads_in_the_benchmark(tmp_path):
     TD3("MlpPolicy", env, learning_starts=0).save(tmp_path / "dr.zip")
     name, model = _load_model("td3_dr", tmp_path / "dr.zip", env)
     assert name == "td3_dr" and isinstance(model, TD3)
+
+
+def test_the_attacker_s_eta_reaches_both_attackers(tmp_path, monkeypatch):
+    """--attack-eta: the attack and l2 studies' attackers play c_user - eta^2 |w|^2 (default 0)."""
+    from sb3_robust.evaluation import studies
+
+    seen = []
+    train = studies.train_attacker
+
+    def spy(*args, eta=0.0, **kwargs):
+        seen.append(eta)
+        return train(*args, eta=eta, **kwargs)
+
+    monkeypatch.setattr(studies, "train_attacker", spy)
+    policy = lambda obs: np.zeros(1)  # noqa: E731  (LinearGame-v0's zero control)
+    options = dict(
+        env_id="LinearGame-v0", trajectories=(None,), episodes=2, horizon=20, studies_to_run=("attack", "l2"),
+        attack_steps=30, l2_frequencies=(0.0,), l2_env_kwargs={"max_episode_steps": 1000}, progress=False,
+    )  # fmt: skip
+    benchmark.run_benchmark({"zero": policy}, out=tmp_path / "default", **options)
+    benchmark.run_benchmark({"zero": policy}, out=tmp_path / "game", attack_eta=2.0, **options)
+    assert seen == [0.0, 0.0, 2.0, 2.0]

@@ -229,6 +229,7 @@ def l2_gain_study(
     amplitude: float,
     dt: float,
     attack_steps: int = 0,
+    attack_eta: float = 0.0,
     attack_horizon: int = 240,
     reset_options: dict[str, Any] | None = None,
     seed: int = 0,
@@ -249,7 +250,7 @@ def l2_gain_study(
             sweep_rows.append({"policy": label, "model": j, **row})
         if attack_steps > 0:
             attacker = train_attacker(
-                model, make_env_for([model], make_env, amplitude), attack_steps, seed=seed
+                model, make_env_for([model], make_env, amplitude), attack_steps, seed=seed, eta=attack_eta
             )
             attacker.get_env().close()
             res = measure_l2_gain(

@@ -262,7 +262,7 @@ def _run_attack(run: BenchmarkRun) -> pd.DataFrame:
     c = run.config
     attacked, random = studies.worst_case_study(
         run.policies, run.make_env, c.trajectories, c.bound, c.attack.steps,
-        n_episodes=c.episodes_of(c.attack), **run.common,
+        attack_kwargs={"eta": c.attack.eta}, n_episodes=c.episodes_of(c.attack), **run.common,
     )  # fmt: skip
     return pd.concat([random, attacked], ignore_index=True)
 
@@ -321,6 +321,7 @@ def _run_l2(run: BenchmarkRun) -> _L2:
     dt = l2.dt if l2.dt is not None else _control_dt(make_env(amplitude))
     sweep, attack = studies.l2_gain_study(
         run.policies, make_env, l2.frequencies, amplitude, dt, attack_steps=c.attack.steps,
+        attack_eta=c.attack.eta,
         reset_options=l2.reset_options, seed=c.seed, progress=c.progress, **l2.sweep_kwargs,
     )  # fmt: skip
     return _L2(sweep, attack, dt)
