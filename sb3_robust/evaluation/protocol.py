@@ -89,8 +89,10 @@ def newest_frames(policy: Any, observation: Any) -> Any:
     the ``k``-frame stack.
     """
     width = _width(policy)
+    if width is None:
+        return observation
     obs = np.asarray(observation)
-    if width is None or obs.shape[-1] == width:
+    if obs.shape[-1] == width:
         return observation
     if obs.shape[-1] < width:
         raise ValueError(

@@ -1,0 +1,86 @@
+"""The empirical L2 gain under a fresh attacker, per policy over seeds, against the training's eta.
+
+Reads the ``summary.csv`` of a benchmark's ``l2`` study (``python -m sb3_robust.benchmark ... --studies l2``):
+per model the attacker's gain over a run from hover that did not crash, and whether it crashed. A crashed
+run's gain measures how soon the drone fell, so it is counted, not averaged. The issue's bar: RDDPG's gain
+is at most eta and below TD3's and PR-MDP's, each difference's bootstrap CI over seeds below zero.
+
+    python benchmarks/l2_table.py trained_agents/robustness/l2_0.1/summary.csv --eta 10 \
+        --reference rddpg_game --out docs/_static/l2_0.1.md
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from sb3_robust.evaluation.stats import difference_ci
+
+
+def gain_table(summary: pd.DataFrame, eta: float) -> pd.DataFrame:
+    """Per policy: the attacker's gain by seed (``crash`` for a crashed run), mean, max, within eta."""
+    rows = []
+    for policy, group in summary.groupby("policy", sort=False):
+        crashed = group["attack_crashed"].astype(bool)
+        flown = group.loc[~crashed, "attack_gain"]
+        rows.append(
+            {
+                "policy": policy,
+                "gain by seed": ", ".join(
+                    "crash" if c else f"{g:.1f}" for g, c in zip(group["attack_gain"], crashed, strict=True)
+                ),
+                "crashed": f"{int(crashed.sum())} of {len(group)}",
+                "mean gain, flown": f"{flown.mean():.1f}" if len(flown) else "",
+                "max gain, flown": f"{flown.max():.1f}" if len(flown) else "",
+                f"every seed flies within eta = {eta:g}": bool(
+                    len(flown) == len(group) and (flown <= eta).all()
+                ),
+            }
+        )
+    return pd.DataFrame(rows).set_index("policy")
+
+
+def differences(summary: pd.DataFrame, reference: str) -> pd.DataFrame:
+    """The reference's mean gain minus each other policy's, over the seeds that flew, with a bootstrap CI."""
+    flown = summary[~summary["attack_crashed"].astype(bool)]
+    mine = flown.loc[flown["policy"] == reference, "attack_gain"].to_numpy()
+    rows = []
+    for policy, group in flown.groupby("policy", sort=False):
+        if policy == reference:
+            continue
+        theirs = group["attack_gain"].to_numpy()
+        low, high = difference_ci(mine, theirs)
+        rows.append(
+            {
+                "policy": policy,
+                f"{reference} minus it": f"{mine.mean() - theirs.mean():.1f}",
+                "95 % CI": f"[{low:.1f}, {high:.1f}]",
+                "below zero": bool(high < 0),
+            }
+        )
+    return pd.DataFrame(rows).set_index("policy")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("summary", type=Path)
+    parser.add_argument("--eta", type=float, default=10.0, help="the training's eta (the paper's 10)")
+    parser.add_argument("--reference", default="rddpg_game")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    summary = pd.read_csv(args.summary)
+    text = (
+        gain_table(summary, args.eta).to_markdown()
+        + "\n\nOver the seeds whose attacked run flew:\n\n"
+        + differences(summary, args.reference).to_markdown()
+        + "\n"
+    )
+    print(text)
+    if args.out:
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
