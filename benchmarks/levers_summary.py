@@ -56,14 +56,20 @@ def lever_row(folder: Path, policy: str = "rddpg_game") -> dict[str, str]:
         row["±0.2 N: flown cost, Traj (1) / (2)"] = " / ".join(f"{c:.0f}" for c in flown)
     for study, label in (("attack", "0.1 N"), ("attack05", "0.05 N")):
         attack = _learned(folder / f"{study}_episodes.csv")
-        if attack is None:
-            continue
-        attacked = attack[attack["attack"] == "td3"]
-        by_seed = attacked.groupby("model")["failed"].mean()
-        flown = attacked.loc[~attacked["failed"], "cost"]
-        row[f"attacker {label}: failed by seed"] = ", ".join(f"{100 * r:.0f}" for r in by_seed) + " %"
-        row[f"attacker {label}: flown cost"] = f"{flown.mean():.0f}" if len(flown) else "all failed"
+        if attack is not None:
+            row.update(attack_cells(attack, label))
     return row
+
+
+def attack_cells(attack: pd.DataFrame, label: str) -> dict[str, str]:
+    """The fresh attacker's failures by seed and the cost of the episodes that flew, at ``label``'s bound."""
+    attacked = attack[attack["attack"] == "td3"]
+    by_seed = attacked.groupby("model")["failed"].mean()
+    flown = attacked.loc[~attacked["failed"], "cost"]
+    return {
+        f"attacker {label}: failed by seed": ", ".join(f"{100 * r:.0f}" for r in by_seed) + " %",
+        f"attacker {label}: flown cost": f"{flown.mean():.0f}" if len(flown) else "all failed",
+    }
 
 
 def main() -> None:
@@ -74,6 +80,14 @@ def main() -> None:
     columns = {"controller": lever_row(game, "controller"), "the recipe's TD3": lever_row(game, "td3"),
                "the recipe's RDDPG": lever_row(game, "rddpg"),
                "the first game yml (user at 1e-3)": lever_row(game)}  # fmt: skip
+    # the recipe's models under the attacker: all 5 seeds of make robustness --studies attack_0.1
+    recipe_attack = pd.read_csv(ROBUSTNESS / "attack_0.1" / "episodes.csv")
+    for label, policy in (
+        ("controller", "controller"),
+        ("the recipe's TD3", "td3"),
+        ("the recipe's RDDPG", "rddpg"),
+    ):
+        columns[label].update(attack_cells(recipe_attack[recipe_attack["policy"] == policy], "0.1 N"))
     for folder in sorted((ROBUSTNESS / "levers").glob("*")):
         for policy in ("rddpg_game", "td3_game"):
             if (row := lever_row(folder, policy)) and folder.is_dir():
