@@ -131,9 +131,8 @@ def make_env_for(
     episodes.
     """
     env = make_env(*args, **kwargs)
-    needed = max((frames_read(policy, env) for policy in policies if policy is not None), default=0)
-    frame = env.unwrapped.observation_space.shape
-    if len(frame) == 1 and needed * frame[0] > env.observation_space.shape[0]:
+    needed = max((frames_read(policy, env) for policy in policies), default=0)  # 0: none reads frames
+    if needed and needed * env.unwrapped.observation_space.shape[0] > env.observation_space.shape[0]:
         env.close()
         env = make_env(*args, **{**kwargs, "frame_stack": needed})
     return env
