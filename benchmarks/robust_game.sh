@@ -10,7 +10,8 @@
 # go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes are
 # the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
 #
-# Resumable: a seed whose final model exists is not trained again (an unfinished run folder is started
+# Resumable: a seed whose final model exists (in runs/, or a lever's shipped in trained_agents/robustness/levers/)
+# is not trained again (an unfinished run folder is started
 # afresh), and a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +26,10 @@ game=() shipped_rddpg=() shipped_td3=()
 for seed in "${seeds[@]}"; do
     folder="$OUT/rddpg_$seed"
     model="$folder/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip"
-    if [[ -n $LEVER && ! -f $model ]]; then
+    shipped="trained_agents/robustness/levers/$LEVER/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip"
+    if [[ -n $LEVER && ! -f $model && -f $shipped ]]; then
+        model=$shipped  # shipped by ship_lever.sh in an earlier session: its studies go on, no retraining
+    elif [[ -n $LEVER && ! -f $model ]]; then
         bash benchmarks/game_lever.sh "$LEVER" "$seed"
     elif [[ ! -f $model ]]; then
         rm -rf "$folder"
