@@ -27,6 +27,11 @@ declare -A LEVERS=(
     [user_lr_3e-4_bound_0.15]="learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
     # user_lr_3e-4 with the actors every fourth critic update instead of every second
     [user_lr_3e-4_delay_4]="learning_rate:'lin_3e-4' policy_delay:4"
+    # the two levers that each fixed part of the attacker at 0.1 N together: the adversary trained at 0.15 N
+    # and the actors every fourth critic update
+    [user_lr_3e-4_bound_0.15_delay_4]="learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15) policy_delay:4"
+    # user_lr_3e-4_bound_0.15 on a budget of 450 000 steps instead of 300 000 (the rates decay to 0 over it)
+    [user_lr_3e-4_bound_0.15_budget_4.5e5]="learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15) n_timesteps:450000"
     # both actors and the critics at 3e-4
     [all_lr_3e-4]="learning_rate:'lin_3e-4' critic_learning_rate:'lin_3e-4' adversary_learning_rate:'lin_3e-5'"
     # the actors every fourth update instead of every second
