@@ -1,8 +1,8 @@
 """Each lever's in-training curves (``evaluations.csv``) as the robustness page tables them.
 
 Per seed: the cost under +-0.2 N (mean of Traj (1) and (2), 50 episodes each) and the failed fraction at
-every 50 000 steps from the adversary's start, the best checkpoint, and whether the run settles (its final
-cost within 10 % of its best, the issue's bar).
+every 50 000 steps from the adversary's start to the run's budget, the best checkpoint, and whether the
+run settles (its final cost within 10 % of its best, the issue's bar).
 
     python benchmarks/lever_curves.py "the game yml=trained_agents/robustness/game/rddpg" \
         "user_lr_3e-4=runs/levers/user_lr_3e-4" --out docs/_static/lever_curves.md
@@ -15,7 +15,9 @@ from pathlib import Path
 
 import pandas as pd
 
-STEPS = (100_000, 150_000, 200_000, 250_000, 300_000)
+#: the adversary starts learning here (the game yml's FreezeAdversary); the rows go every ROW_STEPS from it
+ADVERSARY_START = 100_000
+ROW_STEPS = 50_000
 
 
 def seed_curves(folder: Path) -> pd.DataFrame:
@@ -41,7 +43,8 @@ def table(curves: pd.DataFrame) -> str:
         flown = curve[curve["failure_rate"] == 0]
         best = flown["mean_cost"].idxmin() if len(flown) else curve["mean_cost"].idxmin()
         final = curve.index.max()
-        column = {f"{s:,}".replace(",", " "): cell(curve.loc[s]) for s in STEPS if s in curve.index}
+        rows = range(ADVERSARY_START, final + 1, ROW_STEPS)
+        column = {f"{s:,}".replace(",", " "): cell(curve.loc[s]) for s in rows if s in curve.index}
         column["best (steps)"] = f"{curve.loc[best, 'mean_cost']:.0f} ({best // 1000}k)"
         ratio = curve.loc[final, "mean_cost"] / curve.loc[best, "mean_cost"]
         column["final / best"] = f"{ratio:.2f}" + (" settles" if ratio <= 1.1 else "")

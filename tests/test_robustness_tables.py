@@ -1,0 +1,98 @@
+"""The robustness page's table scripts (``benchmarks/l2_table.py``, ``benchmarks/lever_curves.py``) on
+hand-made inputs whose tables are computed by hand: a crashed run is counted and never averaged, the
+controller is read once from several studies, and a run settles when its final cost is within 10 % of its
+best flown checkpoint."""
+
+from __future__ import annotations
+
+import importlib.util
+import pathlib
+
+import pandas as pd
+
+BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+l2_table = _load("l2_table")
+lever_curves = _load("lever_curves")
+
+
+def _summary(policy: str, gains: list[float | None]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "policy": policy,
+            "model": range(len(gains)),
+            "attack_gain": [g if g is not None else float("nan") for g in gains],
+            "attack_crashed": [g is None for g in gains],
+        }
+    )
+
+
+def test_l2_table_counts_crashes_apart_and_reads_the_controller_once(tmp_path: pathlib.Path) -> None:
+    first = tmp_path / "first.csv"
+    second = tmp_path / "second.csv"
+    pd.concat([_summary("controller", [6.0]), _summary("td3", [None, 14.0, 16.0])]).to_csv(first, index=False)
+    # the second study flew the controller too: its row must not be read twice
+    pd.concat([_summary("controller", [99.0]), _summary("rddpg", [8.0, 12.0, None])]).to_csv(
+        second, index=False
+    )
+    summary = l2_table.read_summaries([first, second])
+    assert summary.groupby("policy").size().to_dict() == {"controller": 1, "td3": 3, "rddpg": 3}
+
+    table = l2_table.gain_table(summary, eta=10.0)
+    assert table.loc["td3", "gain by seed"] == "crash, 14.0, 16.0"
+    assert table.loc["td3", "crashed"] == "1 of 3"
+    assert table.loc["td3", "mean gain, flown"] == "15.0"  # (14 + 16) / 2: the crash is not averaged
+    assert table.loc["rddpg", "mean gain, flown"] == "10.0"
+    assert table.loc["controller", "mean gain, flown"] == "6.0"
+    # within eta needs every seed to fly and each flown gain at most eta
+    assert table["every seed flies within eta = 10"].to_dict() == {
+        "controller": True,
+        "td3": False,
+        "rddpg": False,
+    }
+
+    diff = l2_table.differences(summary, "rddpg")
+    assert diff.loc["td3", "rddpg minus it"] == "-5.0"  # 10 - 15 over the flown seeds
+    low, high = (float(x) for x in diff.loc["td3", "95 % CI"].strip("[]").split(","))
+    assert low <= -5.0 <= high
+
+
+def _curve(folder: pathlib.Path, seed: int, costs: dict[int, tuple[float, float]]) -> None:
+    """A lever run's evaluations.csv in game_lever.sh's layout: steps -> (mean cost, failed fraction)."""
+    run = folder / f"rddpg_{seed}" / "rddpg" / "QuadTrack-v0_1"
+    run.mkdir(parents=True)
+    rows = [
+        {"steps": s, "bound": bound, "trajectory": t, "mean_cost": c, "failure_rate": f}
+        for s, (c, f) in costs.items()
+        for bound in (0.0, 0.2)
+        for t in ("traj1", "traj2")
+    ]
+    pd.DataFrame(rows).to_csv(run / "evaluations.csv", index=False)
+
+
+def test_lever_curves_rows_follow_the_budget_and_settling_is_within_ten_percent(
+    tmp_path: pathlib.Path,
+) -> None:
+    # seed 1: best flown 200 at 150k (the 100 at 100k failed), final 210 -> 1.05, settles
+    _curve(tmp_path, 1, {100_000: (100.0, 0.5), 150_000: (200.0, 0.0), 200_000: (210.0, 0.0)})
+    # seed 2 on a longer budget: best 200 at 100k, final 300 at 250k -> 1.50, does not settle
+    _curve(tmp_path, 2, {100_000: (200.0, 0.0), 150_000: (250.0, 0.0), 250_000: (300.0, 0.0)})
+    curves = lever_curves.seed_curves(tmp_path)
+    assert sorted(curves["seed"].unique()) == [1, 2]
+    table = lever_curves.table(curves)
+    lines = {
+        line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]] for line in table.splitlines()
+    }
+    assert lines["final / best"] == ["1.05 settles", "1.50"]
+    assert lines["best (steps)"] == ["200 (150k)", "200 (100k)"]
+    assert lines["100 000"] == ["100, 50 %", "200, 0 %"]
+    assert "250 000" in lines  # the rows go on to the longer run's budget
+    assert "300 000" not in lines
