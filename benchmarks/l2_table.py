@@ -70,10 +70,11 @@ def differences(summary: pd.DataFrame, reference: str) -> pd.DataFrame:
 def read_summaries(paths: list[Path]) -> pd.DataFrame:
     """The summaries as one table; a policy found in an earlier file is not read again from a later one."""
     parts: list[pd.DataFrame] = []
+    seen: set[str] = set()
     for path in paths:
         summary = pd.read_csv(path)
-        seen = {policy for part in parts for policy in part["policy"]}
         parts.append(summary[~summary["policy"].isin(seen)])
+        seen |= set(summary["policy"])
     return pd.concat(parts, ignore_index=True)
 
 

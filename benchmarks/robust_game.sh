@@ -10,9 +10,9 @@
 # go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes are
 # the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
 #
-# Resumable: a seed whose final model exists (in runs/, or a lever's shipped in trained_agents/robustness/levers/)
-# is not trained again (an unfinished run folder is started
-# afresh), and a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
+# Resumable: a seed whose final model exists (in runs/, or a lever's shipped in
+# trained_agents/robustness/levers/) is not trained again (an unfinished run folder is started afresh), and
+# a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
