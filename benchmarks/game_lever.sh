@@ -4,6 +4,7 @@
 #
 #   bash benchmarks/game_lever.sh user_lr_3e-4 2 4    # a lever named in LEVERS below, then seeds
 #   ALGO=td3 bash benchmarks/game_lever.sh none 1 2   # another algorithm's game yml (hyperparams/game/)
+#   ALGO=td3 bash benchmarks/game_lever.sh recipe_budget_4.5e5 1  # a lever on the recipe's yml (CONFS below)
 #
 # Each seed's in-training curve (evaluations.csv: the paper's protocol every 25 000 steps) is what the
 # lever is judged on first (docs/guide/robustness.md, "Levers"); the wind and the attacker follow for the
@@ -39,10 +40,19 @@ declare -A LEVERS=(
     # both players see 16 stacked frames (0.33 s) instead of 4 (63 ms): enough history to sense a force
     # that persists; the studies stack 16 frames for it (sb3_robust.evaluation.protocol.make_env_for)
     [history_16]="env_kwargs:dict(max_position_error=1.0,frame_stack=16)"
+    # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
+    # lever's budget, the fair comparison of the issue ("the same budget for all")
+    [recipe_budget_4.5e5]="n_timesteps:450000"
+)
+# the levers on another yml than the game's: the recipe's (hyperparams/<algo>.yml), for the baselines
+declare -A CONFS=(
+    [recipe_budget_4.5e5]="hyperparams/$ALGO.yml"
 )
 lever=$1
 shift
 [[ -n ${LEVERS[$lever]+set} ]] || { echo "unknown lever $lever; choose one of: ${!LEVERS[*]}" >&2; exit 2; }
+conf=${CONFS[$lever]:-hyperparams/game/$ALGO.yml}
+[[ -f $conf ]] || { echo "no yml $conf for ALGO=$ALGO; choose an ALGO with one" >&2; exit 2; }
 read -r -a params <<<"${LEVERS[$lever]}"
 OUT=runs/levers/$lever
 mkdir -p "$OUT"
@@ -52,7 +62,7 @@ for seed in "$@"; do
         (
             rm -rf "$folder"
             command=($PY -m sb3_robust.train --algo "$ALGO" --env QuadTrack-v0 --seed "$seed" -f "$folder"
-                --conf-file "hyperparams/game/$ALGO.yml" --num-threads 1)
+                --conf-file "$conf" --num-threads 1)
             ((${#params[@]})) && command+=(--hyperparams "${params[@]}")
             echo "$(date -u +%FT%TZ) train $ALGO seed $seed: ${command[*]}" | tee -a "$OUT/log.txt"
             start=$SECONDS

@@ -5,10 +5,13 @@
 #
 #   bash benchmarks/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)
 #   LEVER=user_lr_3e-4 bash benchmarks/robust_game.sh 1 2 3 4 5
+#   ALGO=td3 LABEL=td3_budget LEVER=recipe_budget_4.5e5 bash benchmarks/robust_game.sh 1 2 3 4 5
 #
 # With LEVER, the models are a lever's of benchmarks/game_lever.sh (trained there if missing), the studies
 # go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes are
 # the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
+# ALGO (rddpg) picks the lever's algorithm and LABEL (<algo>_game) its name in the studies' tables; another
+# algorithm's studies are named with it (wind_td3_1_2_3/), so that two algorithms share a lever's folder.
 #
 # Resumable: a seed whose final model exists (in runs/, or a lever's shipped in
 # trained_agents/robustness/levers/) is not trained again (an unfinished run folder is started afresh), and
@@ -17,6 +20,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 LEVER=${LEVER:-}
+ALGO=${ALGO:-rddpg}
+LABEL=${LABEL:-${ALGO}_game}
+[[ $ALGO == rddpg || -n $LEVER ]] || { echo "ALGO=$ALGO needs a LEVER (benchmarks/game_lever.sh)" >&2; exit 2; }
 OUT=runs/game
 [[ -n $LEVER ]] && OUT=runs/levers/$LEVER
 EPISODES=${EPISODES:-20}
@@ -24,9 +30,9 @@ mkdir -p "$OUT"
 seeds=("$@")
 game=() shipped_rddpg=() shipped_td3=()
 for seed in "${seeds[@]}"; do
-    folder="$OUT/rddpg_$seed"
-    model="$folder/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip"
-    shipped="trained_agents/robustness/levers/$LEVER/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip"
+    folder="$OUT/${ALGO}_$seed"
+    model="$folder/$ALGO/QuadTrack-v0_1/QuadTrack-v0.zip"
+    shipped="trained_agents/robustness/levers/$LEVER/$ALGO/QuadTrack-v0_$seed/QuadTrack-v0.zip"
     if [[ -n $LEVER && ! -f $model && -f $shipped ]]; then
         model=$shipped  # shipped by ship_lever.sh in an earlier session: its studies go on, no retraining
     elif [[ -n $LEVER && ! -f $model ]]; then
@@ -39,13 +45,14 @@ for seed in "${seeds[@]}"; do
             --conf-file hyperparams/game/rddpg.yml --num-threads 1 >"$OUT/train_$seed.log" 2>&1
         echo "$(date -u +%FT%TZ) trained seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
     fi
-    game+=("rddpg_game=rddpg:$model")
+    game+=("$LABEL=$ALGO:$model")
     if [[ -z $LEVER ]]; then
         shipped_rddpg+=("rddpg=rddpg:trained_agents/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip")
         shipped_td3+=("td3=td3:trained_agents/td3/QuadTrack-v0_$seed/QuadTrack-v0.zip")
     fi
 done
 tag=$(IFS=_; echo "${seeds[*]}")
+[[ $ALGO == rddpg ]] || tag=${ALGO}_$tag
 if [[ ! -f $OUT/wind_$tag/summary.csv ]]; then
     $PY -m sb3_robust.evaluation.wind controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} ${shipped_td3[@]+"${shipped_td3[@]}"} \
         --bound 0.1 --episodes "$EPISODES" --out "$OUT/wind_$tag" >"$OUT/wind_$tag.log" 2>&1

@@ -23,10 +23,13 @@ declare -A FILES=([wind]=episodes.csv [protocol]=protocol/episodes.csv [attack]=
     [attack05]=attack/episodes.csv)
 for study in "$from"/{wind,protocol,attack,attack05}_*/; do
     [[ -d $study ]] || continue
-    kind=$(basename "$study")
-    kind=${kind%%_*}
+    name=$(basename "$study")
+    kind=${name%%_*} rest=${name#*_}
     [[ $kind == wind || -d $study/done ]] || continue
-    [[ -f $study${FILES[$kind]} ]] && cp "$study${FILES[$kind]}" "$to/${kind}_episodes.csv"
+    dest=$to
+    [[ $rest == [0-9]* ]] || dest=$to/${rest%%_*}  # another algorithm's (robust_game.sh's ALGO): in its folder
+    mkdir -p "$dest"
+    [[ -f $study${FILES[$kind]} ]] && cp "$study${FILES[$kind]}" "$dest/${kind}_episodes.csv"
 done
 [[ -f $from/log.txt ]] && cp "$from/log.txt" "$to/train_log.txt"
 du -sh "$to"
