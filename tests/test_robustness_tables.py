@@ -1,7 +1,7 @@
-"""The robustness page's table scripts (``benchmarks/l2_table.py``, ``benchmarks/lever_curves.py``) on
-hand-made inputs whose tables are computed by hand: a crashed run is counted and never averaged, the
-controller is read once from several studies, and a run settles when its final cost is within 10 % of its
-best flown checkpoint."""
+"""The robustness page's table scripts (``benchmarks/l2_table.py``, ``benchmarks/lever_curves.py``,
+``benchmarks/merge_study.py``) on hand-made inputs whose tables are computed by hand: a crashed run is
+counted and never averaged, the controller is read once from several studies, a run settles when its final
+cost is within 10 % of its best flown checkpoint, and two studies merge with their shared controller once."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import importlib.util
 import pathlib
 
 import pandas as pd
+import pytest
 
 BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
 
@@ -22,6 +23,7 @@ def _load(name: str):
 
 l2_table = _load("l2_table")
 lever_curves = _load("lever_curves")
+merge_study = _load("merge_study")
 
 
 def _summary(policy: str, gains: list[float | None]) -> pd.DataFrame:
@@ -96,3 +98,42 @@ def test_lever_curves_rows_follow_the_budget_and_settling_is_within_ten_percent(
     assert lines["100 000"] == ["100, 50 %", "200, 0 %"]
     assert "250 000" in lines  # the rows go on to the longer run's budget
     assert "300 000" not in lines
+
+
+def _episodes(policy: str, costs: list[float], failed: list[bool]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "trajectory": "traj1",
+            "attack": "td3",
+            "policy": policy,
+            "model": 0,
+            "episode": range(len(costs)),
+            "reset_seed": [11, 12, 13, 14][: len(costs)],
+            "cost": costs,
+            "failed": failed,
+            "length": [480 if not f else 50 for f in failed],
+        }
+    )
+
+
+def test_merge_study_keeps_the_shared_controller_once_and_refuses_other_episodes() -> None:
+    controller = _episodes("controller", [120.0, 130.0], [False, False])
+    first = pd.concat([controller, _episodes("rddpg", [600.0, 700.0], [False, False])])
+    # the controller again, in the last bits apart (another run), beside two other algorithms
+    second = pd.concat(
+        [
+            controller.assign(cost=controller["cost"] * (1 + 1e-9)),
+            _episodes("rarl", [900.0, 3000.0], [False, True]),
+            _episodes("rdpg", [800.0, 1000.0], [False, False]),
+        ]
+    )
+    merged = merge_study.merge([first, second])
+    assert merged.groupby("policy").size().to_dict() == {"controller": 2, "rarl": 2, "rddpg": 2, "rdpg": 2}
+    assert merged.loc[merged["policy"] == "controller", "cost"].tolist() == [120.0, 130.0]  # the first's
+    assert merged.loc[merged["policy"] == "rarl", "failed"].mean() == 0.5
+    other_seeds = second.assign(reset_seed=second["reset_seed"] + 1)
+    with pytest.raises(ValueError, match="'controller' flew other episodes"):
+        merge_study.merge([first, other_seeds])
+    other_costs = second.assign(cost=second["cost"] * 1.01)  # 1 %: another attacker, not the last bits
+    with pytest.raises(ValueError, match="merge only runs of one condition"):
+        merge_study.merge([first, other_costs])

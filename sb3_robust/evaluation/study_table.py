@@ -24,7 +24,15 @@ from sb3_robust.evaluation.benchmark_config import BenchmarkConfig
 from sb3_robust.evaluation.protocol import EpisodeRecord, PolicyLike
 from sb3_robust.evaluation.studies import EnvFactory, PolicySet
 
-__all__ = ["STUDY_TABLE", "BenchmarkRun", "PartialEpisodes", "Study", "check_writable", "run_studies"]
+__all__ = [
+    "STUDY_TABLE",
+    "BenchmarkRun",
+    "PartialEpisodes",
+    "Study",
+    "check_writable",
+    "run_studies",
+    "write_attack_tables",
+]
 
 Result = TypeVar("Result")
 
@@ -268,7 +276,12 @@ def _run_attack(run: BenchmarkRun) -> pd.DataFrame:
 
 
 def _write_attack(folder: Path, table: pd.DataFrame, run: BenchmarkRun) -> dict[str, Any]:
-    written = _write_markdown(folder, _write_tables(folder, table, run.config.seed))
+    return write_attack_tables(folder, table, run.config.seed)
+
+
+def write_attack_tables(folder: Path, table: pd.DataFrame, seed: int) -> dict[str, Any]:
+    """An attack study's tables, Markdown and figure in ``folder``, from its episodes (``seed``: the CIs')."""
+    written = _write_markdown(folder, _write_tables(folder, table, seed))
     by_attack = table.assign(policy=table["policy"] + " / " + table["attack"])
     title = "Total c_user per episode (uniform forces vs a fresh TD3 attacker, same bound)"
     report.plot_costs(by_attack, folder / "costs", group="trajectory", title=title)
