@@ -20,6 +20,13 @@ ROOT = Path(__file__).resolve().parent.parent
 ROBUSTNESS = ROOT / "trained_agents" / "robustness"
 #: the wind's five hardest conditions for the learned policies (docs/guide/robustness.md)
 HARDEST = ("constant", "gusts 0.5 s", "gusts 2 s", "sine 0.2 Hz", "sine 0.5 Hz")
+#: a lever's policies as robust_game.sh labels them (LABEL), and what each is beside the lever's name
+POLICIES = {
+    "rddpg_game": "",
+    "td3_game": " = TD3 on the game's reward",
+    "td3_budget": " = the recipe's TD3 on 450 000 steps",
+    "prmdp_budget": " = the recipe's PR-MDP on 450 000 steps",
+}
 
 
 def _pct(rate: float) -> str:
@@ -88,11 +95,13 @@ def main() -> None:
         ("the recipe's RDDPG", "rddpg"),
     ):
         columns[label].update(attack_cells(recipe_attack[recipe_attack["policy"] == policy], "0.1 N"))
-    for folder in sorted((ROBUSTNESS / "levers").glob("*")):
-        for policy in ("rddpg_game", "td3_game"):
-            if (row := lever_row(folder, policy)) and folder.is_dir():
-                label = f"`{folder.name}`" + (" = TD3 on the game's reward" if policy == "td3_game" else "")
-                columns[label + (" = the game yml" if folder.name == "user_lr_3e-4" else "")] = row
+    for folder in sorted(f for f in (ROBUSTNESS / "levers").glob("*") if f.is_dir()):
+        # RDDPG's studies in the lever's folder; another algorithm's in its own (robust_game.sh's ALGO)
+        for studies in (folder, *sorted(f for f in folder.glob("*") if f.is_dir())):
+            for policy, what in POLICIES.items():
+                if row := lever_row(studies, policy):
+                    label = f"`{folder.name}`" + what
+                    columns[label + (" = the game yml" if folder.name == "user_lr_3e-4" else "")] = row
     table = pd.DataFrame(columns).fillna("")
     text = (
         "Final models, seeds 1 to 5 unless a cell says otherwise; wind at 0.1 N (20 episodes per condition, "
