@@ -1,7 +1,8 @@
 """The robustness page's table scripts (``benchmarks/l2_table.py``, ``benchmarks/lever_curves.py``,
-``benchmarks/merge_study.py``) on hand-made inputs whose tables are computed by hand: a crashed run is
-counted and never averaged, the controller is read once from several studies, a run settles when its final
-cost is within 10 % of its best flown checkpoint, and two studies merge with their shared controller once."""
+``benchmarks/merge_study.py``, ``benchmarks/worst_force_claim.py``) on hand-made inputs whose tables are
+computed by hand: a crashed run is counted and never averaged, the controller is read once from several
+studies, a run settles when its final cost is within 10 % of its best flown checkpoint, two studies merge
+with their shared controller once, and the third claim reads policies from separate studies."""
 
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ def _load(name: str):
 l2_table = _load("l2_table")
 lever_curves = _load("lever_curves")
 merge_study = _load("merge_study")
+worst_force_claim = _load("worst_force_claim")
 
 
 def _summary(policy: str, gains: list[float | None]) -> pd.DataFrame:
@@ -137,3 +139,32 @@ def test_merge_study_keeps_the_shared_controller_once_and_refuses_other_episodes
     other_costs = second.assign(cost=second["cost"] * 1.01)  # 1 %: another attacker, not the last bits
     with pytest.raises(ValueError, match="merge only runs of one condition"):
         merge_study.merge([first, other_costs])
+
+
+def test_worst_force_claim_reads_each_policy_from_its_own_study(tmp_path: pathlib.Path) -> None:
+    def study(policy: str, failed_by_seed: list[list[bool]]) -> pathlib.Path:
+        seeds = [
+            _episodes(policy, [500.0] * len(failed), failed).assign(model=model)
+            for model, failed in enumerate(failed_by_seed)
+        ]
+        path = tmp_path / f"{policy}.csv"
+        pd.concat(seeds).to_csv(path, index=False)
+        return path
+
+    # the lever's RDDPG (labelled rddpg_game in its study) fails 25 % on one seed and none on the others,
+    # TD3 75 % on two seeds and 100 % on three: means 5 % and 90 %, every resampled difference below zero
+    flies, one_falls, falls, three_fall = (
+        [False] * 4,
+        [True, False, False, False],
+        [True] * 4,
+        [True] * 3 + [False],
+    )
+    lever = study("rddpg_game", [flies, flies, one_falls, flies, flies])
+    baseline = study("td3_budget", [falls, falls, three_fall, falls, three_fall])
+    episodes = worst_force_claim.read_policies([f"ours={lever}:rddpg_game", f"theirs={baseline}:td3_budget"])
+    assert sorted(set(episodes["policy"])) == ["ours", "theirs"]
+    verdict, numbers = worst_force_claim.worst_force_verdict(episodes, "ours")
+    assert verdict == "reproduced"
+    assert "ours 5 % vs theirs 90 % failed (5 / 5 seeds)" in numbers
+    with pytest.raises(SystemExit, match="has no policy 'td3'"):
+        worst_force_claim.read_policies([f"theirs={baseline}:td3"])
