@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sb3_robust.evaluation.report import prune_for_shipping
 from sb3_robust.evaluation.study_table import write_attack_tables
 
 #: the episode's identity in a study's episodes.csv; a policy's rows in two runs must agree on these
@@ -64,6 +65,7 @@ def main() -> None:
     table = merge([pd.read_csv(s / "episodes.csv") for s in args.studies])
     args.out.mkdir(parents=True, exist_ok=True)
     write_attack_tables(args.out, table, args.seed)
+    prune_for_shipping(args.out)  # as make robustness ships a study: its CSVs and PNGs only
     commands = [(s / "command.txt").read_text().strip() for s in args.studies if (s / "command.txt").exists()]
     merged_by = "python benchmarks/merge_study.py " + " ".join(map(str, args.studies)) + f" --out {args.out}"
     (args.out / "command.txt").write_text("\n".join([*commands, merged_by]) + "\n")

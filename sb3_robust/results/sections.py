@@ -284,7 +284,9 @@ def robustness_lines(studies: Robustness | None, figures: Figures) -> list[str]:
             out.append(f"Not in `{folder}`: run `make robustness` with `--studies {study}`.\n")
             continue
         if study in studies.commands:
-            out.append(f"`{studies.commands[study]}`\n\n")
+            command = studies.commands[study]
+            # several commands (a study merged from runs on other algorithms) read as a block, one a line
+            out.append(f"```\n{command}\n```\n\n" if "\n" in command else f"`{command}`\n\n")
         table = studies.tables[study]
         index = " / ".join(str(n) for n in table.index.names if n) or "policy"
         labels = [" / ".join(map(str, k)) if isinstance(k, tuple) else k for k in table.index]
