@@ -22,14 +22,22 @@ ROW_STEPS = 50_000
 
 def seed_curves(folder: Path) -> pd.DataFrame:
     """One row per (seed, checkpoint) of the RDDPG or TD3 runs under ``folder``, at +-0.2 N."""
-    rows = []
+    rows, runs = [], {}
     for path in sorted(folder.glob("**/evaluations.csv")):
         # game_lever.sh's <algo>_<seed>/<algo>/QuadTrack-v0_1/, or the shipped <algo>/QuadTrack-v0_<seed>/
         lever_layout = path.parents[2].name.rsplit("_", 1)[0] == path.parents[1].name
         seed = (path.parents[2] if lever_layout else path.parent).name.rsplit("_", 1)[-1]
+        if seed in runs:
+            raise SystemExit(
+                f"{folder} holds two runs of seed {seed} ({runs[seed]}, {path.parent}): give the folder of "
+                "one algorithm's runs (a shipped lever's <lever>/<algo>/)"
+            )
+        runs[seed] = path.parent
         curve = pd.read_csv(path)
         curve = curve[curve["bound"] == 0.2].groupby("steps")[["mean_cost", "failure_rate"]].mean()
         rows += [{"seed": int(seed), "steps": s, **r} for s, r in curve.iterrows()]
+    if not rows:
+        raise SystemExit(f"no evaluations.csv under {folder}: give a folder of finished runs")
     return pd.DataFrame(rows)
 
 

@@ -69,9 +69,11 @@ def test_l2_table_counts_crashes_apart_and_reads_the_controller_once(tmp_path: p
     assert low <= -5.0 <= high
 
 
-def _curve(folder: pathlib.Path, seed: int, costs: dict[int, tuple[float, float]]) -> None:
+def _curve(
+    folder: pathlib.Path, seed: int, costs: dict[int, tuple[float, float]], algo: str = "rddpg"
+) -> None:
     """A lever run's evaluations.csv in game_lever.sh's layout: steps -> (mean cost, failed fraction)."""
-    run = folder / f"rddpg_{seed}" / "rddpg" / "QuadTrack-v0_1"
+    run = folder / f"{algo}_{seed}" / algo / "QuadTrack-v0_1"
     run.mkdir(parents=True)
     rows = [
         {"steps": s, "bound": bound, "trajectory": t, "mean_cost": c, "failure_rate": f}
@@ -100,6 +102,12 @@ def test_lever_curves_rows_follow_the_budget_and_settling_is_within_ten_percent(
     assert lines["100 000"] == ["100, 50 %", "200, 0 %"]
     assert "250 000" in lines  # the rows go on to the longer run's budget
     assert "300 000" not in lines
+    # a lever's folder with two algorithms' runs of one seed: which curve is seed 1's is not for it to guess
+    _curve(tmp_path, 1, {100_000: (150.0, 0.0)}, algo="td3")
+    with pytest.raises(SystemExit, match="two runs of seed 1"):
+        lever_curves.seed_curves(tmp_path)
+    with pytest.raises(SystemExit, match=r"no evaluations\.csv under"):
+        lever_curves.seed_curves(tmp_path / "rddpg_1" / "nothing")
 
 
 def _episodes(policy: str, costs: list[float], failed: list[bool]) -> pd.DataFrame:
