@@ -27,6 +27,11 @@ from sb3_robust.evaluation.study_table import write_attack_tables
 EPISODE_KEYS = ["trajectory", "attack", "policy", "model", "episode", "reset_seed"]
 
 
+def _episodes_of(table: pd.DataFrame, policy: str) -> pd.DataFrame:
+    """``policy``'s rows of ``table`` in episode order, so that two runs' rows compare line by line."""
+    return table[table["policy"] == policy].sort_values(EPISODE_KEYS).reset_index(drop=True)
+
+
 def merge(tables: list[pd.DataFrame], rtol: float = 1e-3) -> pd.DataFrame:
     """The episodes of ``tables`` as one table; a policy in several is kept from the first, once checked.
 
@@ -36,8 +41,7 @@ def merge(tables: list[pd.DataFrame], rtol: float = 1e-3) -> pd.DataFrame:
     for table in tables[1:]:
         shared = sorted(set(table["policy"]) & set(merged["policy"]))
         for policy in shared:
-            first = merged[merged["policy"] == policy].sort_values(EPISODE_KEYS).reset_index(drop=True)
-            again = table[table["policy"] == policy].sort_values(EPISODE_KEYS).reset_index(drop=True)
+            first, again = _episodes_of(merged, policy), _episodes_of(table, policy)
             same = (
                 len(first) == len(again)
                 and first[EPISODE_KEYS].equals(again[EPISODE_KEYS])
