@@ -366,6 +366,33 @@ def test_rarl_adversary_reward_is_the_users_cost() -> None:
     assert not th.equal(q_adversary(), q_w_untouched)
 
 
+def test_rarl_with_eta_plays_the_papers_game() -> None:
+    """eta > 0 (hyperparams/game/rarl.yml): both players play c = c_user - eta^2 ||w||^2, still zero-sum.
+
+    Terminal transitions of user reward -2 at w = 0.3 and eta = 2: the buffer's game reward is
+    -2 + 4 * 0.09 = -1.64, so Q_u -> -1.64 and Q_w -> +1.64 (at eta = 0 they would be -2 and +2).
+    """
+    model = RARL(
+        "MlpPolicy", linear_game(), eta=2.0, learning_rate=1e-3, critic_learning_rate=1e-2, seed=0, **TINY
+    )
+    model.set_logger(configure(None, [""]))
+    rng = np.random.default_rng(0)
+    w = np.array([[0.3]])
+    for _ in range(64):
+        obs = rng.uniform(-1, 1, (1, 1))
+        action = np.concatenate([rng.uniform(-1, 1, (1, 1)), model.adversary.scale_action(w)], 1)
+        model.replay_buffer.add(obs, obs, action, np.array([-2.0]), np.array([True]), [{"disturbance": w[0]}])
+    x = th.as_tensor(rng.uniform(-1, 1, (32, 1)), dtype=th.float32)
+    a = th.as_tensor(rng.uniform(-1, 1, (32, 1)), dtype=th.float32)
+    model._rollout_learner = "user"
+    model.train(gradient_steps=300, batch_size=16)
+    np.testing.assert_allclose(model.critic.q1_forward(x, a).detach().numpy(), -1.64, atol=0.2)
+    model._rollout_learner = "adversary"
+    model.train(gradient_steps=300, batch_size=16)
+    w_seen = th.full((32, 1), float(model.adversary.scale_action(w)[0, 0]))  # Q_w where the data is
+    np.testing.assert_allclose(model.adversary_critic.q1_forward(x, w_seen).detach().numpy(), 1.64, atol=0.2)
+
+
 # --- the adversary's bound ---------------------------------------------------------------------
 
 

@@ -66,3 +66,24 @@ def test_the_game_s_td3_baseline_is_the_td3_recipe_on_the_game_s_reward():
     assert {k: v for k, v in game_td3.items() if k != "env_wrapper"} == {
         k: v for k, v in recipe_td3.items() if k != "env_wrapper"
     }
+
+
+# The game and its schedule: what RDPG and RARL share with RDDPG when retrained under the game
+_SHARED_GAME_KEYS = (
+    "n_timesteps", "n_envs", "vec_env_class", "env_kwargs", "env_wrapper", "callback", "eta",
+    "learning_rate", "adversary_learning_rate", "critic_learning_rate", "gamma", "batch_size",
+    "learning_starts", "train_freq", "gradient_steps", "action_noise", "adversary_noise", "policy_kwargs",
+)  # fmt: skip
+
+
+def test_rdpg_and_rarl_play_the_game_yml_s_game_on_its_schedule():
+    """The fair comparison: an algorithm whose training the game changes is retrained under the same game."""
+    game_rddpg = _game_entry()
+    for algo in ("rdpg", "rarl"):
+        entry = _game_entry(f"game/{algo}.yml")
+        assert {key: entry[key] for key in _SHARED_GAME_KEYS} == {
+            key: game_rddpg[key] for key in _SHARED_GAME_KEYS
+        }, algo
+    # the adversary trained at 1.5 times the tests' 0.1 N, on the budget lever's 450 000 steps
+    assert game_rddpg["env_kwargs"]["disturbance_bound"] == 0.15
+    assert game_rddpg["n_timesteps"] == 450_000

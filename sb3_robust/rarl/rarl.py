@@ -43,7 +43,9 @@ class RARL(ChannelTD3):
     ``u = pi(x)`` and an adversary ``w = mu(x)`` play the zero-sum game on the user's cost alone: the user's
     reward is ``r_u = -c_user`` and the adversary's is ``r_w = +c_user``, with no ``eta^2 ||w||^2`` term
     (``eta = 0``). The adversary acts through the disturbance channel, as RDDPG's, bounded by the env's
-    ``disturbance_space``.
+    ``disturbance_space``. ``eta > 0`` makes both players play the paper's game ``c = c_user -
+    eta^2 ||w||^2`` instead (``r_u = -c``, ``r_w = +c``): the option of ``hyperparams/game/rarl.yml``, which
+    retrains RARL on RDDPG's game for the issue on robustness's fair comparison.
 
     The original trains both players with TRPO. This is its off-policy form, built on TD3 like RDDPG so that
     the two are compared on the same machinery: each player is a full TD3 learner with its *own* twin
@@ -69,6 +71,8 @@ class RARL(ChannelTD3):
     :param env: an environment that offers the disturbance channel, or its registered id.
     :param n_user_steps: env steps of each user phase, ``N_user``.
     :param n_adversary_steps: env steps of each adversary phase, ``N_adv``.
+    :param eta: the attenuation level of the game both players play (``0``: RARL's game on ``c_user``
+        alone, the original; ``> 0``: the paper's ``c_user - eta^2 ||w||^2``, as RDDPG's).
     :param learning_rate: the user actor's learning rate (float or schedule).
     :param adversary_learning_rate: the adversary actor's learning rate.
     :param critic_learning_rate: the learning rate of both players' critics.
@@ -112,6 +116,7 @@ class RARL(ChannelTD3):
         env: GymEnv | str | None,
         n_user_steps: int = 1000,
         n_adversary_steps: int = 1000,
+        eta: float = 0.0,
         learning_rate: float | Schedule = 1e-4,
         adversary_learning_rate: float | Schedule = 1e-4,
         critic_learning_rate: float | Schedule = 1e-3,
@@ -140,11 +145,11 @@ class RARL(ChannelTD3):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
-        # eta = 0: the adversary's reward is +c_user, exactly the user's cost (zero-sum, no eta term)
+        # eta = 0 (the original): the adversary's reward is +c_user, exactly the user's cost (no eta term)
         super().__init__(
             policy,
             env,
-            eta=0.0,
+            eta=eta,
             eta_zero_allowed=True,
             learning_rate=learning_rate,
             adversary_learning_rate=adversary_learning_rate,
@@ -300,7 +305,7 @@ class RARL(ChannelTD3):
             batch: GameReplayBufferSamples = self.replay_buffer.sample(
                 batch_size, env=self._vec_normalize_env
             )  # type: ignore[union-attr,assignment]
-            # The buffer's game reward has eta = 0, so it is -c_user. Zero-sum: r_u = -c_user, r_w = +c_user.
+            # The buffer's reward is -c = -c_user + eta^2 |w|^2 (-c_user at eta = 0). Zero-sum: r_w = -r_u
             if player == "user":
                 self._n_user_updates += 1
                 delayed = self._n_user_updates % self.policy_delay == 0

@@ -2,8 +2,11 @@
 # hyperparams/game/rddpg.yml): hyperparams/rddpg.yml's recipe with the game cost c_user - eta^2 |w|^2 in
 # linear form at the paper's eta = 10, instead of the recipe's bounded exp shaping (whose J <= 0 holds for
 # every pair of policies, so the H-infinity certificate says nothing). Measured in docs/guide/robustness.md.
+# hyperparams/game/rdpg.yml and hyperparams/game/rarl.yml play the same game on the same schedule.
 QuadTrack-v0:
-  n_timesteps: !!float 3e5
+  # Deviation: 450 000 steps (the paper's table and the recipe: 300 000; the rates decay to 0 over them).
+  # The budget lever of docs/guide/robustness.md: 4 of 5 seeds fly every wind episode (3 of 5 at 300 000)
+  n_timesteps: !!float 4.5e5
   policy: 'MlpPolicy'
   # Trains on a batch of 20 drones stepped together on the numpy backend (QuadTrackVecEnv, its channel
   # batched); one batched drone trains bit for bit as one numpy env (docs/guide/performance.md)
@@ -12,6 +15,10 @@ QuadTrack-v0:
   # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
   env_kwargs:
     max_position_error: 1.0
+    # Deviation: the adversary trained at 0.15 N, 1.5 times the tests' 0.1 N (the paper trains and tests
+    # at one bound): under the fresh attacker at 0.1 N the seeds fail 0, 0, 0, 0 and 5 % at 300 000 steps,
+    # against 95, 0, 0, 0 and 0 % at 0.1 N (docs/guide/robustness.md, "Levers")
+    disturbance_bound: 0.15
   env_wrapper:
     # The paper's game up to a positive scale and a constant: r = b - s (c_user + (k / s) ||e_p||^2) while
     # flying, 0 on the failing step, and the buffer adds eta^2 |w|^2, so the learner maximises
