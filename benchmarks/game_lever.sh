@@ -73,7 +73,7 @@ for seed in "$@"; do
             ((${#params[@]})) && command+=(--hyperparams "${params[@]}")
             echo "$(date -u +%FT%TZ) train $ALGO seed $seed: ${command[*]}" | tee -a "$OUT/log.txt"
             start=$SECONDS
-            "${command[@]}" >"$OUT/train_$seed.log" 2>&1
+            "${command[@]}" >"$OUT/train_${ALGO}_$seed.log" 2>&1
             echo "$(date -u +%FT%TZ) trained $ALGO seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
         ) &
     fi

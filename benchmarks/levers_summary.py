@@ -26,7 +26,12 @@ POLICIES = {
     "td3_game": " = TD3 on the game's reward",
     "td3_budget": " = the recipe's TD3 on 450 000 steps",
     "prmdp_budget": " = the recipe's PR-MDP on 450 000 steps",
+    "rdpg_game": " = RDPG on the game yml's game",
+    "rarl_game": " = RARL on the game yml's game",
 }
+# what the game yml (hyperparams/game/rddpg.yml) was when each lever was the yml
+GAME_YML = {"user_lr_3e-4": " = the game yml before the budget lever",
+            "user_lr_3e-4_bound_0.15_budget_4.5e5": " = the game yml"}  # fmt: skip
 
 
 def _pct(rate: float) -> str:
@@ -101,7 +106,8 @@ def main() -> None:
             for policy, what in POLICIES.items():
                 if row := lever_row(studies, policy):
                     label = f"`{folder.name}`" + what
-                    columns[label + (" = the game yml" if folder.name == "user_lr_3e-4" else "")] = row
+                    yml = GAME_YML.get(folder.name, "") if policy == "rddpg_game" else ""
+                    columns[label + yml] = row
     table = pd.DataFrame(columns).fillna("")
     text = (
         "Final models, seeds 1 to 5 unless a cell says otherwise; wind at 0.1 N (20 episodes per condition, "
