@@ -57,6 +57,8 @@ bench: $(STAMP)
 # make reproduce WORKERS=2; more options (--storage postgresql://..., a tiny grid) through REPRODUCE_ARGS.
 # The models shipped in SHIPPED count as their grid points' trials, and each new one is shipped there;
 # make reproduce SHIPPED= trains every grid point again and ships nothing.
+# make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game: the comparison on the paper's game
+# (hyperparams/game/ for RDDPG, RDPG and RARL, the recipe at the game's budget for the others).
 WORKERS ?= 1
 SHIPPED ?= trained_agents
 REPRODUCE_ARGS ?=

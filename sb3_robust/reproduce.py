@@ -31,6 +31,12 @@ model) would need its private grid ids.
     python -m sb3_robust.reproduce --workers 2           # two local worker processes
     python -m sb3_robust.reproduce --algos td3 rddpg --seeds 1 --n-timesteps 300 --episodes 2 \\
         --eval-freq 200 --eval-episodes 1 --train-params learning_starts:100    # a tiny grid (CI)
+    python -m sb3_robust.reproduce --game --ship trained_agents/game   # the comparison on the paper's game
+
+``--game`` is the issue on robustness's fair comparison (``docs/guide/robustness.md``): RDDPG, RDPG and
+RARL, whose training the game changes, train on ``hyperparams/game/<algo>.yml``, and the other algorithms
+on their recipe at the game yml's budget, in a study and folders of its own (``reproduce_game``,
+``runs/reproduce_game``).
 """
 
 from __future__ import annotations
@@ -55,8 +61,10 @@ from sb3_robust.zoo.runs import RunFolderTaken
 
 __all__ = [
     "ALGORITHMS",
+    "GAME_ALGORITHMS",
     "GRID_ATTR",
     "SEEDS",
+    "conf_file",
     "grid_trials",
     "main",
     "queue_grid",
@@ -75,6 +83,9 @@ STUDY_NAME = "reproduce"
 #: the benchmark's output folders: the protocol (uniform +-0.2 N) and ``--studies nominal``
 CONDITIONS = {"protocol": "uniform 0.2 N", "nominal": "nominal"}
 PAPER_EVAL = "sb3_robust.evaluation.callbacks.PaperEvalCallback"
+#: ``--game``: the algorithms whose training the paper's game changes train on ``hyperparams/game/<algo>.yml``
+GAME_ALGORITHMS = ("rddpg", "rdpg", "rarl")
+GAME_OUT = Path("runs/reproduce_game")
 #: the user attribute holding a trial's ``[algo, seed]`` from the moment it is queued
 GRID_ATTR = "grid_point"
 
@@ -93,14 +104,29 @@ def run_folder(folder: Path, algo: str) -> Path:
     return folder / algo / f"{ENV}_1"
 
 
-def _callbacks(algo: str, eval_freq: int | None, eval_episodes: int | None) -> list[dict[str, Any]] | None:
+def conf_file(algo: str, game: bool) -> Path | None:
+    """The yml ``algo`` trains on: its game yml with ``--game`` (:data:`GAME_ALGORITHMS`), else its recipe."""
+    from sb3_robust.zoo.cli import hyperparams_dir, hyperparams_file
+
+    return (
+        hyperparams_dir() / "game" / f"{algo}.yml"
+        if game and algo in GAME_ALGORITHMS
+        else hyperparams_file(algo)
+    )
+
+
+def _yml_entry(path: Path | None) -> dict[str, Any]:
+    return yaml.safe_load(path.read_text())[ENV] if path is not None else {}
+
+
+def _callbacks(
+    algo: str, eval_freq: int | None, eval_episodes: int | None, game: bool = False
+) -> list[dict[str, Any]] | None:
     """The yml's callback list with the in-training evaluation's frequency and episodes replaced."""
     if eval_freq is None and eval_episodes is None:
         return None
-    from sb3_robust.zoo.cli import hyperparams_file
-
-    path = hyperparams_file(algo)
-    entry = yaml.safe_load(path.read_text())[ENV] if path is not None else {}
+    path = conf_file(algo, game)
+    entry = _yml_entry(path)
     callbacks = []
     for item in entry.get("callback", []):
         name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
@@ -112,15 +138,25 @@ def _callbacks(algo: str, eval_freq: int | None, eval_episodes: int | None) -> l
 
 
 def train_command(algo: str, seed: int, folder: Path, args: argparse.Namespace) -> list[str]:
-    """``python -m sb3_robust.train`` for one grid point, with the tiny-grid overrides if any."""
+    """``python -m sb3_robust.train`` for one grid point, with the tiny-grid overrides if any.
+
+    With ``--game``, :data:`GAME_ALGORITHMS` train on their game yml and the others on their recipe at
+    the game yml's budget (the issue on robustness: the same game and the same budget for all).
+    """
     command = [
         sys.executable, "-m", "sb3_robust.train", "--algo", algo, "--env", ENV, "--seed", str(seed),
         "-f", str(folder), "--num-threads", "1",
     ]  # fmt: skip
-    if args.n_timesteps is not None:
-        command += ["-n", str(args.n_timesteps)]
+    game = getattr(args, "game", False)
+    n_timesteps = args.n_timesteps
+    if game and algo in GAME_ALGORITHMS:
+        command += ["--conf-file", str(conf_file(algo, game))]
+    elif game and n_timesteps is None:
+        n_timesteps = int(_yml_entry(conf_file("rddpg", game))["n_timesteps"])
+    if n_timesteps is not None:
+        command += ["-n", str(n_timesteps)]
     params = []
-    callbacks = _callbacks(algo, args.eval_freq, args.eval_episodes)
+    callbacks = _callbacks(algo, args.eval_freq, args.eval_episodes, game)
     if callbacks is not None:
         params.append(f"callback:{callbacks!r}")
     params += args.train_params or []  # the user's come last: of two equal keys, rl-zoo3 keeps the last
@@ -410,14 +446,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--algos", nargs="+", default=list(ALGORITHMS), help="algorithms of the grid")
     parser.add_argument("--seeds", nargs="+", type=int, default=list(SEEDS), help="training seeds")
-    parser.add_argument("--out", default=str(DEFAULT_OUT), help="run folders (default: runs/reproduce)")
+    parser.add_argument(
+        "--out", default=None, help="run folders (default: runs/reproduce, with --game runs/reproduce_game)"
+    )
+    parser.add_argument(
+        "--game",
+        action="store_true",
+        help="the paper's game (docs/guide/robustness.md): RDDPG, RDPG and RARL on hyperparams/game/, the "
+        "other algorithms on their recipe at the game yml's budget; its own study and folders",
+    )
     parser.add_argument(
         "--storage",
         default=None,
         help="Optuna storage: a journal file (*.log, default <out>/study.log), sqlite:///..., or "
         "postgresql://user:password@host:5432/db shared by workers on several machines",
     )
-    parser.add_argument("--study-name", default=STUDY_NAME)
+    parser.add_argument("--study-name", default=None, help="default: reproduce, with --game reproduce_game")
     parser.add_argument("--workers", type=int, default=1, help="local worker processes")
     parser.add_argument(
         "--reuse-shipped",
@@ -453,6 +497,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         parser.error("--workers must be at least 1")
     if "nominal" not in args.studies:
         args.studies = ["nominal", *args.studies]
+    if args.out is None:
+        args.out = str(GAME_OUT if args.game else DEFAULT_OUT)
+    if args.study_name is None:
+        args.study_name = f"{STUDY_NAME}_game" if args.game else STUDY_NAME
+    recipe_models = Path("trained_agents").resolve()
+    if args.game and any(d and Path(d).resolve() == recipe_models for d in (args.reuse_shipped, args.ship)):
+        parser.error(
+            "--game: trained_agents/ holds the recipe's models, not the game's; ship the game's elsewhere "
+            "(make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game)"
+        )
     if args.storage is None:
         args.storage = str(Path(args.out) / "study.log")
     return args

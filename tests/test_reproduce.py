@@ -241,6 +241,28 @@ def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() ->
     assert "-params" not in reproduce.train_command("td3", 3, Path("/x"), full)  # the yml as it is
 
 
+def test_the_game_grid_trains_the_game_ymls_and_the_baselines_on_the_game_s_budget() -> None:
+    """--game: RDDPG, RDPG and RARL on hyperparams/game/, the rest on their recipe at 450 000 steps."""
+    args = reproduce.parse_args(["--game"])
+    assert args.out == str(Path("runs/reproduce_game")) and args.study_name == "reproduce_game"
+    for algo in ("rddpg", "rdpg", "rarl"):
+        command = reproduce.train_command(algo, 1, Path("/x"), args)
+        conf = Path(command[command.index("--conf-file") + 1])
+        assert conf.parent.name == "game" and conf.name == f"{algo}.yml" and "-n" not in command
+    td3 = reproduce.train_command("td3", 1, Path("/x"), args)
+    assert "--conf-file" not in td3 and td3[td3.index("-n") + 1] == "450000"
+    # the in-training evaluation's override keeps the game yml's own callbacks (its adversary's freeze)
+    tiny = reproduce.parse_args(["--game", "--eval-freq", "200"])
+    command = reproduce.train_command("rarl", 1, Path("/x"), tiny)
+    callbacks = eval(command[command.index("-params") + 1].partition(":")[2])
+    assert callbacks[0] == {"sb3_robust.common.callbacks.FreezeAdversary": {"until": 100000}}
+
+
+def test_the_game_grid_refuses_to_ship_into_the_recipe_s_models() -> None:
+    with pytest.raises(SystemExit):
+        reproduce.parse_args(["--game", "--reuse-shipped", "trained_agents", "--ship", "trained_agents"])
+
+
 def _shipped(tmp_path: Path, algo: str, seed: int) -> Path:
     """A shipped folder holding only a real shipped model's benchmark tables."""
     source = REPO / "trained_agents" / "td3" / f"{reproduce.ENV}_1" / "benchmark"
