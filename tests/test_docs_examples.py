@@ -27,7 +27,11 @@ FEWER = " --episodes 1 --trajectories traj1 --no-progress"
 SHORTER: dict[str, list[tuple[str, str]]] = {
     "README.md": [
         ("rddpg:trained_agents/rddpg\n", f"rddpg:trained_agents/rddpg{FEWER}\n"),
-        ("--episodes 20 --out runs/wind", "--episodes 1 --out runs/wind"),
+        # one seed's model, one episode per condition and trajectory (the controller and one RDDPG)
+        (
+            "rddpg:trained_agents/rddpg --episodes 20 --out runs/wind",
+            "rddpg:trained_agents/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip --episodes 1 --out runs/wind",
+        ),
         ("--exp-id 1 --no-render\n", "--exp-id 1 --no-render -n 20\n"),
         ("--env QuadTrack-v0          #", "--env QuadTrack-v0 -n 300 #"),
         ("-optimize --n-trials 20\n", "-optimize --n-trials 1 -n 200\n"),
