@@ -13,6 +13,8 @@
 # ALGO (rddpg) picks the lever's algorithm and LABEL (<algo>_game) its name in the studies' tables; another
 # algorithm's studies are named with it (wind_td3_1_2_3/), so that two algorithms share a lever's folder.
 #
+# STUDIES (default "wind protocol attack attack05") picks the studies to run.
+#
 # Resumable: a seed whose final model exists (in runs/, or a lever's shipped in
 # trained_agents/robustness/levers/) is not trained again (an unfinished run folder is started afresh), and
 # a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
@@ -26,6 +28,7 @@ LABEL=${LABEL:-${ALGO}_game}
 OUT=runs/game
 [[ -n $LEVER ]] && OUT=runs/levers/$LEVER
 EPISODES=${EPISODES:-20}
+STUDIES=" ${STUDIES:-wind protocol attack attack05} "
 mkdir -p "$OUT"
 seeds=("$@")
 game=() shipped_rddpg=() shipped_td3=()
@@ -53,18 +56,18 @@ for seed in "${seeds[@]}"; do
 done
 tag=$(IFS=_; echo "${seeds[*]}")
 [[ $ALGO == rddpg ]] || tag=${ALGO}_$tag
-if [[ ! -f $OUT/wind_$tag/summary.csv ]]; then
+if [[ $STUDIES == *" wind "* && ! -f $OUT/wind_$tag/summary.csv ]]; then
     $PY -m sb3_robust.evaluation.wind controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} ${shipped_td3[@]+"${shipped_td3[@]}"} \
         --bound 0.1 --episodes "$EPISODES" --out "$OUT/wind_$tag" >"$OUT/wind_$tag.log" 2>&1
     echo "$(date -u +%FT%TZ) wind study seeds $tag" | tee -a "$OUT/log.txt"
 fi
-if [[ ! -d $OUT/protocol_$tag/done ]]; then
+if [[ $STUDIES == *" protocol "* && ! -d $OUT/protocol_$tag/done ]]; then
     $PY -m sb3_robust.benchmark controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} --episodes 100 \
         --bound 0.2 --out "$OUT/protocol_$tag" --no-progress >"$OUT/protocol_$tag.log" 2>&1
     mkdir -p "$OUT/protocol_$tag/done"
     echo "$(date -u +%FT%TZ) protocol seeds $tag" | tee -a "$OUT/log.txt"
 fi
-if [[ ! -d $OUT/attack_$tag/done ]]; then
+if [[ $STUDIES == *" attack "* && ! -d $OUT/attack_$tag/done ]]; then
     $PY -m sb3_robust.benchmark controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} --studies attack --bound 0.1 \
         --attack-steps 10000 --trajectories traj1 --study-episodes "$EPISODES" --episodes "$EPISODES" \
         --out "$OUT/attack_$tag" --no-progress >"$OUT/attack_$tag.log" 2>&1
@@ -72,7 +75,7 @@ if [[ ! -d $OUT/attack_$tag/done ]]; then
     echo "$(date -u +%FT%TZ) attack seeds $tag" | tee -a "$OUT/log.txt"
 fi
 # the fresh attacker at half the training bound (the issue's second within-bound attack)
-if [[ ! -d $OUT/attack05_$tag/done ]]; then
+if [[ $STUDIES == *" attack05 "* && ! -d $OUT/attack05_$tag/done ]]; then
     $PY -m sb3_robust.benchmark controller "${game[@]}" ${shipped_rddpg[@]+"${shipped_rddpg[@]}"} --studies attack \
         --bound 0.05 --attack-steps 10000 --trajectories traj1 --study-episodes "$EPISODES" --episodes "$EPISODES" \
         --out "$OUT/attack05_$tag" --no-progress >"$OUT/attack05_$tag.log" 2>&1
