@@ -17,7 +17,8 @@ ALGO=${ALGO:-rddpg}
 # The game yml these levers were measured on, before the budget lever was promoted into it: 300 000 steps
 # and the adversary trained at the tests' 0.1 N (the env's default bound). Each lever below states what it
 # changes from that base, so that its measured row stays reproducible.
-OLD_BASE="n_timesteps:300000 env_kwargs:dict(max_position_error=1.0)"
+OLD_STEPS="n_timesteps:300000"
+OLD_BASE="$OLD_STEPS env_kwargs:dict(max_position_error=1.0)"
 declare -A LEVERS=(
     # the game yml as it is (the budget lever's settings since it was promoted)
     [none]=""
@@ -29,14 +30,14 @@ declare -A LEVERS=(
     # the first game yml's user rate, the ablation of user_lr_3e-4 (its 5 seeds: trained_agents/robustness/game)
     [user_lr_1e-3]="$OLD_BASE learning_rate:'lin_1e-3'"
     # the adversary trained at 1.5x the test's bound (0.15 N against the wind's and attacker's 0.1 N)
-    [train_bound_0.15]="n_timesteps:300000 learning_rate:'lin_1e-3' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
+    [train_bound_0.15]="$OLD_STEPS learning_rate:'lin_1e-3' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
     # user_lr_3e-4 with the adversary trained at 1.5x the test's bound
-    [user_lr_3e-4_bound_0.15]="n_timesteps:300000 learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
+    [user_lr_3e-4_bound_0.15]="$OLD_STEPS learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
     # user_lr_3e-4 with the actors every fourth critic update instead of every second
     [user_lr_3e-4_delay_4]="$OLD_BASE learning_rate:'lin_3e-4' policy_delay:4"
     # the two levers that each fixed part of the attacker at 0.1 N together: the adversary trained at 0.15 N
     # and the actors every fourth critic update
-    [user_lr_3e-4_bound_0.15_delay_4]="n_timesteps:300000 learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15) policy_delay:4"
+    [user_lr_3e-4_bound_0.15_delay_4]="$OLD_STEPS learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15) policy_delay:4"
     # user_lr_3e-4_bound_0.15 on a budget of 450 000 steps instead of 300 000 (the rates decay to 0 over it);
     # the game yml's settings since it was measured, so this lever is the game yml itself
     [user_lr_3e-4_bound_0.15_budget_4.5e5]="learning_rate:'lin_3e-4' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15) n_timesteps:450000"
@@ -46,7 +47,7 @@ declare -A LEVERS=(
     [policy_delay_4]="$OLD_BASE learning_rate:'lin_1e-3' policy_delay:4"
     # both players see 16 stacked frames (0.33 s) instead of 4 (63 ms): enough history to sense a force
     # that persists; the studies stack 16 frames for it (sb3_robust.evaluation.protocol.make_env_for)
-    [history_16]="n_timesteps:300000 env_kwargs:dict(max_position_error=1.0,frame_stack=16)"
+    [history_16]="$OLD_STEPS env_kwargs:dict(max_position_error=1.0,frame_stack=16)"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"

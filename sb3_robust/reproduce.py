@@ -147,7 +147,7 @@ def train_command(algo: str, seed: int, folder: Path, args: argparse.Namespace) 
         sys.executable, "-m", "sb3_robust.train", "--algo", algo, "--env", ENV, "--seed", str(seed),
         "-f", str(folder), "--num-threads", "1",
     ]  # fmt: skip
-    game = getattr(args, "game", False)
+    game = args.game
     n_timesteps = args.n_timesteps
     if game and algo in GAME_ALGORITHMS:
         command += ["--conf-file", str(conf_file(algo, game))]
