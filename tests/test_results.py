@@ -387,3 +387,19 @@ def test_the_mismatch_table_gives_its_worst_failure_rate_in_percent(tmp_path: Pa
     ).to_csv(tmp_path / "mismatch" / "worst_case.csv", index=False)  # fmt: skip
     table = results.robustness_tables(tmp_path)["mismatch"]
     assert list(table["worst_failure_rate"]) == ["22.4 %", "0.4 %"]
+
+
+def test_the_trials_listing_is_kept_beside_the_shipped_models(tmp_path: Path) -> None:
+    # the study's journal lives in the git-ignored runs/: a page made without it lists the kept trials
+    storage = _stored_study(tmp_path / "runs", MEANS)
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    _, trials = results.load_per_seed(results.data.study_trials(storage, reproduce.STUDY_NAME), shipped)
+    kept = results.kept_trials(trials, shipped)
+    assert (shipped / "reproduce_trials.csv").is_file() and len(kept) == 15
+    read_back = results.kept_trials(pd.DataFrame(), shipped)
+    pd.testing.assert_frame_equal(read_back, kept, check_dtype=False)
+    # a record without the evaluation's time says so, rather than reading 0 min
+    numbers = results.compute_results(_per_seed(MEANS, STDS), read_back.assign(eval_min=np.nan))
+    text = "\n".join(sections.study_trials(numbers, {}))
+    assert "took 1.0 h of training (the evaluation time is not in `reproduce_trials.csv`)" in text

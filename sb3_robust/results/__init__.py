@@ -36,7 +36,7 @@ from sb3_robust.results.compute import (
     pooled,
     robustness_tables,
 )
-from sb3_robust.results.data import full_budget, load_episodes, load_per_seed
+from sb3_robust.results.data import full_budget, kept_trials, load_episodes, load_per_seed
 from sb3_robust.results.page import eta_section, robustness_section, write_page
 from sb3_robust.results.sections import SECTIONS, render
 
@@ -51,6 +51,7 @@ __all__ = [
     "eta_comparison",
     "eta_section",
     "full_budget",
+    "kept_trials",
     "load_episodes",
     "load_per_seed",
     "main",

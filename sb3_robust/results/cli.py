@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sb3_robust.reproduce import STUDY_NAME
-from sb3_robust.results.data import controller_reference, load_per_seed, study_trials
+from sb3_robust.results.data import controller_reference, kept_trials, load_per_seed, study_trials
 from sb3_robust.results.page import write_page
 
 __all__ = ["main"]
@@ -55,7 +55,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     controller_out = None if args.no_controller else Path(args.controller)
     if controller_out is not None and not (controller_out / "nominal" / "summary.csv").is_file():
         _evaluate_controller(controller_out, args.episodes)
-    per_seed, trials = load_per_seed(study_trials(args.storage, args.study_name), Path(args.shipped))
+    shipped = Path(args.shipped)
+    per_seed, trials = load_per_seed(study_trials(args.storage, args.study_name), shipped)
+    trials = kept_trials(trials, shipped)
     page = write_page(
         per_seed,
         trials,

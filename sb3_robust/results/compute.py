@@ -15,7 +15,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -23,6 +23,9 @@ import pandas as pd
 from sb3_robust.evaluation.report import percent
 from sb3_robust.evaluation.stats import difference_ci, over_seeds, welch_p
 from sb3_robust.reproduce import ALGORITHMS, CONDITIONS, SEEDS
+
+if TYPE_CHECKING:
+    from sb3_robust.results.same_budget import SameBudget
 
 __all__ = [
     "PAPER_BASELINES",
@@ -496,6 +499,8 @@ class Results:
     controller: dict[tuple[str, str], float]
     robustness: Robustness | None = None
     eta: EtaStudy | None = None
+    #: the seven algorithms on 450 000 steps (``<robustness>/levers/``), if trained
+    same_budget: SameBudget | None = None
 
     @property
     def curve_references(self) -> dict[float, float]:
@@ -516,6 +521,7 @@ def compute_results(
 ) -> Results:
     """Every number of the page from the per-seed table, the trials and the studies' folders."""
     from sb3_robust.results.data import learning_curves, load_episodes
+    from sb3_robust.results.same_budget import load_same_budget
 
     episodes = load_episodes(per_seed) if len(per_seed) else pd.DataFrame()
     curves = learning_curves(per_seed) if len(per_seed) else pd.DataFrame()
@@ -532,4 +538,5 @@ def compute_results(
         controller=controller or {},
         robustness=robustness(robustness_folder),
         eta=eta_study(eta_folder),
+        same_budget=load_same_budget(robustness_folder),
     )

@@ -16,8 +16,10 @@ import pandas as pd
 from sb3_robust.reproduce import CONDITIONS, ENV, summary_records
 
 __all__ = [
+    "TRIALS_RECORD",
     "controller_reference",
     "full_budget",
+    "kept_trials",
     "learning_curves",
     "load_episodes",
     "load_per_seed",
@@ -39,6 +41,11 @@ PER_SEED_COLUMNS = [
     "run",
     "train_wall_s",
 ]
+
+
+#: the study's trial listing as the page last read it, kept beside the shipped models: the study's journal
+#: lives in the git-ignored ``runs/``, so a page made where the journal is absent still lists the trials
+TRIALS_RECORD = "reproduce_trials.csv"
 
 
 def study_trials(storage: str, study_name: str) -> list[Any]:
@@ -126,6 +133,17 @@ def load_per_seed(trials: Sequence[Any], shipped: Path | None) -> tuple[pd.DataF
                 }
             )
     return pd.DataFrame(rows, columns=PER_SEED_COLUMNS), pd.DataFrame(listing)
+
+
+def kept_trials(trials: pd.DataFrame, shipped: Path) -> pd.DataFrame:
+    """The study's trial listing, kept in ``shipped/`` (:data:`TRIALS_RECORD`) when the study is read, and
+    read back from there when it is absent (the listing a page made elsewhere had)."""
+    record = shipped / TRIALS_RECORD
+    if len(trials) and shipped.is_dir():
+        trials.to_csv(record, index=False)
+    elif not len(trials) and record.is_file():
+        trials = pd.read_csv(record).fillna({"run": ""})
+    return trials
 
 
 def load_episodes(per_seed: pd.DataFrame) -> pd.DataFrame:

@@ -31,6 +31,8 @@ from sb3_robust.results.compute import (
     name,
     worst_force_verdict,
 )
+from sb3_robust.results.data import TRIALS_RECORD
+from sb3_robust.results.same_budget import SameBudget
 
 __all__ = ["SECTIONS", "eta_lines", "render", "robustness_lines"]
 
@@ -60,6 +62,14 @@ def _count(values: pd.Series) -> str:
     """``500``, or ``20-500`` where the numbers differ."""
     low, high = int(values.min()), int(values.max())
     return str(low) if low == high else f"{low}-{high}"
+
+
+def _indexed_table(table: pd.DataFrame) -> str:
+    """A Markdown table of ``table`` with its index as the first column (a MultiIndex joined by `` / ``)."""
+    index = " / ".join(str(n) for n in table.index.names if n) or "policy"
+    labels = [" / ".join(map(str, k)) if isinstance(k, tuple) else k for k in table.index]
+    cells = table.astype(object).where(table.notna(), "")
+    return to_markdown(pd.concat([pd.Series(labels, name=index), cells.reset_index(drop=True)], axis=1))
 
 
 def _steps(n: float) -> str:
@@ -287,13 +297,7 @@ def robustness_lines(studies: Robustness | None, figures: Figures) -> list[str]:
             command = studies.commands[study]
             # several commands (a study merged from runs on other algorithms) read as a block, one a line
             out.append(f"```\n{command}\n```\n\n" if "\n" in command else f"`{command}`\n\n")
-        table = studies.tables[study]
-        index = " / ".join(str(n) for n in table.index.names if n) or "policy"
-        labels = [" / ".join(map(str, k)) if isinstance(k, tuple) else k for k in table.index]
-        cells = table.astype(object).where(table.notna(), "")
-        out.append(
-            to_markdown(pd.concat([pd.Series(labels, name=index), cells.reset_index(drop=True)], axis=1))
-        )
+        out.append(_indexed_table(studies.tables[study]))
         for png in studies.figures.get(study, []):
             key = f"{study}/{png.stem}"
             if key in figures:
@@ -303,6 +307,79 @@ def robustness_lines(studies: Robustness | None, figures: Figures) -> list[str]:
 
 def robustness(results: Results, figures: Figures) -> list[str]:
     return robustness_lines(results.robustness, figures)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The seven algorithms on one budget (sb3_robust.results.same_budget)
+# ---------------------------------------------------------------------------------------------------
+
+#: the same-budget section's tables, in order, with what each shows
+SAME_BUDGET_TABLES = {
+    "attack_0.1": "A fresh attacker at the training bound, 0.1 N",
+    "heldout": "A held-out attacker at 0.1 N (another attacker seed)",
+    "attack_0.05": "A fresh attacker at half the training bound, 0.05 N",
+    "wind": "Forces that persist, at the training bound (failures · flown cost)",
+    "l2": "The empirical L2 gain under the fresh attacker at 0.1 N, from hover",
+}
+
+
+def _protocol_rows(same: SameBudget) -> list[list[Any]]:
+    protocol = same.episodes["protocol"]
+    rows = []
+    for algo in ["controller", *[a for a in ALGORITHMS if a in set(protocol["policy"])]]:
+        own = protocol[protocol["policy"] == algo]
+        seeds = same.seeds[same.seeds["algo"] == algo].set_index("trajectory")
+        cells = []
+        for trajectory in TRAJECTORIES:
+            mean = own.loc[own["trajectory"] == trajectory, "cost"].mean()
+            if trajectory in seeds.index:
+                r = seeds.loc[trajectory]
+                cells.append(f"{_f(r['mean_over_seeds'])} {_ci(r['ci_low'], r['ci_high'])}")
+            else:
+                cells.append(_f(mean))
+        models = "" if algo == "controller" else str(own["model"].nunique())
+        rows.append([name(algo), models, percent(own["failed"].mean(), decimals=0, unit=" %"), *cells])
+    return rows
+
+
+def same_budget(results: Results, figures: Figures) -> list[str]:
+    same = results.same_budget
+    if same is None:
+        return []
+    out = [
+        "\n## The seven algorithms on one budget: 450 000 steps\n",
+        "The models above are the shipped ones, each trained on its recipe for 300 000 steps. For the issue "
+        "on robustness every algorithm was trained again on 450 000 steps, on the same 5 seeds: RDDPG, RDPG "
+        "and RARL on the game yml's game (`hyperparams/game/`, the paper's cost up to a positive affine map, "
+        "eta = 10, the adversary trained at 0.15 N), and TD3, TD3-DR, PR-MDP and NR-MDP on their recipe with "
+        "`n_timesteps: 450000`. Each model is its run's final one, not a chosen checkpoint. The models and "
+        f"every episode are in `{same.folder}/` (`sb3_robust.results.same_budget` names each folder), and "
+        "{doc}`robustness` gives the commands that trained and studied them. The protocol here is 100 "
+        "episodes per trajectory and seed under uniform +-0.2 N; the studies are those of the robustness "
+        "section above, on these models.\n",
+    ]
+    absent = sorted({a for m in same.missing.values() for a in m}, key=ALGORITHMS.index)
+    if absent:
+        lacking = "; ".join(
+            f"{name(a)}: {', '.join(s for s, m in same.missing.items() if a in m)}" for a in absent
+        )
+        out.append(f"Not measured yet, so not in the tables below: {lacking}.\n")
+    if "protocol" in same.episodes:
+        out.append("\n### The paper's protocol\n")
+        out.append("Failures pooled over both trajectories; the cost is the mean over seeds of each seed's "
+                   "mean, with its 95 % bootstrap interval over seeds.\n")  # fmt: skip
+        header = "policy | seeds | failed | Traj (1) cost [95 % CI] | Traj (2) cost [95 % CI]"
+        out.append(_table(header, _protocol_rows(same)))
+    if same.claims:
+        out.append("\n### The claims on one budget\n")
+        out.append("Decided as in the claims' section above, on these models.\n")
+        rows = [[claim, f"**{verdict}**", numbers] for claim, verdict, numbers in same.claims]
+        out.append(_table("claim | verdict | numbers (difference, 95 % CI over seeds)", rows))
+    for key, title in SAME_BUDGET_TABLES.items():
+        if key in same.tables:
+            out.append(f"\n### {title}\n")
+            out.append(_indexed_table(same.tables[key]))
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -481,10 +558,15 @@ def study_trials(results: Results, figures: Figures) -> list[str]:
     trained = trials[trials["state"].eq("COMPLETE") & trials["full_budget"] & ~trials["reused"]]
     if len(trained):
         hours, minutes = trained["train_min"].sum() / 60, trained["eval_min"].sum()
+        evaluation = (
+            f"and {minutes:.0f} min of evaluation"
+            if trained["eval_min"].notna().any()
+            else f"(the evaluation time is not in `{TRIALS_RECORD}`)"
+        )
         out.append(
             f"\nMeasured: the {len(trained)} full-budget trials the study trained took "
-            f"{hours:.1f} h of training and {minutes:.0f} min "
-            "of evaluation in all (wall clock, one core each, two workers on the 2-core machine, often "
+            f"{hours:.1f} h of training {evaluation} in all (wall clock, one core each, two workers on the "
+            "2-core machine, often "
             "beside other jobs). A trial marked *shipped model* is a model shipped before the grid ran "
             "(`--reuse-shipped`), counted with its own benchmark tables.\n"
         )
@@ -505,6 +587,7 @@ SECTIONS: tuple[Section, ...] = (
     claims,
     time_to_a_policy,
     robustness,
+    same_budget,
     eta,
     study_trials,
 )

@@ -1,0 +1,170 @@
+r"""The seven algorithms on one budget: the comparison of the issue on robustness, read from its levers.
+
+The shipped models (the rest of the page) train each algorithm on its recipe for 300 000 steps. The
+robustness work trained every algorithm again on 450 000 steps, 5 seeds each
+(``benchmarks/game_lever.sh``, shipped by ``benchmarks/ship_lever.sh`` into
+``trained_agents/robustness/levers/``):
+
+* RDDPG, RDPG and RARL, the algorithms whose training the paper's game changes, on the game yml's game
+  (``hyperparams/game/<algo>.yml``, the lever ``user_lr_3e-4_bound_0.15_budget_4.5e5``);
+* TD3, TD3-DR, PR-MDP and NR-MDP on their recipe (``hyperparams/<algo>.yml``) with ``n_timesteps: 450000``
+  (the lever ``recipe_budget_4.5e5``).
+
+Each algorithm's folder holds the episodes of the same studies (``benchmarks/robust_game.sh``): the
+protocol (``protocol_episodes.csv``), the wind at 0.1 N (``wind_episodes.csv``), the fresh attacker at 0.1 N
+and at 0.05 N (``attack_episodes.csv``, ``attack05_episodes.csv``) and the :math:`L_2` gain
+(``l2_summary.csv``). Each file holds the controller and that one learned policy, under the label its study
+gave it; the controller's episodes are the same in every file (the same seeds), so it is read once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from sb3_robust.reproduce import ALGORITHMS
+from sb3_robust.results.compute import (
+    FORCES,
+    PAPER_BASELINES,
+    across_seeds,
+    bound_attack_table,
+    claim_verdict,
+    differences,
+    name,
+    wind_table,
+    worst_force_verdict,
+)
+
+__all__ = ["BUDGET", "FOLDERS", "SameBudget", "l2_table", "load_same_budget"]
+
+BUDGET = 450_000
+GAME_LEVER, RECIPE_LEVER = "user_lr_3e-4_bound_0.15_budget_4.5e5", "recipe_budget_4.5e5"
+#: per algorithm, its folder under ``levers/``: the game yml's RDDPG at the lever's top, the others in theirs
+FOLDERS: dict[str, str] = {
+    "td3": f"{RECIPE_LEVER}/td3",
+    "td3_dr": f"{RECIPE_LEVER}/td3_dr",
+    "rarl": f"{GAME_LEVER}/rarl",
+    "prmdp": f"{RECIPE_LEVER}/prmdp",
+    "nrmdp": f"{RECIPE_LEVER}/nrmdp",
+    "rddpg": GAME_LEVER,
+    "rdpg": f"{GAME_LEVER}/rdpg",
+}
+#: the studies, each the file every algorithm's folder holds
+STUDIES = {
+    "protocol": "protocol_episodes.csv",
+    "wind": "wind_episodes.csv",
+    "attack_0.1": "attack_episodes.csv",
+    "attack_0.05": "attack05_episodes.csv",
+    "l2": "l2_summary.csv",
+}
+#: the held-out attacker (another attacker seed) on some of the same models, under the labels it gave them
+HELDOUT = "attack_0.1_heldout/episodes.csv"
+HELDOUT_LABELS = {"rddpg_game": "rddpg", "td3_budget": "td3", "prmdp_budget": "prmdp"}
+
+
+def _learned_label(frame: pd.DataFrame, path: Path) -> str:
+    learned = [p for p in dict.fromkeys(frame["policy"]) if p != "controller"]
+    if len(learned) != 1:
+        raise ValueError(
+            f"{path} holds the policies {learned}: each algorithm's study file holds the controller and that "
+            "one algorithm (benchmarks/robust_game.sh); split the file by policy"
+        )
+    return learned[0]
+
+
+def _study(levers: Path, file: str) -> tuple[pd.DataFrame | None, list[str]]:
+    """Every algorithm's episodes of one study, the policy column holding the algorithm; the controller
+    once (from the first algorithm that has the study). Also the algorithms that lack it."""
+    parts, missing = [], []
+    for algo in ALGORITHMS:
+        path = levers / FOLDERS[algo] / file
+        if not path.is_file():
+            missing.append(algo)
+            continue
+        frame = pd.read_csv(path)
+        learned = _learned_label(frame, path)
+        if not parts:
+            parts.append(frame[frame["policy"] == "controller"])
+        parts.append(frame[frame["policy"] == learned].assign(policy=algo))
+    return (pd.concat(parts, ignore_index=True) if parts else None), missing
+
+
+def protocol_per_seed(episodes: pd.DataFrame) -> pd.DataFrame:
+    """One row per (algorithm, trajectory, seed) of the protocol's episodes: the mean and std of the cost
+    and the failure rate, in the columns :func:`~sb3_robust.results.compute.differences` reads."""
+    learned = episodes[episodes["policy"] != "controller"]
+    per_seed = learned.groupby(["policy", "trajectory", "model"], sort=False).agg(
+        mean=("cost", "mean"), std=("cost", "std"), failure_rate=("failed", "mean")
+    )
+    per_seed = per_seed.reset_index().rename(columns={"policy": "algo", "model": "seed"})
+    return per_seed.assign(condition=FORCES, seed=per_seed["seed"] + 1)
+
+
+def l2_table(summary: pd.DataFrame, eta: float) -> pd.DataFrame:
+    """Per policy: the attacked runs that crashed, and the gains of those that flew (``eta``: the bar)."""
+    rows = {}
+    for policy, own in summary.groupby("policy", sort=False):
+        flown = own.loc[~own["attack_crashed"].astype(bool), "attack_gain"]
+        rows[name(str(policy))] = {
+            "runs crashed": f"{int(own['attack_crashed'].astype(bool).sum())} of {len(own)}",
+            "gain of the flown runs": ", ".join(f"{g:.1f}" for g in flown) or "none flew",
+            "mean": f"{flown.mean():.1f}" if len(flown) else "",
+            f"flown runs within eta = {eta:g}": f"{int((flown <= eta).sum())} of {len(flown)}",
+        }
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
+
+
+@dataclass
+class SameBudget:
+    """The numbers of the page's section on the seven algorithms at :data:`BUDGET` steps."""
+
+    folder: Path
+    #: per study, the episodes (the policy column holds the algorithm) and the algorithms that lack it
+    episodes: dict[str, pd.DataFrame] = field(default_factory=dict)
+    missing: dict[str, list[str]] = field(default_factory=dict)
+    #: the protocol, per algorithm and trajectory: the mean over seeds with its bootstrap CI
+    seeds: pd.DataFrame = field(default_factory=pd.DataFrame)
+    #: the paper's two claims and the third, each ``(claim, verdict, numbers)``
+    claims: list[tuple[str, str, str]] = field(default_factory=list)
+    #: the attackers' and the wind's tables (``attack_0.1``, ``attack_0.05``, ``heldout``, ``wind``, ``l2``)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+
+
+def load_same_budget(robustness: Path | None, eta: float = 10.0) -> SameBudget | None:
+    """The section's numbers from ``robustness/levers/``; None when no algorithm's folder is there."""
+    levers = None if robustness is None else robustness / "levers"
+    if levers is None or not any((levers / f).is_dir() for f in FOLDERS.values()):
+        return None
+    result = SameBudget(folder=levers)
+    for study, file in STUDIES.items():
+        episodes, missing = _study(levers, file)
+        result.missing[study] = missing
+        if episodes is not None:
+            result.episodes[study] = episodes
+    if "protocol" in result.episodes:
+        per_seed = protocol_per_seed(result.episodes["protocol"])
+        result.seeds = across_seeds(per_seed)
+        for claim, metric in (("lowest mean episode cost on both trajectories", "mean"),
+                              ("smallest std of the episode cost on both trajectories", "std")):  # fmt: skip
+            result.claims.append((claim, *claim_verdict(differences(per_seed, metric), PAPER_BASELINES)))
+    for study in ("attack_0.1", "attack_0.05"):
+        if study in result.episodes:
+            result.tables[study] = bound_attack_table(result.episodes[study])
+    if "attack_0.1" in result.episodes:
+        claim = "the most robust learned policy under the worst force within its bound (0.1 N)"
+        result.claims.append((claim, *worst_force_verdict(result.episodes["attack_0.1"])))
+    heldout = robustness / HELDOUT
+    if heldout.is_file():
+        episodes = pd.read_csv(heldout)
+        episodes = episodes[episodes["policy"].isin([*HELDOUT_LABELS, "controller"])]
+        result.episodes["heldout"] = episodes.assign(policy=episodes["policy"].replace(HELDOUT_LABELS))
+        result.tables["heldout"] = bound_attack_table(result.episodes["heldout"])
+        claim = "the same, against a held-out attacker (another attacker seed)"
+        result.claims.append((claim, *worst_force_verdict(result.episodes["heldout"])))
+    if "wind" in result.episodes:
+        result.tables["wind"] = wind_table(result.episodes["wind"])
+    if "l2" in result.episodes:
+        result.tables["l2"] = l2_table(result.episodes["l2"], eta)
+    return result

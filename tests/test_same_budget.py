@@ -1,0 +1,135 @@
+"""The results page's section on the seven algorithms at one budget (``sb3_robust.results.same_budget``).
+
+Made-up study files in the levers' layout, whose numbers are hand-computed: each algorithm's folder holds
+the controller and that algorithm, the controller is read once, and the claims are decided on these models.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sb3_robust.results import compute, same_budget, sections
+
+#: per seed, the cost of every protocol episode (constant, so a seed's mean is its value and its std 0)
+PROTOCOL = {"rddpg": [100.0, 110.0, 120.0], "td3": [200.0, 220.0, 240.0]}
+#: per seed, the failures of the fresh attacker's 4 episodes
+ATTACK = {"rddpg": [0, 0, 1], "td3": [4, 3, 4]}
+LABELS = {"rddpg": "rddpg_game", "td3": "td3_budget"}
+
+
+def _protocol(algo: str) -> pd.DataFrame:
+    rows = [
+        {"trajectory": t, "policy": "controller", "model": 0, "episode": e, "cost": 50.0 + e, "failed": False}
+        for t in ("traj1", "traj2")
+        for e in range(4)
+    ]
+    rows += [
+        {"trajectory": t, "policy": LABELS[algo], "model": m, "episode": e, "cost": cost, "failed": False}
+        for t in ("traj1", "traj2")
+        for m, cost in enumerate(PROTOCOL[algo])
+        for e in range(4)
+    ]
+    return pd.DataFrame(rows)
+
+
+def _attack(algo: str) -> pd.DataFrame:
+    rows = [
+        {"trajectory": "traj1", "attack": a, "policy": "controller", "model": 0, "episode": e, "cost": 40.0,
+         "failed": False}
+        for a in ("uniform", "td3")
+        for e in range(4)
+    ]  # fmt: skip
+    rows += [
+        {"trajectory": "traj1", "attack": "td3", "policy": LABELS[algo], "model": m, "episode": e,
+         "cost": 900.0 if e < n_failed else 300.0, "failed": e < n_failed}
+        for m, n_failed in enumerate(ATTACK[algo])
+        for e in range(4)
+    ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture
+def robustness(tmp_path: Path) -> Path:
+    """``trained_agents/robustness/`` with RDDPG's and TD3's folders: the protocol and the attacker."""
+    for algo in PROTOCOL:
+        folder = tmp_path / "levers" / same_budget.FOLDERS[algo]
+        folder.mkdir(parents=True, exist_ok=True)
+        _protocol(algo).to_csv(folder / "protocol_episodes.csv", index=False)
+        _attack(algo).to_csv(folder / "attack_episodes.csv", index=False)
+    return tmp_path
+
+
+def test_each_algorithm_is_read_from_its_folder_and_the_controller_once(robustness: Path) -> None:
+    result = same_budget.load_same_budget(robustness)
+    assert result is not None
+    protocol = result.episodes["protocol"]
+    assert set(protocol["policy"]) == {"controller", "rddpg", "td3"}
+    assert (protocol["policy"] == "controller").sum() == 8  # one file's controller, not two
+    assert result.missing["protocol"] == ["td3_dr", "rarl", "prmdp", "nrmdp", "rdpg"]
+    seeds = result.seeds.set_index(["algo", "trajectory"])
+    assert seeds.loc[("rddpg", "traj1"), "mean_over_seeds"] == pytest.approx(110.0)
+    assert seeds.loc[("td3", "traj2"), "mean_over_seeds"] == pytest.approx(220.0)
+    per_seed = same_budget.protocol_per_seed(protocol)
+    assert sorted(set(per_seed["seed"])) == [1, 2, 3]  # the files' model 0, 1, 2 are seeds 1, 2, 3
+
+
+def test_the_claims_are_decided_on_these_models(robustness: Path) -> None:
+    result = same_budget.load_same_budget(robustness)
+    verdicts = {claim: verdict for claim, verdict, _ in result.claims}
+    # RDDPG is below TD3 on both trajectories, but RARL, PR-MDP and NR-MDP are missing
+    assert verdicts["lowest mean episode cost on both trajectories"] == "inconclusive"
+    # 1 of 12 attacked episodes against 11 of 12, on 3 seeds each: every resample lies below zero
+    claim = "the most robust learned policy under the worst force within its bound (0.1 N)"
+    assert verdicts[claim] == "reproduced"
+    table = result.tables["attack_0.1"]
+    assert table.loc["RDDPG", "by seed"] == "0, 0, 25 %"
+    assert table.loc["TD3", "failures under the attacker"] == "92 %"
+    assert table.loc["RDDPG", "cost of the flown episodes"] == "300"  # the failed episodes' 900 left out
+
+
+def test_the_section_names_what_is_not_measured(robustness: Path) -> None:
+    result = same_budget.load_same_budget(robustness)
+    empty = pd.DataFrame()
+    numbers = compute.Results(
+        per_seed=empty, trials=empty, status=None, episodes=empty, pooled=empty, seeds=empty,
+        differences={}, curves=empty, time_to_policy=empty, controller={}, same_budget=result,
+    )  # fmt: skip
+    text = "\n".join(sections.same_budget(numbers, {}))
+    missing = "Not measured yet, so not in the tables below: TD3: wind, attack_0.05, l2; TD3-DR: protocol,"
+    assert missing in text
+    assert "| RDDPG | 3 | 0 % | 110.0 [" in text
+    assert "| controller |  | 0 % | 51.5 | 51.5 |" in text
+
+
+def test_a_file_with_two_learned_policies_is_refused_by_name(robustness: Path) -> None:
+    path = robustness / "levers" / same_budget.FOLDERS["td3"] / "protocol_episodes.csv"
+    mixed = pd.concat([_protocol("td3"), _protocol("rddpg")])
+    mixed.to_csv(path, index=False)
+    with pytest.raises(ValueError, match=r"episodes.csv holds the policies \['td3_budget', 'rddpg_game'\]"):
+        same_budget.load_same_budget(robustness)
+
+
+def test_no_levers_no_section(tmp_path: Path) -> None:
+    assert same_budget.load_same_budget(tmp_path) is None
+    assert same_budget.load_same_budget(None) is None
+
+
+def test_the_l2_gain_counts_crashed_runs_apart() -> None:
+    summary = pd.DataFrame(
+        {
+            "policy": ["controller", "rddpg", "rddpg", "rddpg"],
+            "attack_gain": [6.0, 8.0, 12.0, np.nan],
+            "attack_crashed": [False, False, False, True],
+        }
+    )
+    table = same_budget.l2_table(summary, eta=10.0)
+    assert table.loc["RDDPG"].to_dict() == {
+        "runs crashed": "1 of 3",
+        "gain of the flown runs": "8.0, 12.0",
+        "mean": "10.0",
+        "flown runs within eta = 10": "1 of 2",
+    }
