@@ -26,6 +26,8 @@ POLICIES = {
     "td3_game": " = TD3 on the game's reward",
     "td3_budget": " = the recipe's TD3 on 450 000 steps",
     "prmdp_budget": " = the recipe's PR-MDP on 450 000 steps",
+    "td3_dr_budget": " = the recipe's TD3-DR on 450 000 steps",
+    "nrmdp_budget": " = the recipe's NR-MDP on 450 000 steps",
     "rdpg_game": " = RDPG on the game yml's game",
     "rarl_game": " = RARL on the game yml's game",
 }
