@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from sb3_robust.results.same_budget import SETTLES, best_checkpoint, protocol_curve
+
 #: the adversary starts learning here (the game yml's FreezeAdversary); the rows go every ROW_STEPS from it
 ADVERSARY_START = 100_000
 ROW_STEPS = 50_000
@@ -33,8 +35,7 @@ def seed_curves(folder: Path) -> pd.DataFrame:
                 "one algorithm's runs (a shipped lever's <lever>/<algo>/)"
             )
         runs[seed] = path.parent
-        curve = pd.read_csv(path)
-        curve = curve[curve["bound"] == 0.2].groupby("steps")[["mean_cost", "failure_rate"]].mean()
+        curve = protocol_curve(path)
         rows += [{"seed": int(seed), "steps": s, **r} for s, r in curve.iterrows()]
     if not rows:
         raise SystemExit(f"no evaluations.csv under {folder}: give a folder of finished runs")
@@ -47,15 +48,13 @@ def table(curves: pd.DataFrame) -> str:
 
     out = {}
     for seed, curve in curves.groupby("seed"):
-        curve = curve.set_index("steps")
-        flown = curve[curve["failure_rate"] == 0]
-        best = flown["mean_cost"].idxmin() if len(flown) else curve["mean_cost"].idxmin()
+        curve = curve.set_index("steps").sort_index()
+        best, ratio = best_checkpoint(curve)
         final = curve.index.max()
         rows = range(ADVERSARY_START, final + 1, ROW_STEPS)
         column = {f"{s:,}".replace(",", " "): cell(curve.loc[s]) for s in rows if s in curve.index}
         column["best (steps)"] = f"{curve.loc[best, 'mean_cost']:.0f} ({best // 1000}k)"
-        ratio = curve.loc[final, "mean_cost"] / curve.loc[best, "mean_cost"]
-        column["final / best"] = f"{ratio:.2f}" + (" settles" if ratio <= 1.1 else "")
+        column["final / best"] = f"{ratio:.2f}" + (" settles" if ratio <= SETTLES else "")
         out[f"seed {seed}"] = column
     return pd.DataFrame(out).rename_axis("steps").reset_index().to_markdown(index=False)
 

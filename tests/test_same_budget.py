@@ -133,3 +133,25 @@ def test_the_l2_gain_counts_crashed_runs_apart() -> None:
         "mean": "10.0",
         "flown runs within eta = 10": "1 of 2",
     }
+
+
+def test_the_best_checkpoint_failed_no_episode_and_settling_is_within_ten_percent(tmp_path: Path) -> None:
+    # the lowest checkpoint (150) failed 10 % of its episodes: the best is the lowest that failed none
+    rows = [
+        {"steps": steps, "bound": bound, "trajectory": t, "mean_cost": cost + 1000 * (bound == 0.0),
+         "failure_rate": failed}
+        for steps, cost, failed in ((100_000, 150.0, 0.1), (200_000, 200.0, 0.0), (300_000, 210.0, 0.0))
+        for bound in (0.0, 0.2)
+        for t in ("traj1", "traj2")
+    ]  # fmt: skip
+    for seed, last in ((1, 210.0), (2, 300.0)):
+        run = tmp_path / "levers" / same_budget.LEVERS["rddpg"] / "rddpg" / f"QuadTrack-v0_{seed}"
+        run.mkdir(parents=True)
+        curve = pd.DataFrame(rows)
+        curve.loc[curve["steps"] == 300_000, "mean_cost"] = last
+        curve.to_csv(run / "evaluations.csv", index=False)
+    best, ratio = same_budget.best_checkpoint(same_budget.protocol_curve(run / "evaluations.csv"))
+    assert (best, ratio) == (200_000, pytest.approx(1.5))
+    table = same_budget.settling_table(tmp_path / "levers")
+    settling = {"final / best, by seed": "1.05, 1.50", "seeds that settle": "1 of 2"}
+    assert table.loc["RDDPG"].to_dict() == settling

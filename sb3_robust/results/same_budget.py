@@ -37,20 +37,34 @@ from sb3_robust.results.compute import (
     worst_force_verdict,
 )
 
-__all__ = ["BUDGET", "FOLDERS", "SameBudget", "l2_table", "load_same_budget"]
+__all__ = [
+    "BUDGET",
+    "FOLDERS",
+    "LEVERS",
+    "SETTLES",
+    "SameBudget",
+    "best_checkpoint",
+    "l2_table",
+    "load_same_budget",
+    "protocol_curve",
+    "settling_table",
+]
 
 BUDGET = 450_000
 GAME_LEVER, RECIPE_LEVER = "user_lr_3e-4_bound_0.15_budget_4.5e5", "recipe_budget_4.5e5"
-#: per algorithm, its folder under ``levers/``: the game yml's RDDPG at the lever's top, the others in theirs
-FOLDERS: dict[str, str] = {
-    "td3": f"{RECIPE_LEVER}/td3",
-    "td3_dr": f"{RECIPE_LEVER}/td3_dr",
-    "rarl": f"{GAME_LEVER}/rarl",
-    "prmdp": f"{RECIPE_LEVER}/prmdp",
-    "nrmdp": f"{RECIPE_LEVER}/nrmdp",
+#: per algorithm, its lever (a folder under ``levers/``); its models are in ``<lever>/<algo>/``
+LEVERS: dict[str, str] = {
+    "td3": RECIPE_LEVER,
+    "td3_dr": RECIPE_LEVER,
+    "rarl": GAME_LEVER,
+    "prmdp": RECIPE_LEVER,
+    "nrmdp": RECIPE_LEVER,
     "rddpg": GAME_LEVER,
-    "rdpg": f"{GAME_LEVER}/rdpg",
+    "rdpg": GAME_LEVER,
 }
+#: per algorithm, the folder of its studies' episodes: the models' folder, but the lever's own for RDDPG
+#: (the lever's algorithm, whose studies ``robust_game.sh`` writes at the lever's top)
+FOLDERS: dict[str, str] = {a: lever if a == "rddpg" else f"{lever}/{a}" for a, lever in LEVERS.items()}
 #: the studies, each the file every algorithm's folder holds
 STUDIES = {
     "protocol": "protocol_episodes.csv",
@@ -62,6 +76,8 @@ STUDIES = {
 #: the held-out attacker (another attacker seed) on some of the same models, under the labels it gave them
 HELDOUT = "attack_0.1_heldout/episodes.csv"
 HELDOUT_LABELS = {"rddpg_game": "rddpg", "td3_budget": "td3", "prmdp_budget": "prmdp"}
+#: a run settles when its final checkpoint's cost is within 10 % of its best's (the issue's bar)
+SETTLES = 1.1
 
 
 def _learned_label(frame: pd.DataFrame, path: Path) -> str:
@@ -116,6 +132,36 @@ def l2_table(summary: pd.DataFrame, eta: float) -> pd.DataFrame:
     return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
 
 
+def protocol_curve(evaluations: Path) -> pd.DataFrame:
+    """A run's in-training evaluations (``evaluations.csv``) under +-0.2 N: per checkpoint (``steps``), the
+    cost and the failed fraction, each the mean of Traj (1) and (2)."""
+    curve = pd.read_csv(evaluations)
+    return curve[curve["bound"] == 0.2].groupby("steps")[["mean_cost", "failure_rate"]].mean()
+
+
+def best_checkpoint(curve: pd.DataFrame) -> tuple[int, float]:
+    """The best checkpoint of a :func:`protocol_curve` (the lowest cost of those that failed no episode, or
+    the lowest of all when each failed some), and the final checkpoint's cost over the best's."""
+    flown = curve[curve["failure_rate"] == 0]
+    best = int((flown if len(flown) else curve)["mean_cost"].idxmin())
+    return best, float(curve["mean_cost"].iloc[-1] / curve.loc[best, "mean_cost"])
+
+
+def settling_table(levers: Path) -> pd.DataFrame:
+    """Per algorithm: each seed's final cost over its best checkpoint's, and the seeds that settle."""
+    rows = {}
+    for algo in ALGORITHMS:
+        runs = sorted((levers / LEVERS[algo] / algo).glob("QuadTrack-v0_*/evaluations.csv"))
+        if not runs:
+            continue
+        ratios = [best_checkpoint(protocol_curve(path))[1] for path in runs]
+        rows[name(algo)] = {
+            "final / best, by seed": ", ".join(f"{r:.2f}" for r in ratios),
+            "seeds that settle": f"{sum(r <= SETTLES for r in ratios)} of {len(ratios)}",
+        }
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
+
+
 @dataclass
 class SameBudget:
     """The numbers of the page's section on the seven algorithms at :data:`BUDGET` steps."""
@@ -128,7 +174,8 @@ class SameBudget:
     seeds: pd.DataFrame = field(default_factory=pd.DataFrame)
     #: the paper's two claims and the third, each ``(claim, verdict, numbers)``
     claims: list[tuple[str, str, str]] = field(default_factory=list)
-    #: the attackers' and the wind's tables (``attack_0.1``, ``attack_0.05``, ``heldout``, ``wind``, ``l2``)
+    #: the tables: ``settling``, the attackers' (``attack_0.1``, ``attack_0.05``, ``heldout``), ``wind``,
+    #: ``l2``
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
 
 
@@ -167,4 +214,7 @@ def load_same_budget(robustness: Path | None, eta: float = 10.0) -> SameBudget |
         result.tables["wind"] = wind_table(result.episodes["wind"])
     if "l2" in result.episodes:
         result.tables["l2"] = l2_table(result.episodes["l2"], eta)
+    settling = settling_table(levers)
+    if len(settling):
+        result.tables["settling"] = settling
     return result

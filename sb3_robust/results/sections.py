@@ -315,6 +315,7 @@ def robustness(results: Results, figures: Figures) -> list[str]:
 
 #: the same-budget section's tables, in order, with what each shows
 SAME_BUDGET_TABLES = {
+    "settling": "Training settles: the final model's cost under +-0.2 N over its best checkpoint's",
     "attack_0.1": "A fresh attacker at the training bound, 0.1 N",
     "heldout": "A held-out attacker at 0.1 N (another attacker seed)",
     "attack_0.05": "A fresh attacker at half the training bound, 0.05 N",
