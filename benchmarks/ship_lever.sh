@@ -27,7 +27,9 @@ for study in "$from"/{wind,protocol,attack,attack05}_*/; do
     kind=${name%%_*} rest=${name#*_}
     [[ $kind == wind || -d $study/done ]] || continue
     dest=$to
-    [[ $rest == [0-9]* ]] || dest=$to/${rest%%_*}  # another algorithm's (robust_game.sh's ALGO): in its folder
+    # another algorithm's (robust_game.sh's ALGO, named before the seeds: wind_td3_dr_1_2_3/): in its folder
+    algo=$(sed -E 's/(^|_)[0-9]+(_[0-9]+)*$//' <<<"$rest")
+    [[ -n $algo ]] && dest=$to/$algo
     mkdir -p "$dest"
     [[ -f $study${FILES[$kind]} ]] && cp "$study${FILES[$kind]}" "$dest/${kind}_episodes.csv"
 done

@@ -2,12 +2,15 @@
 ``benchmarks/merge_study.py``, ``benchmarks/worst_force_claim.py``) on hand-made inputs whose tables are
 computed by hand: a crashed run is counted and never averaged, the controller is read once from several
 studies, a run settles when its final cost is within 10 % of its best flown checkpoint, two studies merge
-with their shared controller once, and the third claim reads policies from separate studies."""
+with their shared controller once, the third claim reads policies from separate studies, and
+``benchmarks/ship_lever.sh`` ships each algorithm's studies into its own folder."""
 
 from __future__ import annotations
 
 import importlib.util
 import pathlib
+import shutil
+import subprocess
 
 import pandas as pd
 import pytest
@@ -176,3 +179,24 @@ def test_worst_force_claim_reads_each_policy_from_its_own_study(tmp_path: pathli
     assert "ours 5 % vs theirs 90 % failed (5 / 5 seeds)" in numbers
     with pytest.raises(SystemExit, match="has no policy 'td3'"):
         worst_force_claim.read_policies([f"theirs={baseline}:td3"])
+
+
+def test_ship_lever_puts_each_algorithms_studies_in_its_own_folder(tmp_path: pathlib.Path) -> None:
+    # robust_game.sh names another algorithm's studies <study>_<algo>_<seeds>/: td3_dr's are not td3's
+    (tmp_path / "benchmarks").mkdir()
+    shutil.copy(BENCHMARKS / "ship_lever.sh", tmp_path / "benchmarks")
+    lever = tmp_path / "runs" / "levers" / "budget"
+    for algo in ("rddpg", "td3", "td3_dr"):
+        model = lever / f"{algo}_1" / algo / "QuadTrack-v0_1"
+        model.mkdir(parents=True)
+        for file in ("QuadTrack-v0.zip", "evaluations.csv"):
+            (model / file).write_text(algo)
+        tag = "1_2" if algo == "rddpg" else f"{algo}_1_2"  # RDDPG, the lever's own, without its name
+        (lever / f"wind_{tag}").mkdir()
+        (lever / f"wind_{tag}" / "episodes.csv").write_text(algo)
+    subprocess.run(["bash", "benchmarks/ship_lever.sh", "budget"], cwd=tmp_path, check=True)
+    shipped = tmp_path / "trained_agents" / "robustness" / "levers" / "budget"
+    assert (shipped / "wind_episodes.csv").read_text() == "rddpg"
+    for algo in ("td3", "td3_dr"):
+        assert (shipped / algo / "wind_episodes.csv").read_text() == algo
+        assert (shipped / algo / "QuadTrack-v0_1" / "QuadTrack-v0.zip").read_text() == algo
