@@ -155,3 +155,21 @@ def test_the_best_checkpoint_failed_no_episode_and_settling_is_within_ten_percen
     table = same_budget.settling_table(tmp_path / "levers")
     settling = {"final / best, by seed": "1.05, 1.50", "seeds that settle": "1 of 2"}
     assert table.loc["RDDPG"].to_dict() == settling
+
+
+def test_the_wind_claim_counts_the_persistent_forces_and_leaves_the_iid_out(robustness: Path) -> None:
+    # RDDPG fails every i.i.d. episode and none of the persistent ones, TD3 the reverse: the i.i.d. one is
+    # not a persistent force, so RDDPG fails fewest
+    for algo, iid_failed in (("rddpg", True), ("td3", False)):
+        rows = [
+            {"trajectory": "traj1", "condition": c, "bound": 0.1, "policy": LABELS[algo], "model": m,
+             "episode": 0, "cost": 100.0, "failed": iid_failed == (c == "iid")}
+            for c in ("iid", "constant", "sine 0.5 Hz")
+            for m in range(3)
+        ]  # fmt: skip
+        folder = robustness / "levers" / same_budget.FOLDERS[algo]
+        pd.DataFrame(rows).to_csv(folder / "wind_episodes.csv", index=False)
+    result = same_budget.load_same_budget(robustness)
+    verdicts = {claim: (verdict, numbers) for claim, verdict, numbers in result.claims}
+    verdict, numbers = verdicts[next(c for c in verdicts if "forces that persist" in c)]
+    assert verdict == "reproduced" and numbers.startswith("RDDPG 0 % vs TD3 100 % failed (3 / 3 seeds)")

@@ -39,6 +39,7 @@ __all__ = [
     "differences",
     "eta_comparison",
     "eta_study",
+    "failure_verdict",
     "grid_status",
     "pooled",
     "robustness",
@@ -350,13 +351,22 @@ def worst_force_verdict(episodes: pd.DataFrame | None, reference: str = REFERENC
     lies below zero, *not reproduced* as soon as one lies above, *inconclusive* otherwise (fewer than 2
     seeds, an interval containing zero, or no study).
     """
-    if episodes is None or reference not in set(episodes["policy"]):
-        return "inconclusive", f"no {name(reference)} episodes under the fresh attacker at 0.1 N"
-    attacked = episodes[episodes["attack"] == "td3"]
-    rates = attacked.groupby(["policy", "model"], sort=False)["failed"].mean()
+    where = "under the fresh attacker at 0.1 N"
+    if episodes is None:
+        return "inconclusive", f"no {name(reference)} episodes {where}"
+    return failure_verdict(episodes[episodes["attack"] == "td3"], reference, where)
+
+
+def failure_verdict(episodes: pd.DataFrame, reference: str, where: str) -> tuple[str, str]:
+    """``(verdict, numbers)`` of "``reference`` fails fewest of ``episodes``": each policy's failure rate
+    per seed (``model``), and against each other learned policy the 95 % bootstrap interval over seeds of
+    the difference, decided as :func:`worst_force_verdict` says. ``where`` names the episodes."""
+    rates = episodes.groupby(["policy", "model"], sort=False)["failed"].mean()
+    if reference not in rates.index.get_level_values("policy"):
+        return "inconclusive", f"no {name(reference)} episodes {where}"
     ours = rates.loc[reference].to_numpy()
     parts, above, all_below = [], False, True
-    for policy in dict.fromkeys(attacked["policy"]):
+    for policy in dict.fromkeys(episodes["policy"]):
         if policy in (reference, "controller"):
             continue
         theirs = rates.loc[policy].to_numpy()
@@ -369,7 +379,7 @@ def worst_force_verdict(episodes: pd.DataFrame | None, reference: str = REFERENC
             f"failed ({len(ours)} / {len(theirs)} seeds): {ci}"
         )
     if not parts:
-        return "inconclusive", "no other learned policy under the fresh attacker at 0.1 N"
+        return "inconclusive", f"no other learned policy {where}"
     verdict = "not reproduced" if above else "reproduced" if all_below else "inconclusive"
     return verdict, "; ".join(parts)
 

@@ -32,6 +32,7 @@ from sb3_robust.results.compute import (
     bound_attack_table,
     claim_verdict,
     differences,
+    failure_verdict,
     name,
     wind_table,
     worst_force_verdict,
@@ -211,7 +212,11 @@ def load_same_budget(robustness: Path | None, eta: float = 10.0) -> SameBudget |
         claim = "the same, against a held-out attacker (another attacker seed)"
         result.claims.append((claim, *worst_force_verdict(result.episodes["heldout"])))
     if "wind" in result.episodes:
-        result.tables["wind"] = wind_table(result.episodes["wind"])
+        wind = result.episodes["wind"]
+        result.tables["wind"] = wind_table(wind)
+        persistent = wind[wind["condition"] != "iid"]
+        claim = "the fewest failures under forces that persist at the training bound (the wind but i.i.d.)"
+        result.claims.append((claim, *failure_verdict(persistent, "rddpg", "in the wind at 0.1 N")))
     if "l2" in result.episodes:
         result.tables["l2"] = l2_table(result.episodes["l2"], eta)
     settling = settling_table(levers)
