@@ -325,21 +325,21 @@ SAME_BUDGET_TABLES = {
 
 
 def _protocol_rows(same: SameBudget) -> list[list[Any]]:
+    """The controller's pooled cost per trajectory (one model, no seeds), then each algorithm's mean over
+    seeds with its interval."""
     protocol = same.episodes["protocol"]
-    rows = []
-    for algo in ["controller", *[a for a in ALGORITHMS if a in set(protocol["policy"])]]:
+
+    def failed(own: pd.DataFrame) -> str:
+        return percent(own["failed"].mean(), decimals=0, unit=" %")
+
+    controller = protocol[protocol["policy"] == "controller"]
+    costs = controller.groupby("trajectory")["cost"].mean()
+    rows = [["controller", "", failed(controller), *(_f(costs[t]) for t in TRAJECTORIES)]]
+    for algo in [a for a in ALGORITHMS if a in set(protocol["policy"])]:
         own = protocol[protocol["policy"] == algo]
-        seeds = same.seeds[same.seeds["algo"] == algo].set_index("trajectory")
-        cells = []
-        for trajectory in TRAJECTORIES:
-            mean = own.loc[own["trajectory"] == trajectory, "cost"].mean()
-            if trajectory in seeds.index:
-                r = seeds.loc[trajectory]
-                cells.append(f"{_f(r['mean_over_seeds'])} {_ci(r['ci_low'], r['ci_high'])}")
-            else:
-                cells.append(_f(mean))
-        models = "" if algo == "controller" else str(own["model"].nunique())
-        rows.append([name(algo), models, percent(own["failed"].mean(), decimals=0, unit=" %"), *cells])
+        seeds = same.seeds[same.seeds["algo"] == algo].set_index("trajectory").loc[list(TRAJECTORIES)]
+        cells = [f"{_f(r.mean_over_seeds)} {_ci(r.ci_low, r.ci_high)}" for r in seeds.itertuples()]
+        rows.append([name(algo), str(own["model"].nunique()), failed(own), *cells])
     return rows
 
 
