@@ -21,29 +21,14 @@ from pathlib import Path
 import pandas as pd
 
 from sb3_robust.evaluation.stats import difference_ci
+from sb3_robust.evaluation.study_table import l2_gain_table
 
 
 def gain_table(summary: pd.DataFrame, eta: float) -> pd.DataFrame:
     """Per policy: the attacker's gain by seed (``crash`` for a crashed run), mean, max, within eta."""
-    rows = []
-    for policy, group in summary.groupby("policy", sort=False):
-        crashed = group["attack_crashed"].astype(bool)
-        flown = group.loc[~crashed, "attack_gain"]
-        rows.append(
-            {
-                "policy": policy,
-                "gain by seed": ", ".join(
-                    "crash" if c else f"{g:.1f}" for g, c in zip(group["attack_gain"], crashed, strict=True)
-                ),
-                "crashed": f"{int(crashed.sum())} of {len(group)}",
-                "mean gain, flown": f"{flown.mean():.1f}" if len(flown) else "",
-                "max gain, flown": f"{flown.max():.1f}" if len(flown) else "",
-                f"every seed flies within eta = {eta:g}": bool(
-                    len(flown) == len(group) and (flown <= eta).all()
-                ),
-            }
-        )
-    return pd.DataFrame(rows).set_index("policy")
+    table = l2_gain_table(summary, eta)
+    return table[["gain by seed", "crashed", "mean gain, flown", "max gain, flown",
+                  f"every seed flies within eta = {eta:g}"]]  # fmt: skip
 
 
 def differences(summary: pd.DataFrame, reference: str) -> pd.DataFrame:

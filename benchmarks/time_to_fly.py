@@ -12,11 +12,15 @@ evaluation of the batched recipe uses the second core). The two recipes:
 A flying policy is the first in-training checkpoint (``evaluations.csv``, 50 episodes per trajectory) with
 no failure on either trajectory under +-0.2 N and a mean cost at most twice the controller's on the same
 episodes; its time is the run's wall clock at that checkpoint (``wall_seconds``). Runs go to
-``runs/time_to_fly/<recipe>/`` (git-ignored); a finished run is skipped, so the script resumes.
+``runs/time_to_fly/<recipe>/`` (git-ignored, ``--out`` for another folder); a finished run is skipped, so the
+script resumes. ``report`` also reads a shipped folder (``trained_agents/time_to_fly/``), whose runs keep only
+their curve, wall clock, yml and final model.
 
     python benchmarks/time_to_fly.py train            # td3 and rddpg, seeds 1-3, both recipes
     python benchmarks/time_to_fly.py split            # where a training step's time goes, both recipes
     python benchmarks/time_to_fly.py report           # the table (docs/_static/time_to_fly.md)
+    python benchmarks/time_to_fly.py report --out trained_agents/time_to_fly/quiet \
+        --table docs/_static/time_to_fly_quiet.md     # the batched runs on an otherwise idle machine
 """
 
 from __future__ import annotations
@@ -55,18 +59,26 @@ def recipe(algo: str, name: str) -> dict[str, Any]:
     return entry
 
 
-def run_folder(name: str, algo: str, seed: int) -> Path:
-    return OUT / name / f"{algo}_{seed}" / algo / f"{ENV}_1"
+def run_folder(out: Path, name: str, algo: str, seed: int) -> Path:
+    """Where the zoo writes a run's model and curve (under ``out/<recipe>/<algo>_<seed>/``)."""
+    return out / name / f"{algo}_{seed}" / algo / f"{ENV}_1"
 
 
-def train(algos: list[str], seeds: list[int], names: list[str]) -> None:
+def curve_of(base: Path) -> Path:
+    """A run's ``evaluations.csv``: the zoo's run folder, or the base of a shipped (flattened) run."""
+    shipped = base / "evaluations.csv"
+    algo = base.name.rsplit("_", 1)[0]
+    return shipped if shipped.is_file() else base / algo / f"{ENV}_1" / "evaluations.csv"
+
+
+def train(algos: list[str], seeds: list[int], names: list[str], out: Path = OUT) -> None:
     for seed in seeds:  # seed-major: an interrupted script has compared both recipes on the first seeds
         for algo in algos:
             for name in names:
-                folder = run_folder(name, algo, seed)
+                folder = run_folder(out, name, algo, seed)
                 if (folder / f"{ENV}.zip").is_file():
                     continue
-                base = OUT / name / f"{algo}_{seed}"
+                base = out / name / f"{algo}_{seed}"
                 shutil.rmtree(base, ignore_errors=True)  # an interrupted run starts afresh
                 base.mkdir(parents=True)
                 conf = base / "recipe.yml"
@@ -82,9 +94,9 @@ def train(algos: list[str], seeds: list[int], names: list[str]) -> None:
                 (base / "wall_seconds.txt").write_text(f"{time.perf_counter() - start:.1f}\n")
 
 
-def controller_costs() -> dict[str, float]:
+def controller_costs(out: Path = OUT) -> dict[str, float]:
     """The controller's mean cost under +-0.2 N on the in-training evaluation's episodes (seed 1000)."""
-    cache = OUT / "controller.json"
+    cache = out / "controller.json"
     if cache.is_file():
         return json.loads(cache.read_text())
     import gym_quad_adv
@@ -104,7 +116,7 @@ def controller_costs() -> dict[str, float]:
         backend="batched",
     )
     costs = table.groupby("trajectory")["cost"].mean().to_dict()
-    OUT.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     cache.write_text(json.dumps(costs))
     return costs
 
@@ -127,13 +139,13 @@ def summarize_run(curve: pd.DataFrame, controller: dict[str, float]) -> dict[str
     }
 
 
-def report() -> pd.DataFrame:
-    controller = controller_costs()
+def report(out: Path = OUT, table_path: Path = TABLE) -> pd.DataFrame:
+    controller = controller_costs(out)
     rows = []
     for name in RECIPES:
-        for base in sorted((OUT / name).glob("*_*")):
+        for base in sorted((out / name).glob("*_*")):
             algo, seed = base.name.rsplit("_", 1)
-            curve_path = run_folder(name, algo, int(seed)) / "evaluations.csv"
+            curve_path = curve_of(base)
             wall = base / "wall_seconds.txt"
             if not (curve_path.is_file() and wall.is_file()):
                 continue
@@ -143,12 +155,12 @@ def report() -> pd.DataFrame:
     table = pd.DataFrame(rows)
     if not table.empty:
         reference = f"{controller['traj1']:.1f} / {controller['traj2']:.1f}"
-        TABLE.write_text(
+        table_path.write_text(
             f"Controller on the same episodes (+-0.2 N): {reference}.\n\n"
             + table.to_markdown(index=False, floatfmt=".1f")
             + "\n"
         )
-        print(TABLE.read_text())
+        print(table_path.read_text())
     return table
 
 
@@ -160,14 +172,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--algos", nargs="+", default=["td3", "rddpg"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     parser.add_argument("--recipes", nargs="+", default=list(RECIPES), choices=RECIPES)
+    parser.add_argument("--out", type=Path, default=OUT, help="the runs' folder (default: runs/time_to_fly)")
+    parser.add_argument("--table", type=Path, default=TABLE, help="the report's Markdown table")
     args = parser.parse_args(argv)
     if args.part == "train":
-        train(args.algos, args.seeds, args.recipes)
+        train(args.algos, args.seeds, args.recipes, args.out)
     elif args.part == "split":
         from step_split import main as split_main  # benchmarks/step_split.py, beside this script
 
         split_main(args.algos, args.recipes)
-    report()
+    report(args.out, args.table)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,10 @@
-"""The robustness page's table scripts (``benchmarks/l2_table.py``, ``benchmarks/lever_curves.py``,
-``benchmarks/merge_study.py``, ``benchmarks/worst_force_claim.py``) on hand-made inputs whose tables are
+"""The robustness and performance pages' table scripts (``benchmarks/l2_table.py``, ``lever_curves.py``,
+``merge_study.py``, ``worst_force_claim.py``, ``time_to_fly.py``) on hand-made inputs whose tables are
 computed by hand: a crashed run is counted and never averaged, the controller is read once from several
 studies, a run settles when its final cost is within 10 % of its best flown checkpoint, two studies merge
-with their shared controller once, the third claim reads policies from separate studies, and
-``benchmarks/ship_lever.sh`` ships each algorithm's studies into its own folder."""
+with their shared controller once, the third claim reads policies from separate studies,
+``benchmarks/ship_lever.sh`` ships each algorithm's studies into its own folder, and a policy flies at the
+first checkpoint without failure within twice the controller's cost."""
 
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ l2_table = _load("l2_table")
 lever_curves = _load("lever_curves")
 merge_study = _load("merge_study")
 worst_force_claim = _load("worst_force_claim")
+time_to_fly = _load("time_to_fly")
 
 
 def _summary(policy: str, gains: list[float | None]) -> pd.DataFrame:
@@ -200,3 +202,31 @@ def test_ship_lever_puts_each_algorithms_studies_in_its_own_folder(tmp_path: pat
     for algo in ("td3", "td3_dr"):
         assert (shipped / algo / "wind_episodes.csv").read_text() == algo
         assert (shipped / algo / "QuadTrack-v0_1" / "QuadTrack-v0.zip").read_text() == algo
+
+
+def test_time_to_fly_reads_shipped_runs_and_finds_the_first_flying_checkpoint(tmp_path: pathlib.Path) -> None:
+    # the controller costs 100 / 110; at 50 000 steps no failure but 2.5x; at 75 000 2x and no failure
+    (tmp_path / "controller.json").write_text('{"traj1": 100.0, "traj2": 110.0}')
+    rows = [
+        {"steps": steps, "bound": 0.2, "trajectory": t, "mean_cost": ratio * base, "failure_rate": failed,
+         "wall_seconds": wall}
+        for steps, ratio, failed, wall in ((25_000, 1.5, 0.1, 30.0), (50_000, 2.5, 0.0, 55.0),
+                                           (75_000, 2.0, 0.0, 80.0), (100_000, 3.0, 0.0, 104.0))
+        for t, base in (("traj1", 100.0), ("traj2", 110.0))
+    ]  # fmt: skip
+    shipped = tmp_path / "batched" / "td3_1"  # a shipped run: its curve beside its wall clock
+    shipped.mkdir(parents=True)
+    pd.DataFrame(rows).to_csv(shipped / "evaluations.csv", index=False)
+    (shipped / "wall_seconds.txt").write_text("130.0\n")
+    zoo = time_to_fly.run_folder(tmp_path, "batched", "rddpg", 2)  # a run as the zoo writes it
+    zoo.mkdir(parents=True)
+    pd.DataFrame(rows).assign(failure_rate=0.02).to_csv(zoo / "evaluations.csv", index=False)
+    (tmp_path / "batched" / "rddpg_2" / "wall_seconds.txt").write_text("140.0\n")
+    table = time_to_fly.report(tmp_path, tmp_path / "table.md").set_index("algo")
+    assert table.loc["td3", "steps_to_fly"] == 75_000  # the first checkpoint within 2x without failure
+    assert table.loc["td3", "wall_to_fly_s"] == 80.0
+    assert table.loc["td3", "best_cost"] == pytest.approx((200.0 + 220.0) / 2)  # the lowest without failure
+    assert table.loc["td3", "final_cost"] == pytest.approx((300.0 + 330.0) / 2)
+    assert table.loc["td3", "run_wall_s"] == 130.0
+    assert pd.isna(table.loc["rddpg", "steps_to_fly"])  # it failed 2 % of every checkpoint's episodes
+    assert "Controller on the same episodes (+-0.2 N): 100.0 / 110.0." in (tmp_path / "table.md").read_text()

@@ -173,3 +173,27 @@ def test_the_wind_claim_counts_the_persistent_forces_and_leaves_the_iid_out(robu
     verdicts = {claim: (verdict, numbers) for claim, verdict, numbers in result.claims}
     verdict, numbers = verdicts[next(c for c in verdicts if "forces that persist" in c)]
     assert verdict == "reproduced" and numbers.startswith("RDDPG 0 % vs TD3 100 % failed (3 / 3 seeds)")
+
+
+def test_the_third_claim_pools_both_attackers_per_seed_on_the_policies_both_met(robustness: Path) -> None:
+    # the held-out attacker's failures of 4 episodes per seed; PR-MDP met only the held-out one
+    heldout = {"rddpg_game": [1, 0, 0], "td3_budget": [0, 4, 4], "prmdp_budget": [0, 0, 0]}
+    rows = [
+        {"trajectory": "traj1", "attack": "td3", "policy": label, "model": m, "episode": e, "cost": 300.0,
+         "failed": e < n_failed}
+        for label, failures in heldout.items()
+        for m, n_failed in enumerate(failures)
+        for e in range(4)
+    ]  # fmt: skip
+    folder = robustness / Path(same_budget.HELDOUT).parent
+    folder.mkdir()
+    pd.DataFrame(rows).to_csv(robustness / same_budget.HELDOUT, index=False)
+    result = same_budget.load_same_budget(robustness)
+    verdicts = {claim: (verdict, numbers) for claim, verdict, numbers in result.claims}
+    # alone, the held-out attacker decides nothing: TD3's seed 1 survives it, RDDPG's does not
+    assert verdicts["the same, against a held-out attacker (another attacker seed)"][0] == "inconclusive"
+    # pooled per seed over 8 episodes: RDDPG 1/8, 0, 1/8 against TD3 4/8, 7/8, 8/8; PR-MDP left out
+    verdict, numbers = verdicts["the same, over both attackers (two attacker seeds per model)"]
+    assert verdict == "reproduced"
+    assert numbers.startswith("RDDPG 8 % vs TD3 79 % failed (3 / 3 seeds): [")
+    assert "PR-MDP" not in numbers

@@ -30,6 +30,7 @@ __all__ = [
     "PartialEpisodes",
     "Study",
     "check_writable",
+    "l2_gain_table",
     "run_studies",
     "write_attack_tables",
 ]
@@ -363,6 +364,28 @@ def l2_summary(sweep: pd.DataFrame, attack: pd.DataFrame) -> pd.DataFrame:
         )
         peak = peak.merge(attack_rows)
     return peak
+
+
+def l2_gain_table(summary: pd.DataFrame, eta: float) -> pd.DataFrame:
+    """Per policy (index), over the rows of :func:`l2_summary` (one per seed), the attacker's gain with
+    the crashes counted apart: ``gain by seed`` (``crash`` for a crashed run), ``crashed``, ``gain of the
+    flown runs``, ``mean gain, flown``, ``max gain, flown``, ``flown runs within eta = <eta>`` and ``every
+    seed flies within eta = <eta>`` (the design's promise: every run flies, each gain at most eta)."""
+    rows = {}
+    for policy, group in summary.groupby("policy", sort=False):
+        crashed = group["attack_crashed"].astype(bool)
+        flown = group.loc[~crashed, "attack_gain"]
+        gains = zip(group["attack_gain"], crashed, strict=True)
+        rows[policy] = {
+            "gain by seed": ", ".join("crash" if c else f"{g:.1f}" for g, c in gains),
+            "crashed": f"{int(crashed.sum())} of {len(group)}",
+            "gain of the flown runs": ", ".join(f"{g:.1f}" for g in flown) or "none flew",
+            "mean gain, flown": f"{flown.mean():.1f}" if len(flown) else "",
+            "max gain, flown": f"{flown.max():.1f}" if len(flown) else "",
+            f"flown runs within eta = {eta:g}": f"{int((flown <= eta).sum())} of {len(flown)}",
+            f"every seed flies within eta = {eta:g}": bool(len(flown) == len(group) and (flown <= eta).all()),
+        }
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
 
 
 def _write_l2(folder: Path, result: _L2, run: BenchmarkRun) -> dict[str, Any]:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from sb3_robust.evaluation.study_table import l2_gain_table
 from sb3_robust.reproduce import ALGORITHMS
 from sb3_robust.results.compute import (
     FORCES,
@@ -41,10 +42,12 @@ from sb3_robust.results.compute import (
 __all__ = [
     "BUDGET",
     "FOLDERS",
+    "HELDOUT_LABELS",
     "LEVERS",
     "SETTLES",
     "SameBudget",
     "best_checkpoint",
+    "both_attackers",
     "l2_table",
     "load_same_budget",
     "protocol_curve",
@@ -74,9 +77,17 @@ STUDIES = {
     "attack_0.05": "attack05_episodes.csv",
     "l2": "l2_summary.csv",
 }
-#: the held-out attacker (another attacker seed) on some of the same models, under the labels it gave them
+#: the held-out attacker (another attacker seed) on the same models, under the labels it gave them
 HELDOUT = "attack_0.1_heldout/episodes.csv"
-HELDOUT_LABELS = {"rddpg_game": "rddpg", "td3_budget": "td3", "prmdp_budget": "prmdp"}
+HELDOUT_LABELS = {
+    "rddpg_game": "rddpg",
+    "rdpg_game": "rdpg",
+    "rarl_game": "rarl",
+    "td3_budget": "td3",
+    "td3_dr_budget": "td3_dr",
+    "prmdp_budget": "prmdp",
+    "nrmdp_budget": "nrmdp",
+}
 #: a run settles when its final checkpoint's cost is within 10 % of its best's (the issue's bar)
 SETTLES = 1.1
 
@@ -108,6 +119,17 @@ def _study(levers: Path, file: str) -> tuple[pd.DataFrame | None, list[str]]:
     return (pd.concat(parts, ignore_index=True) if parts else None), missing
 
 
+def both_attackers(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The first and the held-out attacker's episodes as one study, on the policies both attacked: each
+    seed's failure rate is then over both attacker seeds, the fairer test of the third claim (which seeds
+    fall depends strongly on the attacker)."""
+    first, heldout = episodes["attack_0.1"], episodes["heldout"]
+    both = set(first["policy"]) & set(heldout["policy"])
+    return pd.concat(
+        [first[first["policy"].isin(both)], heldout[heldout["policy"].isin(both)]], ignore_index=True
+    )
+
+
 def protocol_per_seed(episodes: pd.DataFrame) -> pd.DataFrame:
     """One row per (algorithm, trajectory, seed) of the protocol's episodes: the mean and std of the cost
     and the failure rate, in the columns :func:`~sb3_robust.results.compute.differences` reads."""
@@ -121,16 +143,10 @@ def protocol_per_seed(episodes: pd.DataFrame) -> pd.DataFrame:
 
 def l2_table(summary: pd.DataFrame, eta: float) -> pd.DataFrame:
     """Per policy: the attacked runs that crashed, and the gains of those that flew (``eta``: the bar)."""
-    rows = {}
-    for policy, own in summary.groupby("policy", sort=False):
-        flown = own.loc[~own["attack_crashed"].astype(bool), "attack_gain"]
-        rows[name(str(policy))] = {
-            "runs crashed": f"{int(own['attack_crashed'].astype(bool).sum())} of {len(own)}",
-            "gain of the flown runs": ", ".join(f"{g:.1f}" for g in flown) or "none flew",
-            "mean": f"{flown.mean():.1f}" if len(flown) else "",
-            f"flown runs within eta = {eta:g}": f"{int((flown <= eta).sum())} of {len(flown)}",
-        }
-    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
+    within = f"flown runs within eta = {eta:g}"
+    table = l2_gain_table(summary, eta)[["crashed", "gain of the flown runs", "mean gain, flown", within]]
+    table = table.rename(columns={"crashed": "runs crashed", "mean gain, flown": "mean"})
+    return table.rename(index=lambda policy: name(str(policy)))
 
 
 def protocol_curve(evaluations: Path) -> pd.DataFrame:
@@ -211,6 +227,9 @@ def load_same_budget(robustness: Path | None, eta: float = 10.0) -> SameBudget |
         result.tables["heldout"] = bound_attack_table(result.episodes["heldout"])
         claim = "the same, against a held-out attacker (another attacker seed)"
         result.claims.append((claim, *worst_force_verdict(result.episodes["heldout"])))
+    if {"attack_0.1", "heldout"} <= result.episodes.keys():
+        claim = "the same, over both attackers (two attacker seeds per model)"
+        result.claims.append((claim, *worst_force_verdict(both_attackers(result.episodes))))
     if "wind" in result.episodes:
         wind = result.episodes["wind"]
         result.tables["wind"] = wind_table(wind)
