@@ -175,7 +175,7 @@ def test_the_wind_claim_counts_the_persistent_forces_and_leaves_the_iid_out(robu
     assert verdict == "reproduced" and numbers.startswith("RDDPG 0 % vs TD3 100 % failed (3 / 3 seeds)")
 
 
-def test_the_third_claim_pools_both_attackers_per_seed_on_the_policies_both_met(robustness: Path) -> None:
+def test_the_third_claim_pools_every_attacker_per_seed_on_the_policies_all_met(robustness: Path) -> None:
     # the held-out attacker's failures of 4 episodes per seed; PR-MDP met only the held-out one
     heldout = {"rddpg_game": [1, 0, 0], "td3_budget": [0, 4, 4], "prmdp_budget": [0, 0, 0]}
     rows = [
@@ -185,15 +185,28 @@ def test_the_third_claim_pools_both_attackers_per_seed_on_the_policies_both_met(
         for m, n_failed in enumerate(failures)
         for e in range(4)
     ]  # fmt: skip
-    folder = robustness / Path(same_budget.HELDOUT).parent
-    folder.mkdir()
-    pd.DataFrame(rows).to_csv(robustness / same_budget.HELDOUT, index=False)
+    file = robustness / same_budget.HELDOUT["heldout"][0]
+    file.parent.mkdir()
+    pd.DataFrame(rows).to_csv(file, index=False)
     result = same_budget.load_same_budget(robustness)
     verdicts = {claim: (verdict, numbers) for claim, verdict, numbers in result.claims}
     # alone, the held-out attacker decides nothing: TD3's seed 1 survives it, RDDPG's does not
     assert verdicts["the same, against a held-out attacker (another attacker seed)"][0] == "inconclusive"
     # pooled per seed over 8 episodes: RDDPG 1/8, 0, 1/8 against TD3 4/8, 7/8, 8/8; PR-MDP left out
-    verdict, numbers = verdicts["the same, over both attackers (two attacker seeds per model)"]
+    verdict, numbers = verdicts["the same, over both attackers (2 attacker seeds per model)"]
     assert verdict == "reproduced"
     assert numbers.startswith("RDDPG 8 % vs TD3 79 % failed (3 / 3 seeds): [")
     assert "PR-MDP" not in numbers
+    # a third attacker: RDDPG fails none, TD3 4, 4, 0 of 4; per seed over 12 episodes 1, 0, 1 against 8, 11, 8
+    third = pd.DataFrame(rows)
+    third = third[third["policy"] != "prmdp_budget"]
+    third["failed"] = [e < n for n in (0, 0, 0, 4, 4, 0) for e in range(4)]
+    file = robustness / same_budget.HELDOUT["heldout_2"][0]
+    file.parent.mkdir()
+    third.to_csv(file, index=False)
+    result = same_budget.load_same_budget(robustness)
+    verdicts = {claim: (verdict, numbers) for claim, verdict, numbers in result.claims}
+    assert "the same, against a third attacker (attacker seed 2)" in verdicts
+    verdict, numbers = verdicts["the same, over all 3 attackers (3 attacker seeds per model)"]
+    assert verdict == "reproduced" and numbers.startswith("RDDPG 6 % vs TD3 75 % failed (3 / 3 seeds)")
+    assert result.tables["heldout_2"].loc["TD3", "by seed"] == "100, 100, 0 %"

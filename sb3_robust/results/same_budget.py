@@ -47,7 +47,7 @@ __all__ = [
     "SETTLES",
     "SameBudget",
     "best_checkpoint",
-    "both_attackers",
+    "every_attacker",
     "l2_table",
     "load_same_budget",
     "protocol_curve",
@@ -77,8 +77,12 @@ STUDIES = {
     "attack_0.05": "attack05_episodes.csv",
     "l2": "l2_summary.csv",
 }
-#: the held-out attacker (another attacker seed) on the same models, under the labels it gave them
-HELDOUT = "attack_0.1_heldout/episodes.csv"
+#: the held-out attackers (other attacker seeds) on the same models: per table, its study file and what the
+#: claim calls it; their episodes name the policies by ``HELDOUT_LABELS``
+HELDOUT = {
+    "heldout": ("attack_0.1_heldout/episodes.csv", "a held-out attacker (another attacker seed)"),
+    "heldout_2": ("attack_0.1_seed2/episodes.csv", "a third attacker (attacker seed 2)"),
+}
 HELDOUT_LABELS = {
     "rddpg_game": "rddpg",
     "rdpg_game": "rdpg",
@@ -119,15 +123,14 @@ def _study(levers: Path, file: str) -> tuple[pd.DataFrame | None, list[str]]:
     return (pd.concat(parts, ignore_index=True) if parts else None), missing
 
 
-def both_attackers(episodes: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """The first and the held-out attacker's episodes as one study, on the policies both attacked: each
-    seed's failure rate is then over both attacker seeds, the fairer test of the third claim (which seeds
-    fall depends strongly on the attacker)."""
-    first, heldout = episodes["attack_0.1"], episodes["heldout"]
-    both = set(first["policy"]) & set(heldout["policy"])
-    return pd.concat(
-        [first[first["policy"].isin(both)], heldout[heldout["policy"].isin(both)]], ignore_index=True
-    )
+def every_attacker(episodes: dict[str, pd.DataFrame]) -> tuple[pd.DataFrame, int]:
+    """The attackers' episodes at 0.1 N (the first and each held-out one) as one study, on the policies
+    every attacker met, and the number of attackers: each seed's failure rate is then over all of them, the
+    fairer test of the third claim (which seeds fall depends strongly on the attacker)."""
+    studies = [episodes[key] for key in ("attack_0.1", *HELDOUT) if key in episodes]
+    common = set.intersection(*(set(study["policy"]) for study in studies))
+    pooled = pd.concat([study[study["policy"].isin(common)] for study in studies], ignore_index=True)
+    return pooled, len(studies)
 
 
 def protocol_per_seed(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -191,8 +194,8 @@ class SameBudget:
     seeds: pd.DataFrame = field(default_factory=pd.DataFrame)
     #: the paper's two claims and the third, each ``(claim, verdict, numbers)``
     claims: list[tuple[str, str, str]] = field(default_factory=list)
-    #: the tables: ``settling``, the attackers' (``attack_0.1``, ``attack_0.05``, ``heldout``), ``wind``,
-    #: ``l2``
+    #: the tables: ``settling``, the attackers' (``attack_0.1``, ``attack_0.05``, ``heldout``,
+    #: ``heldout_2``), ``wind``, ``l2``
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
 
 
@@ -219,17 +222,18 @@ def load_same_budget(robustness: Path | None, eta: float = 10.0) -> SameBudget |
     if "attack_0.1" in result.episodes:
         claim = "the most robust learned policy under the worst force within its bound (0.1 N)"
         result.claims.append((claim, *worst_force_verdict(result.episodes["attack_0.1"])))
-    heldout = robustness / HELDOUT
-    if heldout.is_file():
-        episodes = pd.read_csv(heldout)
-        episodes = episodes[episodes["policy"].isin([*HELDOUT_LABELS, "controller"])]
-        result.episodes["heldout"] = episodes.assign(policy=episodes["policy"].replace(HELDOUT_LABELS))
-        result.tables["heldout"] = bound_attack_table(result.episodes["heldout"])
-        claim = "the same, against a held-out attacker (another attacker seed)"
-        result.claims.append((claim, *worst_force_verdict(result.episodes["heldout"])))
-    if {"attack_0.1", "heldout"} <= result.episodes.keys():
-        claim = "the same, over both attackers (two attacker seeds per model)"
-        result.claims.append((claim, *worst_force_verdict(both_attackers(result.episodes))))
+    for key, (file, attacker) in HELDOUT.items():
+        if (robustness / file).is_file():
+            episodes = pd.read_csv(robustness / file)
+            episodes = episodes[episodes["policy"].isin([*HELDOUT_LABELS, "controller"])]
+            result.episodes[key] = episodes.assign(policy=episodes["policy"].replace(HELDOUT_LABELS))
+            result.tables[key] = bound_attack_table(result.episodes[key])
+            verdict = worst_force_verdict(result.episodes[key])
+            result.claims.append((f"the same, against {attacker}", *verdict))
+    if "attack_0.1" in result.episodes and HELDOUT.keys() & result.episodes.keys():
+        episodes, n = every_attacker(result.episodes)
+        claim = f"the same, over {'both' if n == 2 else f'all {n}'} attackers ({n} attacker seeds per model)"
+        result.claims.append((claim, *worst_force_verdict(episodes)))
     if "wind" in result.episodes:
         wind = result.episodes["wind"]
         result.tables["wind"] = wind_table(wind)

@@ -318,6 +318,7 @@ SAME_BUDGET_TABLES = {
     "settling": "Training settles: the final model's cost under +-0.2 N over its best checkpoint's",
     "attack_0.1": "A fresh attacker at the training bound, 0.1 N",
     "heldout": "A held-out attacker at 0.1 N (another attacker seed)",
+    "heldout_2": "A third attacker at 0.1 N (attacker seed 2)",
     "attack_0.05": "A fresh attacker at half the training bound, 0.05 N",
     "wind": "Forces that persist, at the training bound (failures · flown cost)",
     "l2": "The empirical L2 gain under the fresh attacker at 0.1 N, from hover",
