@@ -59,26 +59,29 @@ def recipe(algo: str, name: str) -> dict[str, Any]:
     return entry
 
 
+def zoo_folder(base: Path) -> Path:
+    """Where the zoo writes the model and curve of the run whose folder is ``base`` (``<algo>_<seed>``)."""
+    return base / base.name.rsplit("_", 1)[0] / f"{ENV}_1"
+
+
 def run_folder(out: Path, name: str, algo: str, seed: int) -> Path:
-    """Where the zoo writes a run's model and curve (under ``out/<recipe>/<algo>_<seed>/``)."""
-    return out / name / f"{algo}_{seed}" / algo / f"{ENV}_1"
+    """The zoo's folder of a run under ``out/<recipe>/<algo>_<seed>/``."""
+    return zoo_folder(out / name / f"{algo}_{seed}")
 
 
 def curve_of(base: Path) -> Path:
     """A run's ``evaluations.csv``: the zoo's run folder, or the base of a shipped (flattened) run."""
     shipped = base / "evaluations.csv"
-    algo = base.name.rsplit("_", 1)[0]
-    return shipped if shipped.is_file() else base / algo / f"{ENV}_1" / "evaluations.csv"
+    return shipped if shipped.is_file() else zoo_folder(base) / "evaluations.csv"
 
 
 def train(algos: list[str], seeds: list[int], names: list[str], out: Path = OUT) -> None:
     for seed in seeds:  # seed-major: an interrupted script has compared both recipes on the first seeds
         for algo in algos:
             for name in names:
-                folder = run_folder(out, name, algo, seed)
-                if (folder / f"{ENV}.zip").is_file():
-                    continue
                 base = out / name / f"{algo}_{seed}"
+                if (zoo_folder(base) / f"{ENV}.zip").is_file():
+                    continue
                 shutil.rmtree(base, ignore_errors=True)  # an interrupted run starts afresh
                 base.mkdir(parents=True)
                 conf = base / "recipe.yml"

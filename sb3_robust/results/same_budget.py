@@ -83,15 +83,9 @@ HELDOUT = {
     "heldout": ("attack_0.1_heldout/episodes.csv", "a held-out attacker (another attacker seed)"),
     "heldout_2": ("attack_0.1_seed2/episodes.csv", "a third attacker (attacker seed 2)"),
 }
-HELDOUT_LABELS = {
-    "rddpg_game": "rddpg",
-    "rdpg_game": "rdpg",
-    "rarl_game": "rarl",
-    "td3_budget": "td3",
-    "td3_dr_budget": "td3_dr",
-    "prmdp_budget": "prmdp",
-    "nrmdp_budget": "nrmdp",
-}
+#: a held-out study's label of each algorithm: ``<algo>_game`` on the game's lever, ``<algo>_budget`` on the
+#: recipe's (the labels ``benchmarks/robust_game.sh`` gives the lever's own studies)
+HELDOUT_LABELS = {f"{a}_{'game' if lever == GAME_LEVER else 'budget'}": a for a, lever in LEVERS.items()}
 #: a run settles when its final checkpoint's cost is within 10 % of its best's (the issue's bar)
 SETTLES = 1.1
 
