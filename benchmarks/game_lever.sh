@@ -48,6 +48,10 @@ declare -A LEVERS=(
     # both players see 16 stacked frames (0.33 s) instead of 4 (63 ms): enough history to sense a force
     # that persists; the studies stack 16 frames for it (sb3_robust.evaluation.protocol.make_env_for)
     [history_16]="$OLD_STEPS env_kwargs:dict(max_position_error=1.0,frame_stack=16)"
+    # both players read the disturbance observer's estimate of the force in front of their 4 frames
+    # (env_kwargs observe_force, gym_quad_adv.force_observer), on the game yml as it is: can a policy that
+    # senses a persistent force reject it? The studies give it the estimate (protocol.make_env_for)
+    [force_estimate]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15,observe_force=True)"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium.wrappers import TimeLimit
 
 from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack
@@ -38,6 +39,8 @@ def make_quad_track(
     disturbance_kwargs: dict[str, Any] | None = None,
     frame_stack: int = 4,
     episode_steps: int | None = None,
+    observe_force: bool = False,
+    force_time_constant: float = 0.1,
     **kwargs: Any,
 ) -> gym.Env:
     """Entry point of ``QuadTrack-v0``: the env, its 4-frame stack (flattened), in the disturbance channel.
@@ -48,12 +51,16 @@ def make_quad_track(
     to the paper's training bound, 0.1 N; its evaluation uses ``disturbance="uniform",
     disturbance_bound=0.2``. ``gymnasium.make`` adds its ``TimeLimit`` (``max_episode_steps``, 480 by
     default) outside; ``episode_steps`` (the older name) adds one more inside, so it can only shorten
-    episodes. The other keywords go to :class:`gym_quad_adv.quad_track.QuadTrackEnv`.
+    episodes. ``observe_force=True`` puts the disturbance observer's estimate of the force in front of
+    the frames, ``[w_hat, frames]`` (:class:`~gym_quad_adv.force_observer.ForceObservation`, low-passed
+    with ``force_time_constant`` s). The other keywords go to :class:`gym_quad_adv.quad_track.QuadTrackEnv`.
     """
     from gym_quad_adv.quad_track import QuadTrackEnv
 
     if int(frame_stack) != frame_stack or frame_stack < 1:
         raise ValueError(f"frame_stack must be a positive integer, got {frame_stack!r}")
+    if not isinstance(observe_force, (bool, np.bool_)):
+        raise ValueError(f"observe_force must be True or False, got {observe_force!r}")
     if episode_steps is not None and (int(episode_steps) != episode_steps or episode_steps < 1):
         raise ValueError(f"episode_steps must be a positive integer, got {episode_steps!r}")
     if episode_steps is not None and episode_steps > DEFAULT_EPISODE_STEPS:
@@ -66,6 +73,10 @@ def make_quad_track(
     try:
         if frame_stack > 1:
             env = FlatFrameStack(env, int(frame_stack))
+        if observe_force:
+            from gym_quad_adv.force_observer import ForceObservation
+
+            env = ForceObservation(env, force_time_constant)
         env = DisturbanceChannel(env, disturbance, disturbance_bound, disturbance_kwargs=disturbance_kwargs)
     except Exception:
         env.close()

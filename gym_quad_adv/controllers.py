@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gym_quad_adv.crazyflie import CF2X, MAX_RPM, CrazyflieParams, rotor_wrench
+from gym_quad_adv.force_observer import FORCE_DIM
 from gym_quad_adv.physics.base import STATE_DIM, quat_to_matrix
 from gym_quad_adv.quad_track import rpm_to_action
 
@@ -93,9 +94,12 @@ class CascadedController:
     ) -> tuple[np.ndarray, None]:
         """The action(s) for ``observation``; ``state``, ``episode_start``, ``deterministic`` are ignored."""
         obs = np.asarray(observation, dtype=np.float64)
-        if obs.ndim not in (1, 2) or obs.shape[-1] % STATE_DIM != 0 or obs.shape[-1] == 0:
+        # k stacked frames, behind the force estimate of observe_force (3 + 13 k values), which it ignores
+        width = obs.shape[-1] if obs.ndim else 0
+        if obs.ndim not in (1, 2) or width % STATE_DIM not in (0, FORCE_DIM) or width < STATE_DIM:
             raise ValueError(
-                f"observation must have shape (13 k,) or (n, 13 k) (k stacked frames), got {obs.shape}"
+                "observation must have shape (13 k,) or (n, 13 k) (k stacked frames), or 3 + 13 k values "
+                f"with the force estimate in front, got {obs.shape}"
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation contains NaN or infinite values")

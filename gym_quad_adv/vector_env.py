@@ -43,6 +43,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, Vec
 from gym_quad_adv import DEFAULT_EPISODE_STEPS
 from gym_quad_adv.cost import COST_TERMS, user_cost
 from gym_quad_adv.disturbances import DisturbanceModel, ReplayedSequence, make_disturbance
+from gym_quad_adv.force_observer import DEFAULT_TIME_CONSTANT, FORCE_DIM, ForceObservation, ForceObserver
 from gym_quad_adv.physics.base import (
     BODY_RATES,
     POSITION,
@@ -59,7 +60,14 @@ from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack, clip_distu
 __all__ = ["QuadTrackVecEnv"]
 
 #: wrappers that QuadTrack-v0's own entry point and ``gymnasium.make`` add (rebuilt from ``spec.kwargs``)
-_OWN_WRAPPERS = (TimeLimit, OrderEnforcing, PassiveEnvChecker, DisturbanceChannel, FlatFrameStack)
+_OWN_WRAPPERS = (
+    TimeLimit,
+    OrderEnforcing,
+    PassiveEnvChecker,
+    DisturbanceChannel,
+    FlatFrameStack,
+    ForceObservation,
+)
 
 
 def _batched_configuration(env: gym.Env) -> tuple[dict[str, Any], list[gym.Wrapper]]:
@@ -115,6 +123,9 @@ class QuadTrackVecEnv(VecEnv):
         ``info`` as the single env does; by default ``info`` holds ``disturbance`` and ``cost_user`` only
         (the full terms are in :attr:`last_costs`).
     :param episode_steps: control steps per episode (``QuadTrack-v0``'s ``max_episode_steps``, 480).
+    :param observe_force: put the disturbance observer's estimate ``w_hat`` in front of the frames, as
+        ``QuadTrack-v0``'s ``observe_force`` does (:mod:`gym_quad_adv.force_observer`).
+    :param force_time_constant: its low-pass filter's time constant (s).
     :param env_kwargs: the other :class:`~gym_quad_adv.quad_track.QuadTrackEnv` arguments (``trajectory``,
         ``drag``, cost weights, ``params``...); ``backend`` is always ``"numpy"``.
     """
@@ -131,6 +142,8 @@ class QuadTrackVecEnv(VecEnv):
         auto_reset: bool = True,
         detailed_info: bool = False,
         episode_steps: int = DEFAULT_EPISODE_STEPS,
+        observe_force: bool = False,
+        force_time_constant: float = DEFAULT_TIME_CONSTANT,
         **env_kwargs: Any,
     ) -> None:
         if int(num_envs) != num_envs or num_envs < 1:
@@ -162,8 +175,16 @@ class QuadTrackVecEnv(VecEnv):
         bound = self._model.bound
         self.disturbance_space = spaces.Box(-bound, bound, shape=(3,), dtype=np.float32)
         self._bound = float(self.disturbance_space.high[0])
+        if not isinstance(observe_force, (bool, np.bool_)):
+            raise ValueError(f"observe_force must be True or False, got {observe_force!r}")
+        self._observer = (
+            ForceObserver(n, self.dt, force_time_constant, first.params, first.backend.drag)
+            if observe_force
+            else None
+        )
+        prefix = FORCE_DIM if observe_force else 0
         observation_space = spaces.Box(
-            -np.inf, np.inf, shape=(STATE_DIM * self.frame_stack,), dtype=np.float32
+            -np.inf, np.inf, shape=(prefix + STATE_DIM * self.frame_stack,), dtype=np.float32
         )
         super().__init__(n, observation_space, first.action_space)
 
@@ -196,7 +217,8 @@ class QuadTrackVecEnv(VecEnv):
         """
         frame = np.zeros(STATE_DIM, dtype=np.float32)
         frame[6] = 1.0  # q = (w, x, y, z) = (1, 0, 0, 0)
-        return np.tile(frame, self.frame_stack)
+        frames = np.tile(frame, self.frame_stack)
+        return frames if self._observer is None else np.concatenate([np.zeros(FORCE_DIM, np.float32), frames])
 
     @classmethod
     def from_env_fns(cls, env_fns: list[Callable[[], gym.Env]], **vec_env_kwargs: Any) -> VecEnv:
@@ -265,6 +287,17 @@ class QuadTrackVecEnv(VecEnv):
             self._has_sequence[i] = True
         frame = self._observe(np.array(index))[0]
         self._frames[index] = frame[:, None, :]
+        if self._observer is not None:
+            self._observer.reset(index)
+
+    def _observations(self, index: np.ndarray | None = None) -> np.ndarray:
+        """The flat observations of the slots in ``index`` (all): ``[w_hat, frames]`` or the frames."""
+        index = slice(None) if index is None else index
+        frames = self._frames[index]
+        frames = frames.reshape(frames.shape[0], -1)
+        if self._observer is None:
+            return frames.copy()
+        return np.concatenate([self._observer.observation(index), frames], axis=1)
 
     def _targets(self, trajectory: Any) -> tuple[np.ndarray, np.ndarray]:
         """The episode's target positions and velocities; fixed trajectories are computed once."""
@@ -284,7 +317,7 @@ class QuadTrackVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        return self._frames.reshape(self.num_envs, -1).copy()
+        return self._observations()
 
     # -- stepping -------------------------------------------------------------------------------------
     def step_async(self, actions: np.ndarray) -> None:
@@ -332,13 +365,17 @@ class QuadTrackVecEnv(VecEnv):
         # an ended episode's drone holds still: a crashed one would tumble until its state overflows
         ended = np.flatnonzero(self._ended)
         held = self.backend._state[ended].copy()
-        self.backend.step(action_to_rpm(self.action_scale * np.clip(self._actions[:, :4], -1.0, 1.0)), w)
+        before = self.backend._state.copy() if self._observer is not None else None
+        rpm = action_to_rpm(self.action_scale * np.clip(self._actions[:, :4], -1.0, 1.0))
+        self.backend.step(rpm, w)
         self.backend._state[ended] = held
+        if self._observer is not None:
+            self._observer.update(before, self.backend._state, rpm)
         self._k += 1
         frame, costs, self.last_position_error = self._observe()  # this step's, before any reset
         self._frames[:, :-1] = self._frames[:, 1:]
         self._frames[:, -1] = frame
-        observations = self._frames.reshape(self.num_envs, -1).copy()
+        observations = self._observations()
         terminated = costs["failure"]
         truncated = self._k >= self.episode_steps
         dones = terminated | truncated
@@ -364,7 +401,7 @@ class QuadTrackVecEnv(VecEnv):
                 infos[i]["terminal_observation"] = observations[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             self._reset_slots(done_index, [None] * done_index.size, [{}] * done_index.size)
-            observations[done_index] = self._frames[done_index].reshape(done_index.size, -1)
+            observations[done_index] = self._observations(done_index)
         return observations, -costs["cost_user"].astype(np.float32), dones, infos
 
     # -- VecEnv plumbing ------------------------------------------------------------------------------

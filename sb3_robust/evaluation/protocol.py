@@ -27,6 +27,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from gym_quad_adv.disturbances import make_disturbance
+from gym_quad_adv.force_observer import FORCE_DIM, reads_force
+from gym_quad_adv.physics.base import STATE_DIM
 
 __all__ = [
     "ROLLOUT_BACKENDS",
@@ -39,6 +41,7 @@ __all__ = [
     "frames_read",
     "make_env_for",
     "policy_action",
+    "reads_policy_force",
     "register_backend",
     "rollout",
 ]
@@ -86,7 +89,9 @@ def newest_frames(policy: Any, observation: Any) -> Any:
     A policy trained on ``k`` stacked frames flies in an env that stacks more (:func:`make_env_for`
     stacks as many as the longest-sighted policy of a comparison reads): the frames are flattened oldest
     first and padded with the reset observation, so the last ``k`` frames of a longer stack are exactly
-    the ``k``-frame stack.
+    the ``k``-frame stack. An env with ``observe_force`` puts the force estimate in front,
+    ``[w_hat, frames]`` (:mod:`gym_quad_adv.force_observer`): a policy that reads it gets it with its
+    newest frames, one that does not gets the frames alone.
     """
     width = _width(policy)
     if width is None:
@@ -94,16 +99,28 @@ def newest_frames(policy: Any, observation: Any) -> Any:
     obs = np.asarray(observation)
     if obs.shape[-1] == width:
         return observation
-    if obs.shape[-1] < width:
+    wants_force, has_force = reads_force(width), reads_force(obs.shape[-1])
+    frames_width = width - FORCE_DIM if wants_force else width
+    frames = obs[..., FORCE_DIM:] if has_force else obs
+    if wants_force and not has_force:
+        raise ValueError(
+            f"{type(policy).__name__} reads the force estimate and {frames_width} values of frames, the env "
+            "gives no estimate: make the env with observe_force=True (make_env_for does)"
+        )
+    if frames.shape[-1] < frames_width:
         raise ValueError(
             f"{type(policy).__name__} reads observations of {width} values, the env gives {obs.shape[-1]}: "
             "make the env with the frame_stack the policy was trained with (make_env_for does)"
         )
-    return obs[..., -width:]
+    newest = frames[..., -frames_width:]
+    return np.concatenate([obs[..., :FORCE_DIM], newest], axis=-1) if wants_force else newest
 
 
 def frames_read(policy: Any, env: gym.Env) -> int:
     """How many of ``env``'s unstacked frames the observation of ``policy`` holds (0: any, a controller).
+
+    An observation with the force estimate in front (``3 + 13 k`` values, :func:`reads_policy_force`)
+    holds ``k`` frames.
 
     :raises ValueError: when the policy's observation is not a whole number of the env's frames.
     """
@@ -111,6 +128,8 @@ def frames_read(policy: Any, env: gym.Env) -> int:
     frame = env.unwrapped.observation_space.shape
     if width is None or len(frame) != 1:
         return 0
+    if reads_policy_force(policy, env):
+        width -= FORCE_DIM
     if width % frame[0]:
         raise ValueError(
             f"{type(policy).__name__} reads observations of {width} values, not a stack of "
@@ -118,6 +137,13 @@ def frames_read(policy: Any, env: gym.Env) -> int:
             "the env it was trained on"
         )
     return width // frame[0]
+
+
+def reads_policy_force(policy: Any, env: gym.Env) -> bool:
+    """Whether ``policy`` reads the force estimate of ``env`` (``QuadTrack-v0``'s ``observe_force``)."""
+    width = _width(policy)
+    frame = env.unwrapped.observation_space.shape
+    return width is not None and frame == (STATE_DIM,) and reads_force(width)
 
 
 def make_env_for(
@@ -128,13 +154,20 @@ def make_env_for(
     The env's default stack (four frames on ``QuadTrack-v0``) is kept when it is long enough; otherwise
     the env is made again with ``frame_stack`` set, and each policy reads its newest frames of it
     (:func:`newest_frames`): a policy trained on a longer history flies beside the others on the same
-    episodes.
+    episodes. When a policy reads the force estimate, the env is made with ``observe_force=True``, and
+    the others read the frames without it.
     """
     env = make_env(*args, **kwargs)
     needed = max((frames_read(policy, env) for policy in policies), default=0)  # 0: none reads frames
-    if needed and needed * env.unwrapped.observation_space.shape[0] > env.observation_space.shape[0]:
+    frame, width = env.unwrapped.observation_space.shape[0], env.observation_space.shape[0]
+    changes: dict[str, Any] = {}
+    if needed and needed * frame > width - (FORCE_DIM if reads_force(width) and frame == STATE_DIM else 0):
+        changes["frame_stack"] = needed
+    if any(reads_policy_force(policy, env) for policy in policies) and not reads_force(width):
+        changes["observe_force"] = True
+    if changes:
         env.close()
-        env = make_env(*args, **{**kwargs, "frame_stack": needed})
+        env = make_env(*args, **{**kwargs, **changes})
     return env
 
 
