@@ -19,6 +19,7 @@ curves=(
     "user_lr_3e-4_bound_0.15_delay_4=$T/user_lr_3e-4_bound_0.15_delay_4/rddpg"
     "$GAME, the game yml=$T/$GAME/rddpg"
     "history_16=$T/history_16/rddpg"
+    "force_estimate=$T/force_estimate/rddpg"
     "TD3 on the game's reward (ALGO=td3, none)=$T/none/td3"
 )
 # the recipe's baselines on the game yml's budget, and RDPG and RARL on its game, where trained

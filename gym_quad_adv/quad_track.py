@@ -153,7 +153,8 @@ class QuadTrackEnv(gym.Env):
     ``render()`` draws the drone, its thrust axis, the force, the target, its next 2 s and the flown path
     (:mod:`gym_quad_adv.rendering`). ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance``
     (default ``"none"``), ``disturbance_bound`` (N, default 0.1), ``disturbance_kwargs``, ``frame_stack``
-    (default 4), ``max_episode_steps`` (default 480) and ``episode_steps`` (see
+    (default 4), ``observe_force`` (default False: the estimated force in front of the frames,
+    :mod:`gym_quad_adv.force_observer`), ``max_episode_steps`` (default 480) and ``episode_steps`` (see
     :func:`~gym_quad_adv.make_quad_track`). Invalid values raise ``ValueError``.
 
     ## Version History
