@@ -142,7 +142,8 @@ def summarize_run(curve: pd.DataFrame, controller: dict[str, float]) -> dict[str
     }
 
 
-def report(out: Path = OUT, table_path: Path = TABLE) -> pd.DataFrame:
+def report(out: Path = OUT, table_path: Path | None = TABLE) -> pd.DataFrame:
+    """The table of every finished run in ``out``, printed, and written to ``table_path`` unless None."""
     controller = controller_costs(out)
     rows = []
     for name in RECIPES:
@@ -158,12 +159,14 @@ def report(out: Path = OUT, table_path: Path = TABLE) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     if not table.empty:
         reference = f"{controller['traj1']:.1f} / {controller['traj2']:.1f}"
-        table_path.write_text(
+        text = (
             f"Controller on the same episodes (+-0.2 N): {reference}.\n\n"
             + table.to_markdown(index=False, floatfmt=".1f")
             + "\n"
         )
-        print(table_path.read_text())
+        if table_path is not None:
+            table_path.write_text(text)
+        print(text)
     return table
 
 
@@ -176,7 +179,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     parser.add_argument("--recipes", nargs="+", default=list(RECIPES), choices=RECIPES)
     parser.add_argument("--out", type=Path, default=OUT, help="the runs' folder (default: runs/time_to_fly)")
-    parser.add_argument("--table", type=Path, default=TABLE, help="the report's Markdown table")
+    parser.add_argument(
+        "--table", type=Path, help=f"where the table goes (report: {TABLE}; train, split: printed)"
+    )
     args = parser.parse_args(argv)
     if args.part == "train":
         train(args.algos, args.seeds, args.recipes, args.out)
@@ -184,7 +189,8 @@ def main(argv: list[str] | None = None) -> None:
         from step_split import main as split_main  # benchmarks/step_split.py, beside this script
 
         split_main(args.algos, args.recipes)
-    report(args.out, args.table)
+    # train and split print the table; only report, or an explicit --table, writes the committed file
+    report(args.out, args.table or (TABLE if args.part == "report" else None))
 
 
 if __name__ == "__main__":

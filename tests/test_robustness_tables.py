@@ -230,3 +230,7 @@ def test_time_to_fly_reads_shipped_runs_and_finds_the_first_flying_checkpoint(tm
     assert table.loc["td3", "run_wall_s"] == 130.0
     assert pd.isna(table.loc["rddpg", "steps_to_fly"])  # it failed 2 % of every checkpoint's episodes
     assert "Controller on the same episodes (+-0.2 N): 100.0 / 110.0." in (tmp_path / "table.md").read_text()
+    # train and split print the table without writing the committed one
+    (tmp_path / "table.md").unlink()
+    assert time_to_fly.report(tmp_path, None).set_index("algo").equals(table)
+    assert not (tmp_path / "table.md").exists()
