@@ -131,3 +131,26 @@ def test_a_policy_reading_the_estimate_flies_beside_one_that_does_not():
         )
         np.testing.assert_array_equal(both.loc[both.policy == "plain", "cost"], alone["cost"])
         np.testing.assert_array_equal(both.loc[both.policy == "sensing", "cost"], observed["cost"])
+
+
+def test_a_model_trained_with_another_filter_is_refused_by_name(tmp_path):
+    # rl-zoo3's layout: <run>/QuadTrack-v0.zip beside <run>/QuadTrack-v0/config.yml (its env_kwargs)
+    from sb3_robust.evaluation.policy_specs import parse_policies_on
+
+    run = tmp_path / "run"
+    (run / "QuadTrack-v0").mkdir(parents=True)
+    _untrained(True, seed=1).save(run / "QuadTrack-v0.zip")
+    config = (
+        "!!python/object/apply:collections.OrderedDict\n"
+        "- - - env_kwargs\n"
+        "    - observe_force: true\n"
+        "      force_time_constant: {tau}\n"
+        "  - - policy\n"
+        "    - MlpPolicy\n"
+    )
+    (run / "QuadTrack-v0" / "config.yml").write_text(config.format(tau=0.1))
+    policies = parse_policies_on("QuadTrack-v0", [f"sensing=td3:{run / 'QuadTrack-v0.zip'}"])
+    assert policies["sensing"][0].observation_space.shape == (55,)
+    (run / "QuadTrack-v0" / "config.yml").write_text(config.format(tau=0.3))
+    with pytest.raises(ValueError, match=r"force_time_constant=0\.3"):
+        parse_policies_on("QuadTrack-v0", [f"sensing=td3:{run / 'QuadTrack-v0.zip'}"])

@@ -26,7 +26,9 @@ from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
+import yaml
 
+from gym_quad_adv.force_observer import DEFAULT_TIME_CONSTANT
 from sb3_robust.evaluation.protocol import PolicyLike, frames_read
 
 __all__ = [
@@ -255,6 +257,8 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> tuple[str, Policy
     env_id = env.spec.id if env.spec else ""
     run_config = path.parent / env_id / "config.yml"
     stats_file = path.parent / env_id / "vecnormalize.pkl"
+    if run_config.is_file():
+        _check_force_filter(run_config, path)
     if env_id and run_config.is_file() and stats_file.is_file():
         print(
             f"{path}: applying the observation statistics of its rl-zoo3 run, {stats_file}", file=sys.stderr
@@ -264,6 +268,35 @@ def _load_model(algo: str | None, path: Path, env: gym.Env) -> tuple[str, Policy
         vec_normalize.training = False
         return name, NormalizedPolicy(model, vec_normalize)
     return name, model
+
+
+class _ZooConfigLoader(yaml.SafeLoader):
+    """rl-zoo3's ``config.yml`` as data: its one Python tag, an ``OrderedDict`` of pairs, becomes a dict."""
+
+
+_ZooConfigLoader.add_constructor(
+    "tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+    lambda loader, node: dict(loader.construct_sequence(node.value[0], deep=True)),
+)
+
+
+def _check_force_filter(run_config: Path, path: Path) -> None:
+    """Refuse a model whose run observed the force through another filter than the studies' one.
+
+    The studies make the env with ``observe_force=True`` at the default ``force_time_constant``
+    (``make_env_for``); a policy trained at another would read an estimate it never saw.
+    """
+    try:
+        config = yaml.load(run_config.read_text(), Loader=_ZooConfigLoader)  # a SafeLoader: data only
+        tau = dict(config.get("env_kwargs") or {}).get("force_time_constant", DEFAULT_TIME_CONSTANT)
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+        return  # not rl-zoo3's layout: nothing to check
+    if float(tau) != DEFAULT_TIME_CONSTANT:
+        raise ValueError(
+            f"the model {path} was trained with force_time_constant={tau} ({run_config}); the studies "
+            f"observe the force at the default {DEFAULT_TIME_CONSTANT} s: evaluate it on its own env, "
+            "gymnasium.make('QuadTrack-v0', observe_force=True, force_time_constant=...)"
+        )
 
 
 def _stacks_other_frames(model: Any, env: gym.Env) -> bool:
