@@ -154,3 +154,15 @@ def test_a_model_trained_with_another_filter_is_refused_by_name(tmp_path):
     (run / "QuadTrack-v0" / "config.yml").write_text(config.format(tau=0.3))
     with pytest.raises(ValueError, match=r"force_time_constant=0\.3"):
         parse_policies_on("QuadTrack-v0", [f"sensing=td3:{run / 'QuadTrack-v0.zip'}"])
+
+
+def test_the_l2_study_gives_the_estimate_to_a_policy_that_reads_it(tmp_path):
+    from sb3_robust import benchmark
+
+    sensing = _untrained(True, seed=1)
+    results = benchmark.run_benchmark(
+        {"sensing": sensing, "controller": CascadedController()},
+        out=tmp_path, env_id="QuadTrack-v0", trajectories=("traj1",), episodes=1, horizon=24,
+        studies_to_run=("l2",), attack_steps=30, l2_frequencies=(0.5,), progress=False,
+    )  # fmt: skip
+    assert set(results["l2"]["summary"]["policy"]) == {"sensing", "controller"}

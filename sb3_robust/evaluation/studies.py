@@ -224,7 +224,7 @@ def worst_case_study(
 
 def l2_gain_study(
     policies: PolicySet,
-    make_env: Callable[[float], gym.Env],
+    make_env: Callable[..., gym.Env],
     frequencies: Sequence[float],
     amplitude: float,
     dt: float,
@@ -238,7 +238,8 @@ def l2_gain_study(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Gain against frequency per model, and (if ``attack_steps``) the gain under a fresh attacker.
 
-    :param make_env: ``make_env(bound) -> env`` whose reset with ``reset_options`` is an equilibrium.
+    :param make_env: ``make_env(bound, **kw) -> env`` whose reset with ``reset_options`` is an equilibrium
+        (``kw``: what :func:`make_env_for` sets, ``frame_stack`` or ``observe_force``).
     :return: ``(sweep rows, attack rows)``.
     """
     sweep_rows, attack_rows = [], []

@@ -328,8 +328,8 @@ def _run_l2(run: BenchmarkRun) -> _L2:
     c, l2 = run.config, run.config.l2
     kwargs = {**c.env_kwargs, **(l2_defaults(c.env_id) if l2.env_kwargs is None else l2.env_kwargs)}
 
-    def make_env(bound: float) -> gym.Env:
-        return gym.make(c.env_id, disturbance="none", disturbance_bound=float(bound), **kwargs)
+    def make_env(bound: float, **observation: Any) -> gym.Env:  # make_env_for may stack or observe more
+        return gym.make(c.env_id, disturbance="none", disturbance_bound=float(bound), **kwargs, **observation)
 
     amplitude = l2.amplitude or c.bound
     dt = l2.dt if l2.dt is not None else _control_dt(make_env(amplitude))
