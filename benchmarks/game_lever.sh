@@ -52,6 +52,10 @@ declare -A LEVERS=(
     # (env_kwargs observe_force, gym_quad_adv.force_observer), on the game yml as it is: can a policy that
     # senses a persistent force reject it? The studies give it the estimate (protocol.make_env_for)
     [force_estimate]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15,observe_force=True)"
+    # an eta schedule that ends at its target: the game yml's callbacks with EtaSchedule, eta = 20 (an adversary
+    # whose force costs 16 times as much) until the freeze ends at 100 000 steps, then geometrically down to
+    # the yml's 5 by 300 000 steps, and 5 to the end
+    [eta_schedule]="callback:[{'sb3_robust.common.callbacks.FreezeAdversary':{'until':100000}},{'sb3_robust.common.callbacks.EtaSchedule':{'initial':20.0,'start':100000,'length':200000}},{'sb3_robust.evaluation.callbacks.PaperEvalCallback':{'eval_freq':25000,'n_episodes':50,'asynchronous':True}}]"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"
