@@ -163,6 +163,6 @@ def test_the_l2_study_gives_the_estimate_to_a_policy_that_reads_it(tmp_path):
     results = benchmark.run_benchmark(
         {"sensing": sensing, "controller": CascadedController()},
         out=tmp_path, env_id="QuadTrack-v0", trajectories=("traj1",), episodes=1, horizon=24,
-        studies_to_run=("l2",), attack_steps=30, l2_frequencies=(0.5,), progress=False,
+        studies_to_run=("l2",), attack_steps=30, l2_frequencies=(4.0,), progress=False,
     )  # fmt: skip
     assert set(results["l2"]["summary"]["policy"]) == {"sensing", "controller"}
