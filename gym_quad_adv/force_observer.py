@@ -49,6 +49,7 @@ from gymnasium import spaces
 
 from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
 from gym_quad_adv.physics.base import QUATERNION, STATE_DIM, VELOCITY, quat_to_matrix
+from gym_quad_adv.quad_track import action_to_rpm
 
 __all__ = [
     "DEFAULT_TIME_CONSTANT",
@@ -177,8 +178,6 @@ class ForceObservation(gym.Wrapper):
         return self._with_estimate(observation), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        from gym_quad_adv.quad_track import action_to_rpm
-
         before = self.env.unwrapped.state
         observation, reward, terminated, truncated, info = self.env.step(action)
         rpm = action_to_rpm(np.asarray(action, dtype=np.float64))  # clipped to [0, MAX_RPM] as the env does

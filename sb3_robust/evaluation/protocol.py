@@ -160,10 +160,12 @@ def make_env_for(
     env = make_env(*args, **kwargs)
     needed = max((frames_read(policy, env) for policy in policies), default=0)  # 0: none reads frames
     frame, width = env.unwrapped.observation_space.shape[0], env.observation_space.shape[0]
+    observes_force = frame == STATE_DIM and reads_force(width)
+    stacked = (width - FORCE_DIM * observes_force) // frame
     changes: dict[str, Any] = {}
-    if needed and needed * frame > width - (FORCE_DIM if reads_force(width) and frame == STATE_DIM else 0):
+    if needed > stacked:
         changes["frame_stack"] = needed
-    if any(reads_policy_force(policy, env) for policy in policies) and not reads_force(width):
+    if not observes_force and any(reads_policy_force(policy, env) for policy in policies):
         changes["observe_force"] = True
     if changes:
         env.close()
