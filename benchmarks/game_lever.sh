@@ -56,6 +56,11 @@ declare -A LEVERS=(
     # whose force costs 16 times as much) until the freeze ends at 100 000 steps, then geometrically down to
     # the yml's 5 by 300 000 steps, and 5 to the end
     [eta_schedule]="callback:[{'sb3_robust.common.callbacks.FreezeAdversary':{'until':100000}},{'sb3_robust.common.callbacks.EtaSchedule':{'initial':20.0,'start':100000,'length':200000}},{'sb3_robust.evaluation.callbacks.PaperEvalCallback':{'eval_freq':25000,'n_episodes':50,'asynchronous':True}}]"
+    # the players' timescales the other way round: the adversary at lin_1e-3, 3.3 times the user's lin_3e-4
+    # (the game yml: lin_1e-4, a third of it). Two-timescale gradient play in a min-max game settles at a
+    # local minimax point when the maximising player is the faster one; with the slower adversary the
+    # training game cycles (docs/guide/robustness.md, "Why the game does not settle")
+    [adversary_fast]="adversary_learning_rate:'lin_1e-3'"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"

@@ -8,7 +8,9 @@ Optuna hands to one worker only. Each trial runs two commands, the same a user w
    recipe), in a folder of its own that the trial claims (:mod:`sb3_robust.zoo.runs`): a killed try's
    folder is kept and never written into again, and its retry, a new trial, gets a new folder;
 2. ``python -m sb3_robust.benchmark A:<run>/best_model.zip --episodes 500 --studies nominal ...`` (the
-   paper's protocol: Traj (1) and (2), under uniform +-0.2 N and nominal, on common random numbers),
+   paper's protocol: Traj (1) and (2), under uniform +-0.2 N and nominal, on common random numbers), on
+   the run's best in-training checkpoint (the recipe's), or with ``--game`` on its final model
+   (``--model``),
 
 and stores its numbers (per condition and trajectory: mean, std, median and failure rate of the episode
 cost), the training and evaluation wall times and its run folder as the trial's user attributes. Its
@@ -36,7 +38,9 @@ model) would need its private grid ids.
 ``--game`` is the issue on robustness's fair comparison (``docs/guide/robustness.md``): RDDPG, RDPG and
 RARL, whose training the game changes, train on ``hyperparams/game/<algo>.yml``, and the other algorithms
 on their recipe at the game yml's budget, in a study and folders of its own (``reproduce_game``,
-``runs/reproduce_game``).
+``runs/reproduce_game``). It evaluates and ships each run's final model, not its best checkpoint: the issue
+asks for a game whose final model is as good as its best, and a checkpoint picked early would hide a game
+that drifts (``--model best`` is the alternative).
 """
 
 from __future__ import annotations
@@ -218,14 +222,16 @@ def run_trial(algo: str, seed: int, number: int, args: argparse.Namespace) -> di
     _run(train_command(algo, seed, folder, args), folder / "train.log")
     train_seconds = time.monotonic() - start
     run = run_folder(folder, algo)
-    model = run / "best_model.zip" if (run / "best_model.zip").is_file() else run / f"{ENV}.zip"
+    best = run / "best_model.zip"
+    model = best if args.model == "best" and best.is_file() else run / f"{ENV}.zip"
     start = time.monotonic()
     _run(benchmark_command(algo, model, run / "benchmark", args), folder / "benchmark.log")
     eval_seconds = time.monotonic() - start
     if args.ship is not None:
         from sb3_robust.zoo.ship import ship_run
 
-        print(f"sb3_robust.reproduce: shipped {algo} seed {seed} to {ship_run(run, args.ship)}", flush=True)
+        shipped = ship_run(run, args.ship, model=args.model)
+        print(f"sb3_robust.reproduce: shipped {algo} seed {seed} to {shipped}", flush=True)
     return {
         "run": str(run),
         "model": model.name,
@@ -462,6 +468,13 @@ def build_parser() -> argparse.ArgumentParser:
         "postgresql://user:password@host:5432/db shared by workers on several machines",
     )
     parser.add_argument("--study-name", default=None, help="default: reproduce, with --game reproduce_game")
+    parser.add_argument(
+        "--model",
+        choices=("best", "final"),
+        default=None,
+        help="the model each trial evaluates and ships: its best in-training checkpoint (default) or, the "
+        "default with --game, its final model",
+    )
     parser.add_argument("--workers", type=int, default=1, help="local worker processes")
     parser.add_argument(
         "--reuse-shipped",
@@ -501,6 +514,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         args.out = str(GAME_OUT if args.game else DEFAULT_OUT)
     if args.study_name is None:
         args.study_name = f"{STUDY_NAME}_game" if args.game else STUDY_NAME
+    if args.model is None:
+        args.model = "final" if args.game else "best"
     recipe_models = Path("trained_agents").resolve()
     if args.game and any(d and Path(d).resolve() == recipe_models for d in (args.reuse_shipped, args.ship)):
         parser.error(

@@ -245,6 +245,9 @@ def test_the_game_grid_trains_the_game_ymls_and_the_baselines_on_the_game_s_budg
     """--game: RDDPG, RDPG and RARL on hyperparams/game/, the rest on their recipe at 450 000 steps."""
     args = reproduce.parse_args(["--game"])
     assert args.out == str(Path("runs/reproduce_game")) and args.study_name == "reproduce_game"
+    # the game's trials evaluate and ship their final models, the recipe's their best checkpoints
+    assert args.model == "final" and reproduce.parse_args([]).model == "best"
+    assert reproduce.parse_args(["--game", "--model", "best"]).model == "best"
     for algo in ("rddpg", "rdpg", "rarl"):
         command = reproduce.train_command(algo, 1, Path("/x"), args)
         conf = Path(command[command.index("--conf-file") + 1])

@@ -4,7 +4,8 @@ computed by hand: a crashed run is counted and never averaged, the controller is
 studies, a run settles when its final cost is within 10 % of its best flown checkpoint, two studies merge
 with their shared controller once, the third claim reads policies from separate studies,
 ``benchmarks/ship_lever.sh`` ships each algorithm's studies into its own folder, and a policy flies at the
-first checkpoint without failure within twice the controller's cost."""
+first checkpoint without failure within twice the controller's cost, and ``game_cycles.py`` bins a Monitor
+file's episodes by their steps and measures a relapse from the lowest earlier bin."""
 
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ lever_curves = _load("lever_curves")
 merge_study = _load("merge_study")
 worst_force_claim = _load("worst_force_claim")
 time_to_fly = _load("time_to_fly")
+game_cycles = _load("game_cycles")
 
 
 def _summary(policy: str, gains: list[float | None]) -> pd.DataFrame:
@@ -234,3 +236,22 @@ def test_time_to_fly_reads_shipped_runs_and_finds_the_first_flying_checkpoint(tm
     (tmp_path / "table.md").unlink()
     assert time_to_fly.report(tmp_path, None).set_index("algo").equals(table)
     assert not (tmp_path / "table.md").exists()
+
+
+def test_game_cycles_bins_episodes_by_steps_and_measures_the_relapse(tmp_path: pathlib.Path) -> None:
+    # 50 000-step bins by the episodes' cumulative length: 100 episodes of 480 steps (48 000), 4 failed of
+    # 100 steps and 2 full ones (49 360), one failed of 200 (49 560) and one of 440 that ends at 50 000
+    # exactly: 108 episodes, 6 failed, in the bin (0, 50 000]; then 3 full ones (51 440) in (50 000, 100 000]
+    lengths = [480] * 100 + [100] * 4 + [480] * 2 + [200, 440] + [480] * 3
+    monitor = tmp_path / "0.monitor.csv"
+    monitor.write_text('#{"t_start": 0}\nr,l,t\n' + "".join(f"-1.0,{n},0.1\n" for n in lengths))
+    bins = game_cycles.run_bins(monitor)
+    assert bins["steps"].tolist() == [50_000, 100_000]
+    assert bins["episodes"].tolist() == [108, 3]
+    assert bins["failure_rate"].iloc[0] == pytest.approx(6 / 108)
+    assert bins["failure_rate"].iloc[1] == 0.0
+    # the relapse counts only after the adversary starts (100 000 steps): 1.0 at 100k is not a low
+    curve = pd.Series([0.0, 1.0, 0.05, 0.55, 0.30], index=[50_000, 100_000, 150_000, 200_000, 250_000])
+    assert game_cycles.relapse(curve) == pytest.approx(0.5)
+    falling = pd.Series([1.0, 0.6, 0.2, 0.0], index=[100_000, 150_000, 200_000, 250_000])
+    assert game_cycles.relapse(falling) == 0.0

@@ -193,6 +193,11 @@ def test_ship_copies_the_best_model_and_what_loading_needs(tmp_path):
     np.testing.assert_array_equal(shipped.predict(obs)[0], best.predict(obs)[0])
     assert (dest / "last_model.zip").is_file() and (dest / "evaluations.csv").is_file()
     assert (dest / "QuadTrack-v0" / "config.yml").is_file()
+    # the game's choice: the model of the last step ships, not the best checkpoint
+    final = TD3.load(ship_run(run, tmp_path / "final", model="final") / "QuadTrack-v0.zip")
+    np.testing.assert_array_equal(final.predict(obs)[0], last.predict(obs)[0])
+    with pytest.raises(ValueError, match="choose one of"):
+        ship_run(run, tmp_path / "other", model="latest")
     (run / "QuadTrack-v0.zip").unlink()
     with pytest.raises(FileNotFoundError, match="did not finish"):
         ship_run(run, tmp_path / "shipped")

@@ -5,7 +5,8 @@
 
 * ``<env>.zip``: the recipe's model, the run's ``best_model.zip`` (chosen by
   :class:`~sb3_robust.evaluation.callbacks.PaperEvalCallback` on episodes seeded apart from the final
-  evaluation's); the model of the last step is kept as ``last_model.zip``;
+  evaluation's), or with ``--model final`` the model of the last step (the game's: a checkpoint picked
+  early would hide a game that drifts); the model of the last step is kept as ``last_model.zip``;
 * ``<env>/``: rl-zoo3's ``config.yml`` and ``args.yml`` (what ``enjoy`` reads to rebuild the env);
 * ``evaluations.csv`` (the learning curve) and ``0.monitor.csv`` (the training episodes);
 * ``benchmark/<study>/summary.csv`` and ``episodes.csv``, where the run has been evaluated with
@@ -24,8 +25,10 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["main", "newest_run", "read_run_args", "ship_run"]
+__all__ = ["MODELS", "main", "newest_run", "read_run_args", "ship_run"]
 
+#: which of a run's models ships as ``<env>.zip``: its best in-training checkpoint, or its last step's
+MODELS = ("best", "final")
 _KEPT = ("evaluations.csv", "0.monitor.csv")
 
 
@@ -59,8 +62,10 @@ def _seed(run: Path, env_id: str) -> int:
     return int(read_run_args(args_file)["seed"])
 
 
-def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0") -> Path:
-    """Copy one run (see the module docstring); return the shipped folder."""
+def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0", model: str = "best") -> Path:
+    """Copy one run (module docstring), ``model`` (:data:`MODELS`) as ``<env>.zip``; return its folder."""
+    if model not in MODELS:
+        raise ValueError(f"model={model!r}: choose one of {MODELS}")
     run = Path(run)
     final = run / f"{env_id}.zip"
     if not final.is_file():
@@ -70,7 +75,7 @@ def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0") -> P
     if dest.exists():
         shutil.rmtree(dest)
     (dest / env_id).mkdir(parents=True)
-    shutil.copy2(best if best.is_file() else final, dest / f"{env_id}.zip")
+    shutil.copy2(best if model == "best" and best.is_file() else final, dest / f"{env_id}.zip")
     shutil.copy2(final, dest / "last_model.zip")
     for name in ("config.yml", "args.yml"):
         shutil.copy2(run / env_id / name, dest / env_id / name)
@@ -89,9 +94,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("runs", nargs="+", help="run folders <log folder>/<algo>/<env>_<n>")
     parser.add_argument("--to", default="trained_agents", help="the shipped models' folder")
     parser.add_argument("--env", default="QuadTrack-v0")
+    parser.add_argument(
+        "--model", choices=MODELS, default="best", help="the model shipped as <env>.zip (default: best)"
+    )
     args = parser.parse_args(argv)
     for run in args.runs:
-        print(f"{run} -> {ship_run(run, args.to, args.env)}")
+        print(f"{run} -> {ship_run(run, args.to, args.env, args.model)}")
 
 
 if __name__ == "__main__":
