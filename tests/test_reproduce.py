@@ -307,3 +307,30 @@ def test_a_study_started_again_over_another_grid_is_refused_with_both_grids_name
     other = reproduce.parse_args(["--algos", "td3", "--seeds", "1", "--out", str(out)])
     with pytest.raises(SystemExit, match=r"\['td3', 'rddpg'\], not \['td3'\].*--study-name"):
         reproduce._open_study(other)
+
+
+def test_the_game_s_shipped_models_are_the_lever_runs_final_models_and_nothing_trains_again(
+    tmp_path: Path,
+) -> None:
+    """trained_agents/game/ (benchmarks/ship_game.sh): every grid point, each the final model of the lever run
+    that reproduce --game trains bit for bit, recorded as a finished trial with its protocol's mean."""
+    agents = Path(__file__).resolve().parents[1] / "trained_agents"
+    levers = {algo: "user_lr_3e-4_bound_0.15_budget_4.5e5" for algo in reproduce.GAME_ALGORITHMS}
+    args = reproduce.parse_args(
+        ["--game", "--reuse-shipped", str(agents / "game"), "--out", str(tmp_path / "grid")]
+    )
+    (tmp_path / "grid").mkdir()
+    study = reproduce._open_study(args)
+
+    every_point = sorted((algo, seed) for algo in reproduce.ALGORITHMS for seed in reproduce.SEEDS)
+    assert sorted(reproduce.reuse_shipped(study, args)) == every_point
+    assert reproduce.queue_grid(study, args) == []  # nothing left to train
+    for trial in study.get_trials():
+        algo, seed = trial.params["algo"], trial.params["seed"]
+        shipped = agents / "game" / algo / f"{reproduce.ENV}_{seed}"
+        lever = levers.get(algo, "recipe_budget_4.5e5")
+        run = agents / "robustness" / "levers" / lever / algo / f"{reproduce.ENV}_{seed}"
+        assert (shipped / f"{reproduce.ENV}.zip").read_bytes() == (run / f"{reproduce.ENV}.zip").read_bytes()
+        protocol = pd.read_csv(shipped / "benchmark" / "protocol" / "summary.csv")
+        assert protocol["n_episodes"].tolist() == [500, 500] and protocol["policy"].eq(algo).all()
+        assert trial.value == pytest.approx(protocol["mean"].mean(), rel=1e-12)

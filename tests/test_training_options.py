@@ -194,8 +194,10 @@ def test_ship_copies_the_best_model_and_what_loading_needs(tmp_path):
     assert (dest / "last_model.zip").is_file() and (dest / "evaluations.csv").is_file()
     assert (dest / "QuadTrack-v0" / "config.yml").is_file()
     # the game's choice: the model of the last step ships, not the best checkpoint
-    final = TD3.load(ship_run(run, tmp_path / "final", model="final") / "QuadTrack-v0.zip")
+    final_dest = ship_run(run, tmp_path / "final", model="final")
+    final = TD3.load(final_dest / "QuadTrack-v0.zip")
     np.testing.assert_array_equal(final.predict(obs)[0], last.predict(obs)[0])
+    assert not (final_dest / "last_model.zip").exists()  # it would be the same model twice
     with pytest.raises(ValueError, match="choose one of"):
         ship_run(run, tmp_path / "other", model="latest")
     (run / "QuadTrack-v0.zip").unlink()

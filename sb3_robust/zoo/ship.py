@@ -6,7 +6,8 @@
 * ``<env>.zip``: the recipe's model, the run's ``best_model.zip`` (chosen by
   :class:`~sb3_robust.evaluation.callbacks.PaperEvalCallback` on episodes seeded apart from the final
   evaluation's), or with ``--model final`` the model of the last step (the game's: a checkpoint picked
-  early would hide a game that drifts); the model of the last step is kept as ``last_model.zip``;
+  early would hide a game that drifts); beside a best checkpoint, the model of the last step is kept as
+  ``last_model.zip``;
 * ``<env>/``: rl-zoo3's ``config.yml`` and ``args.yml`` (what ``enjoy`` reads to rebuild the env);
 * ``evaluations.csv`` (the learning curve) and ``0.monitor.csv`` (the training episodes);
 * ``benchmark/<study>/summary.csv`` and ``episodes.csv``, where the run has been evaluated with
@@ -76,7 +77,8 @@ def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0", mode
         shutil.rmtree(dest)
     (dest / env_id).mkdir(parents=True)
     shutil.copy2(best if model == "best" and best.is_file() else final, dest / f"{env_id}.zip")
-    shutil.copy2(final, dest / "last_model.zip")
+    if model == "best":
+        shutil.copy2(final, dest / "last_model.zip")
     for name in ("config.yml", "args.yml"):
         shutil.copy2(run / env_id / name, dest / env_id / name)
     for name in _KEPT:
