@@ -41,6 +41,8 @@ SETTINGS = (
     ("user_lr_3e-4_bound_0.15_budget_4.5e5", "rarl", "RARL, the game yml's game"),
     ("recipe_budget_4.5e5", "td3", "TD3, the recipe on 450 000 steps"),
     ("recipe_budget_4.5e5", "prmdp", "PR-MDP, the recipe on 450 000 steps"),
+    ("recipe_budget_4.5e5", "td3_dr", "TD3-DR, the recipe on 450 000 steps"),
+    ("recipe_budget_4.5e5", "nrmdp", "NR-MDP, the recipe on 450 000 steps"),
 )
 
 
@@ -128,6 +130,9 @@ def figure(bins: pd.DataFrame, path: Path) -> None:
     fig, axes = plt.subplots(rows, columns, figsize=(10, 2.6 * rows), sharex=True, sharey=True, squeeze=False)
     for ax in axes.flat[len(shown) :]:
         ax.set_visible(False)
+        above = axes.flat[list(axes.flat).index(ax) - columns]
+        above.xaxis.set_tick_params(labelbottom=True)  # the panel above a blank one ends its column
+        above.set_xlabel("training steps (thousands)")
     for ax, (lever, algo, label) in zip(axes.flat, shown, strict=False):
         runs = bins[(bins["lever"] == lever) & (bins["algo"] == algo)]
         for seed, run in runs.groupby("seed"):
@@ -142,7 +147,7 @@ def figure(bins: pd.DataFrame, path: Path) -> None:
     for ax in axes[:, 0]:
         ax.set_ylabel("training episodes failed (%)")
     axes.flat[0].legend(fontsize=7, ncol=2)
-    fig.suptitle("Failed training episodes per 50 000 steps (the dotted line: the adversary starts learning)")
+    fig.suptitle("Failed training episodes per 50 000 steps (dotted: the adversary's freeze ends)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

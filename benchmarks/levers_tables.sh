@@ -21,6 +21,7 @@ curves=(
     "history_16=$T/history_16/rddpg"
     "force_estimate=$T/force_estimate/rddpg"
     "eta_schedule (seeds 1 to 3)=$T/eta_schedule/rddpg"
+    "adversary_fast=$T/adversary_fast/rddpg"
     "TD3 on the game's reward (ALGO=td3, none)=$T/none/td3"
 )
 # the recipe's baselines on the game yml's budget, and RDPG and RARL on its game, where trained
