@@ -62,6 +62,7 @@ from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
 from sb3_robust.zoo.runs import RunFolderTaken
+from sb3_robust.zoo.ship import MODELS
 
 __all__ = [
     "ALGORITHMS",
@@ -470,7 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--study-name", default=None, help="default: reproduce, with --game reproduce_game")
     parser.add_argument(
         "--model",
-        choices=("best", "final"),
+        choices=MODELS,
         default=None,
         help="the model each trial evaluates and ships: its best in-training checkpoint (default) or, the "
         "default with --game, its final model",
