@@ -85,13 +85,23 @@ def relapse(curve: pd.Series) -> float:
     return float((after - after.cummin()).max()) if len(after) else float("nan")
 
 
+def shown_settings(bins: pd.DataFrame) -> list[tuple[str, str, str, dict[int, pd.Series]]]:
+    """Each setting of :data:`SETTINGS` that ``bins`` holds: its lever, algorithm, label and, per seed, its
+    failed fraction indexed by the bins' steps."""
+    shown = []
+    for lever, algo, label in SETTINGS:
+        runs = bins[(bins["lever"] == lever) & (bins["algo"] == algo)]
+        curves = {int(seed): run.set_index("steps")["failure_rate"] for seed, run in runs.groupby("seed")}
+        if curves:
+            shown.append((lever, algo, label, curves))
+    return shown
+
+
 def summary(bins: pd.DataFrame) -> pd.DataFrame:
     """Per setting of :data:`SETTINGS` and seed: the relapse, the lowest bin and the last bin's fraction."""
     rows = []
-    for lever, algo, label in SETTINGS:
-        runs = bins[(bins["lever"] == lever) & (bins["algo"] == algo)]
-        for seed, run in runs.groupby("seed"):
-            curve = run.set_index("steps")["failure_rate"]
+    for _, _, label, curves in shown_settings(bins):
+        for seed, curve in curves.items():
             rows.append(
                 {
                     "setting": label,
@@ -107,13 +117,9 @@ def summary(bins: pd.DataFrame) -> pd.DataFrame:
 def table(bins: pd.DataFrame) -> str:
     """The page's table: each setting's seeds, the failed fraction of the training episodes by bin."""
     parts = []
-    for lever, algo, label in SETTINGS:
-        runs = bins[(bins["lever"] == lever) & (bins["algo"] == algo)]
-        if runs.empty:
-            continue
-        wide = runs.pivot(index="seed", columns="steps", values="failure_rate")
+    for lever, algo, label, curves in shown_settings(bins):
+        wide = pd.DataFrame(curves).T.sort_index()  # a row per seed, a column per bin
         wide.columns = [f"{s // 1000}k" for s in wide.columns]
-        curves = {seed: run.set_index("steps")["failure_rate"] for seed, run in runs.groupby("seed")}
         wide["relapse"] = [relapse(curves[seed]) for seed in wide.index]
         cells = wide.map(lambda v: f"{100 * v:.0f} %")
         cells.index = [f"seed {s}" for s in cells.index]
@@ -123,8 +129,7 @@ def table(bins: pd.DataFrame) -> str:
 
 
 def figure(bins: pd.DataFrame, path: Path) -> None:
-    shown = [(lever, algo, label) for lever, algo, label in SETTINGS
-             if ((bins["lever"] == lever) & (bins["algo"] == algo)).any()]  # fmt: skip
+    shown = shown_settings(bins)
     columns = 2
     rows = -(-len(shown) // columns)
     fig, axes = plt.subplots(rows, columns, figsize=(10, 2.6 * rows), sharex=True, sharey=True, squeeze=False)
@@ -133,11 +138,9 @@ def figure(bins: pd.DataFrame, path: Path) -> None:
         above = axes.flat[list(axes.flat).index(ax) - columns]
         above.xaxis.set_tick_params(labelbottom=True)  # the panel above a blank one ends its column
         above.set_xlabel("training steps (thousands)")
-    for ax, (lever, algo, label) in zip(axes.flat, shown, strict=False):
-        runs = bins[(bins["lever"] == lever) & (bins["algo"] == algo)]
-        for seed, run in runs.groupby("seed"):
-            percent = 100 * run["failure_rate"]
-            ax.plot(run["steps"] / 1000, percent, marker="o", markersize=3, label=f"seed {seed}")
+    for ax, (_, _, label, curves) in zip(axes.flat, shown, strict=False):
+        for seed, curve in curves.items():
+            ax.plot(curve.index / 1000, 100 * curve, marker="o", markersize=3, label=f"seed {seed}")
         ax.axvline(ADVERSARY_START / 1000, color="grey", linestyle=":", linewidth=1)
         ax.set_title(label, fontsize=10)
         ax.set_ylim(-5, 105)

@@ -62,7 +62,7 @@ from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
 from sb3_robust.zoo.runs import RunFolderTaken
-from sb3_robust.zoo.ship import MODELS
+from sb3_robust.zoo.ship import MODELS, chosen_model
 
 __all__ = [
     "ALGORITHMS",
@@ -223,8 +223,7 @@ def run_trial(algo: str, seed: int, number: int, args: argparse.Namespace) -> di
     _run(train_command(algo, seed, folder, args), folder / "train.log")
     train_seconds = time.monotonic() - start
     run = run_folder(folder, algo)
-    best = run / "best_model.zip"
-    model = best if args.model == "best" and best.is_file() else run / f"{ENV}.zip"
+    model = chosen_model(run, args.model, ENV)
     start = time.monotonic()
     _run(benchmark_command(algo, model, run / "benchmark", args), folder / "benchmark.log")
     eval_seconds = time.monotonic() - start

@@ -9,6 +9,7 @@ lands while it waits there.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import signal
 import subprocess
@@ -312,10 +313,12 @@ def test_a_study_started_again_over_another_grid_is_refused_with_both_grids_name
 def test_the_game_s_shipped_models_are_the_lever_runs_final_models_and_nothing_trains_again(
     tmp_path: Path,
 ) -> None:
-    """trained_agents/game/ (benchmarks/ship_game.sh): every grid point, each the final model of the lever run
+    """trained_agents/game/ (benchmarks/ship_game.py): every grid point, each the final model of the lever run
     that reproduce --game trains bit for bit, recorded as a finished trial with its protocol's mean."""
     agents = Path(__file__).resolve().parents[1] / "trained_agents"
-    levers = {algo: "user_lr_3e-4_bound_0.15_budget_4.5e5" for algo in reproduce.GAME_ALGORITHMS}
+    spec = importlib.util.spec_from_file_location("ship_game", agents.parent / "benchmarks" / "ship_game.py")
+    ship_game = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ship_game)
     args = reproduce.parse_args(
         ["--game", "--reuse-shipped", str(agents / "game"), "--out", str(tmp_path / "grid")]
     )
@@ -328,7 +331,7 @@ def test_the_game_s_shipped_models_are_the_lever_runs_final_models_and_nothing_t
     for trial in study.get_trials():
         algo, seed = trial.params["algo"], trial.params["seed"]
         shipped = agents / "game" / algo / f"{reproduce.ENV}_{seed}"
-        lever = levers.get(algo, "recipe_budget_4.5e5")
+        lever = ship_game.LEVER_OF[algo]
         run = agents / "robustness" / "levers" / lever / algo / f"{reproduce.ENV}_{seed}"
         assert (shipped / f"{reproduce.ENV}.zip").read_bytes() == (run / f"{reproduce.ENV}.zip").read_bytes()
         protocol = pd.read_csv(shipped / "benchmark" / "protocol" / "summary.csv")

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["MODELS", "main", "newest_run", "read_run_args", "ship_run"]
+__all__ = ["MODELS", "chosen_model", "main", "newest_run", "read_run_args", "ship_run"]
 
 #: which of a run's models ships as ``<env>.zip``: its best in-training checkpoint, or its last step's
 MODELS = ("best", "final")
@@ -63,20 +63,27 @@ def _seed(run: Path, env_id: str) -> int:
     return int(read_run_args(args_file)["seed"])
 
 
-def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0", model: str = "best") -> Path:
-    """Copy one run (module docstring), ``model`` (:data:`MODELS`) as ``<env>.zip``; return its folder."""
+def chosen_model(run: str | Path, model: str = "best", env_id: str = "QuadTrack-v0") -> Path:
+    """The file of ``run`` that ``model`` (:data:`MODELS`) names: ``best_model.zip`` where the run kept one
+    and ``model`` is ``"best"``, else the model of the last step, ``<env>.zip``."""
     if model not in MODELS:
         raise ValueError(f"model={model!r}: choose one of {MODELS}")
+    best = Path(run) / "best_model.zip"
+    return best if model == "best" and best.is_file() else Path(run) / f"{env_id}.zip"
+
+
+def ship_run(run: str | Path, to: str | Path, env_id: str = "QuadTrack-v0", model: str = "best") -> Path:
+    """Copy one run (module docstring), ``model`` (:data:`MODELS`) as ``<env>.zip``; return its folder."""
+    shipped = chosen_model(run, model, env_id)
     run = Path(run)
     final = run / f"{env_id}.zip"
     if not final.is_file():
         raise FileNotFoundError(f"{final} is missing: the run did not finish (resume it, then ship)")
-    best = run / "best_model.zip"
     dest = Path(to) / run.parent.name / f"{env_id}_{_seed(run, env_id)}"
     if dest.exists():
         shutil.rmtree(dest)
     (dest / env_id).mkdir(parents=True)
-    shutil.copy2(best if model == "best" and best.is_file() else final, dest / f"{env_id}.zip")
+    shutil.copy2(shipped, dest / f"{env_id}.zip")
     if model == "best":
         shutil.copy2(final, dest / "last_model.zip")
     for name in ("config.yml", "args.yml"):
