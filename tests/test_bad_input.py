@@ -349,3 +349,44 @@ def test_enjoy_on_a_killed_run_offers_its_last_checkpoint(tmp_path, capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert "its last checkpoint is rl_model_500_steps.zip: pass --load-last-checkpoint" in err
+
+
+@pytest.mark.parametrize("algo_name", ["RDDPG", "RDPG", "RARL"])
+@pytest.mark.parametrize(
+    ("eta", "message"),
+    [
+        (float("inf"), "eta must be a finite number"),
+        (1e200, r"eta=1e\+200 is too large: its square overflows"),  # eta^2 is inf
+        (1e30, r"eta=1e\+30 is too large for the disturbance box"),  # eta^2 |w|^2 overflows float32
+    ],
+)
+def test_an_eta_whose_game_cost_overflows_is_named_like_a_non_finite_one(algo_name, eta, message):
+    import sb3_robust
+
+    with pytest.raises(ValueError, match=message):
+        getattr(sb3_robust, algo_name)("MlpPolicy", gym.make("QuadTrack-v0"), eta=eta)
+
+
+def test_an_overflowing_eta_is_named_wherever_it_enters(capsys):
+    import numpy as np
+
+    from gym_quad_adv.controllers import CascadedController
+    from sb3_robust import RDDPG
+    from sb3_robust.common.callbacks import EtaSchedule
+    from sb3_robust.evaluation.attacks import FrozenPolicyAttackEnv
+
+    with pytest.raises(SystemExit):
+        cli.prepare_argv(["--algo", "rddpg", "--env", "QuadTrack-v0", "-params", "eta:1e200"], "train", "t")
+    err = capsys.readouterr().err
+    assert "eta=1e+200 is too large" in err and "OverflowError" not in err
+    with pytest.raises(ValueError, match=r"EtaSchedule: initial=1e\+200 is too large"):
+        EtaSchedule(initial=1e200)
+    env = gym.make("QuadTrack-v0", disturbance="uniform", disturbance_bound=0.1)
+    with pytest.raises(ValueError, match=r"eta=1e\+200 is too large"):
+        FrozenPolicyAttackEnv(env, CascadedController(), eta=1e200)
+    # set while training (as EtaSchedule does): the buffer refuses it, before any sample is formed
+    model = RDDPG("MlpPolicy", gym.make("LinearGame-v0"), seed=0)
+    with pytest.raises(ValueError, match=r"eta=1e\+30 is too large for the disturbance box"):
+        model.replay_buffer.eta = 1e30
+    model.replay_buffer.eta = 100.0  # a large but usable eta still goes
+    assert np.isfinite(model.replay_buffer.game_reward(np.zeros((1, 1)), np.ones((1, 1)))).all()

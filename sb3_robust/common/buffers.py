@@ -40,7 +40,58 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_robust.common.channel import check_disturbance_space, joint_action_space
 
-__all__ = ["GameReplayBuffer", "GameReplayBufferSamples", "scale_to_unit", "unscale_from_unit"]
+__all__ = ["GameReplayBuffer", "GameReplayBufferSamples", "check_eta", "scale_to_unit", "unscale_from_unit"]
+
+#: the largest game cost the critics can hold: the buffer hands them float32 rewards
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def check_eta(
+    value: Any,
+    name: str = "eta",
+    *,
+    zero_allowed: bool = False,
+    disturbance_space: spaces.Box | None = None,
+) -> float:
+    r"""Return ``value`` as a float if it is a usable attenuation level; raise ``ValueError`` naming ``name``.
+
+    Usable means a real number, ``> 0`` (``>= 0`` with ``zero_allowed``), finite, and finite in use: the
+    game cost takes :math:`\eta^2` (a Python float's square raises ``OverflowError`` past about
+    ``1.3e154``), and with ``disturbance_space`` the penalty :math:`\eta^2\lVert w\rVert^2` at the box's
+    corner must fit the float32 rewards the critics learn from (past it the reward is ``inf``, and the
+    run would stop later as a "diverged" training, blaming the learning rates for a bad input).
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if value < 0 or (value == 0 and not zero_allowed):
+        bound = ">= 0" if zero_allowed else "> 0"
+        raise ValueError(f"{name}={value!r} must be a finite number {bound}")
+    value = float(value)
+    # numpy's float64 arithmetic, not Python's ** on floats (which raises OverflowError): inf is the answer
+    with np.errstate(over="ignore"):
+        square = np.float64(value) * np.float64(value)
+    if not np.isfinite(square):
+        raise ValueError(
+            f"{name}={value!r} is too large: its square overflows (inf), so the game cost "
+            "c_user - eta^2 ||w||^2 cannot be formed; pass a finite number whose square is finite too "
+            "(the paper: 10)"
+        )
+    if disturbance_space is not None:
+        with np.errstate(over="ignore"):
+            corner = np.maximum(
+                np.square(disturbance_space.low, dtype=np.float64),
+                np.square(disturbance_space.high, dtype=np.float64),
+            )
+            penalty = square * np.sum(corner)
+        if not penalty <= _FLOAT32_MAX:
+            raise ValueError(
+                f"{name}={value!r} is too large for the disturbance box {disturbance_space}: "
+                f"eta^2 ||w||^2 at its corner ({penalty:.3g}) overflows the float32 rewards the critics "
+                f"learn from (at most {_FLOAT32_MAX:.3g}); lower it (the paper: 10) or the disturbance bound"
+            )
+    return value
 
 
 # SB3's BasePolicy.scale_action and unscale_action on a Box, for the buffer, which has no policy: SB3 builds
@@ -112,7 +163,7 @@ class GameReplayBuffer(ReplayBuffer):
         self.user_action_space = action_space
         self.disturbance_space = check_disturbance_space(disturbance_space, source="GameReplayBuffer")
         self.user_dim = int(np.prod(action_space.shape))
-        self.eta = float(eta)
+        self.eta = eta
         super().__init__(
             buffer_size,
             observation_space,
@@ -129,9 +180,9 @@ class GameReplayBuffer(ReplayBuffer):
 
     @eta.setter
     def eta(self, value: float) -> None:
-        if not (np.isfinite(value) and value >= 0):
-            raise ValueError(f"eta must be a finite number >= 0, got {value}")
-        self._eta = float(value)
+        # checked on every change (EtaSchedule sets it as training goes): a game cost that overflows is
+        # named here, not met as an inf reward in the critics' loss
+        self._eta = check_eta(value, zero_allowed=True, disturbance_space=self.disturbance_space)
 
     def add(
         self,

@@ -23,6 +23,7 @@ from collections.abc import Callable
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_robust.common.buffers import check_eta
 from sb3_robust.common.two_player import check_count
 
 __all__ = ["EtaSchedule", "FreezeAdversary", "FrozenUntil"]
@@ -50,6 +51,8 @@ class EtaSchedule(BaseCallback):
                 isinstance(value, (int, float)) and math.isfinite(value) and value > 0
             ):
                 raise ValueError(f"EtaSchedule: {name} must be a finite eta > 0, got {value!r}")
+            if value is not None:  # finite, but eta^2 may still overflow: the same error, named here
+                check_eta(value, f"EtaSchedule: {name}")
         self.initial, self.final = float(initial), final
         self.start = check_count(start, "EtaSchedule: start")
         self.length = check_count(length, "EtaSchedule: length")

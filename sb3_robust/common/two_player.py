@@ -44,7 +44,7 @@ from stable_baselines3.common.utils import (
 )
 from stable_baselines3.td3 import TD3
 
-from sb3_robust.common.buffers import GameReplayBuffer
+from sb3_robust.common.buffers import GameReplayBuffer, check_eta
 from sb3_robust.common.channel import get_disturbance_space
 from sb3_robust.common.noise import check_noise_scales, make_noise
 from sb3_robust.common.policies import AdversarialTD3Policy
@@ -417,9 +417,13 @@ class ChannelTD3(TwoPlayerTD3):
                 "a small eta gives the adversary more power, and below the game's attenuation level "
                 "no saddle point exists)"
             )
-        self.eta = float(eta)
         if self.env is not None:
             self.disturbance_space = get_disturbance_space(self.env)
+        # a finite eta whose game cost overflows is bad input too, named before any step is taken
+        self.eta = check_eta(
+            eta, zero_allowed=eta_zero_allowed, disturbance_space=getattr(self, "disturbance_space", None)
+        )
+        if self.env is not None:
             make_noise(self.adversary_noise, self.disturbance_space.shape[0], "adversary_noise")  # fail early
         self._reset_game_stats()
         if _init_setup_model:

@@ -22,6 +22,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise
 
+from sb3_robust.common.buffers import check_eta
 from sb3_robust.evaluation.protocol import PolicyLike, policy_action
 
 __all__ = ["FrozenPolicyAttackEnv", "train_attacker"]
@@ -54,7 +55,8 @@ class FrozenPolicyAttackEnv(gym.Wrapper):
                 f"need eta >= 0 and reward_scale > 0, got eta={eta}, reward_scale={reward_scale}"
             )
         self.policy = policy
-        self.eta = float(eta)
+        # eta^2 ||w||^2 must not overflow (a Python float's square raises OverflowError mid-episode)
+        self.eta = check_eta(eta, zero_allowed=True, disturbance_space=space)
         self.reward_scale = float(reward_scale)
         self.action_space = gym.spaces.Box(space.low, space.high, dtype=np.float32)
         self._obs: Any = None

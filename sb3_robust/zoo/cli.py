@@ -278,6 +278,7 @@ def check_hyperparam_values(hyperparams: dict[str, Any], where: str) -> None:
     ``batch_size`` and ``buffer_size`` must be at least 1, ``learning_starts`` at least 0, ``train_freq``
     a positive integer or ``(n, "step" | "episode")`` (rl-zoo3 and SB3 would train nothing, silently).
     """
+    from sb3_robust.common.buffers import check_eta
     from sb3_robust.common.two_player import check_int, check_train_freq
 
     try:
@@ -292,6 +293,8 @@ def check_hyperparam_values(hyperparams: dict[str, Any], where: str) -> None:
         eta = hyperparams.get("eta")
         if eta is not None and not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and eta > 0):
             raise ValueError(f"eta={eta!r} must be a number > 0 (the game cost is c_user - eta^2 |w|^2)")
+        if eta is not None:  # finite and > 0, yet eta^2 may overflow: named here, not deep in training
+            check_eta(eta)
     except ValueError as error:
         raise ValueError(f"{where}: {error}") from None
 
