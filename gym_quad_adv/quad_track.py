@@ -15,7 +15,7 @@ from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.cost import COST_TERMS, PAPER_COST, CostWeights, user_cost
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
-from gym_quad_adv.physics.base import euler_angles, euler_to_quat
+from gym_quad_adv.physics.base import check_rotor_time_constants, euler_angles, euler_to_quat
 from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory, random_trajectories
 
 __all__ = ["DEFAULT_EPISODE_STEPS", "RESET_OPTIONS", "QuadTrackEnv", "action_to_rpm", "rpm_to_action"]
@@ -146,9 +146,18 @@ class QuadTrackEnv(gym.Env):
     | ``reset_noise_scale`` | 1.0 | scale of the start's random perturbation |
     | ``hover_probability`` | 0.25 | share of hover points among random targets |
     | ``params`` | ``CF2X`` | the simulated drone's parameters (a changed copy models a mismatch) |
+    | ``rotor_time_constants`` | None | ``(rise_s, fall_s)``: first-order rotor dynamics (below); None: none |
     | ``backend`` | ``"pybullet"`` | physics backend |
     | ``render_mode`` | None | ``"rgb_array"`` (frames for video), ``"human"`` (a window; needs a display) |
     | ``render_size``, ``camera_distance`` | (480, 360), 1.0 | frame size (pixels), view half-width (m) |
+
+    ``rotor_time_constants=(rise_s, fall_s)`` (such as ``(0.055, 0.249)``, Learning to Fly's identified
+    Crazyflie) gives each motor a speed of its own, a first-order lag on the commanded speed
+    ``action_to_rpm(a)``, updated at every 1/240 s substep with its exact solution
+    ``n <- n + (n_cmd - n)(1 - exp(-h / tau))``, ``tau = rise_s`` when ``n_cmd > n`` and ``fall_s``
+    otherwise; the thrust and torques are those of ``n``. ``reset()`` puts every motor at the hover speed
+    ``params.hover_rpm``; ``backend.rotor_speed`` reads the speeds. The default ``None`` is the paper's
+    model, where ``n = n_cmd`` (:mod:`gym_quad_adv.physics.base`).
 
     ``render()`` draws the drone, its thrust axis, the force, the target, its next 2 s and the flown path
     (:mod:`gym_quad_adv.rendering`). ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance``
@@ -179,6 +188,7 @@ class QuadTrackEnv(gym.Env):
         hover_probability: float = 0.25,
         params: CrazyflieParams = CF2X,
         backend: str = "pybullet",
+        rotor_time_constants: tuple[float, float] | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
         camera_distance: float = 1.0,
@@ -203,6 +213,7 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(
                 f"params must be a gym_quad_adv.crazyflie.CrazyflieParams (such as CF2X), got {params!r}"
             )
+        rotor_time_constants = check_rotor_time_constants(rotor_time_constants)
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
         self.reset_noise_scale = float(reset_noise_scale)
@@ -210,7 +221,9 @@ class QuadTrackEnv(gym.Env):
         self.params, self.dt = params, 1.0 / CONTROL_HZ
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(STATE_DIM,), dtype=np.float32)
-        self.backend: PhysicsBackend = make_backend(backend, params=params, drag=drag)
+        self.backend: PhysicsBackend = make_backend(
+            backend, params=params, drag=drag, rotor_time_constants=rotor_time_constants
+        )
 
         self.render_mode = render_mode
         self._render_options = (render_size, camera_distance)

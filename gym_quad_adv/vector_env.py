@@ -127,7 +127,9 @@ class QuadTrackVecEnv(VecEnv):
         ``QuadTrack-v0``'s ``observe_force`` does (:mod:`gym_quad_adv.force_observer`).
     :param force_time_constant: its low-pass filter's time constant (s).
     :param env_kwargs: the other :class:`~gym_quad_adv.quad_track.QuadTrackEnv` arguments (``trajectory``,
-        ``drag``, cost weights, ``params``...); ``backend`` is always ``"numpy"``.
+        ``drag``, cost weights, ``params``, ``rotor_time_constants``...); ``backend`` is always ``"numpy"``.
+        With ``rotor_time_constants`` every drone's motors lag their commands as in the single env, and a
+        slot's reset (automatic ones too) puts its motors back at the hover speed.
     """
 
     def __init__(
@@ -168,7 +170,12 @@ class QuadTrackVecEnv(VecEnv):
         if not 0 < action_scale <= 1:
             raise ValueError(f"action_scale must be in (0, 1], got {action_scale!r}")
         self.action_scale = float(action_scale)
-        self.backend = NumpyBackend(params=first.params, drag=first.backend.drag, num_drones=n)
+        self.backend = NumpyBackend(
+            params=first.params,
+            drag=first.backend.drag,
+            num_drones=n,
+            rotor_time_constants=first.backend.rotor_time_constants,
+        )
         self._model = make_disturbance(
             disturbance, dim=3, bound=disturbance_bound, **(disturbance_kwargs or {})
         )

@@ -52,7 +52,8 @@ def _numpy(**kwargs: Any) -> PhysicsBackend:
     return NumpyBackend(**kwargs)
 
 
-#: backend name -> factory taking ``params`` and ``drag`` keywords (``numpy`` also takes ``num_drones``)
+#: backend name -> factory taking ``params``, ``drag`` and ``rotor_time_constants`` keywords (``numpy`` also
+#: takes ``num_drones``)
 BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {"pybullet": _pybullet, "numpy": _numpy}
 
 

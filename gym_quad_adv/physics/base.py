@@ -40,6 +40,24 @@ body: :func:`reference_substep` implements it in vectorized numpy, and ``tests/t
 checks that the pybullet backend agrees with it to about 1e-12 over 2 s of random inputs. A vectorized
 backend that loops :func:`reference_substep` is therefore the same model as the pybullet one.
 
+Rotor dynamics (optional, off by default)
+-----------------------------------------
+Without them (``rotor_time_constants=None``, the paper's model) a motor reaches the commanded speed at
+once: ``rpm`` above is the command. With ``rotor_time_constants=(rise_s, fall_s)`` every backend keeps
+each motor's speed ``n`` (RPM) as a state, a first-order lag on the command ``n_cmd`` with a time
+constant ``tau = rise_s`` while the motor speeds up (``n_cmd > n``) and ``tau = fall_s`` while it slows
+down. Over each substep the command is held, so the lag's exact discrete solution is
+
+.. math::
+
+    n \leftarrow n + (n_\text{cmd} - n)\,(1 - e^{-h/\tau}),
+
+evaluated at the start of the substep (:class:`RotorLag`), and the substep's forces and torques are
+those of the updated speeds ``n`` in place of ``rpm``. A time constant of 0 is no lag in that direction
+(``n = n_cmd`` exactly). ``reset`` puts every motor at the hover speed of the simulated drone,
+``params.hover_rpm`` (thrust equal to weight), so an episode starts with the rotors in hover, not at
+rest; :meth:`PhysicsBackend.set_rotor_speed` sets other speeds.
+
 The backend interface
 ---------------------
 :class:`PhysicsBackend` is what :class:`gym_quad_adv.quad_track.QuadTrackEnv` talks to: ``reset(state)``,
@@ -53,6 +71,8 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -69,8 +89,10 @@ __all__ = [
     "SUBSTEPS",
     "VELOCITY",
     "PhysicsBackend",
+    "RotorLag",
     "body_wrench",
     "canonical_quaternion",
+    "check_rotor_time_constants",
     "euler_angles",
     "euler_to_quat",
     "make_state",
@@ -288,6 +310,76 @@ def reference_substep(
 
 
 # ----------------------------------------------------------------------------------------------------
+# Rotor dynamics (optional)
+# ----------------------------------------------------------------------------------------------------
+_TIME_CONSTANTS_FIX = (
+    "rotor_time_constants must be None (no rotor dynamics, the default) or (rise_s, fall_s): two finite "
+    "time constants in seconds, each >= 0, such as (0.055, 0.249) for Learning to Fly's Crazyflie"
+)
+
+
+def check_rotor_time_constants(value: Any) -> tuple[float, float] | None:
+    """``rotor_time_constants`` as ``(rise_s, fall_s)`` floats, or ``None``; anything else: ``ValueError``."""
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise ValueError(f"{_TIME_CONSTANTS_FIX}; got {value!r}")
+    values = list(value)
+    if len(values) != 2:
+        raise ValueError(f"{_TIME_CONSTANTS_FIX}; got {len(values)} values: {value!r}")
+    numbers = (int, float, np.integer, np.floating)
+    if not all(isinstance(v, numbers) and not isinstance(v, (bool, np.bool_)) for v in values):
+        raise ValueError(f"{_TIME_CONSTANTS_FIX}; got values that are not numbers: {value!r}")
+    rise, fall = float(values[0]), float(values[1])
+    if not (math.isfinite(rise) and math.isfinite(fall)):
+        raise ValueError(f"{_TIME_CONSTANTS_FIX}; got a non-finite time constant: {value!r}")
+    if rise < 0 or fall < 0:
+        raise ValueError(f"{_TIME_CONSTANTS_FIX}; got a negative time constant: {value!r}")
+    return rise, fall
+
+
+def _decay(tau: float, h: float) -> float:
+    """``exp(-h / tau)``, the share of the speed error left after one substep (0 for ``tau = 0``)."""
+    return math.exp(-h / tau) if tau > 0 else 0.0
+
+
+class RotorLag:
+    """The rotor speeds of ``num_drones`` drones, first-order lags on their commands (module docstring).
+
+    :param time_constants: ``(rise_s, fall_s)``, as :func:`check_rotor_time_constants` accepts them.
+    :param h: the substep over which a command is held (s).
+    :param num_drones: batch size ``N``; :attr:`speed` has shape ``(N, 4)``.
+    :param hover_rpm: the speed every motor starts at and :meth:`reset` puts it back to (RPM).
+    """
+
+    def __init__(
+        self, time_constants: tuple[float, float], h: float, num_drones: int, hover_rpm: float
+    ) -> None:
+        checked = check_rotor_time_constants(time_constants)
+        if checked is None:
+            raise ValueError(_TIME_CONSTANTS_FIX)
+        self.time_constants = checked
+        self.rise_decay, self.fall_decay = _decay(checked[0], h), _decay(checked[1], h)
+        self.hover_rpm = float(hover_rpm)
+        self.speed = np.full((int(num_drones), 4), self.hover_rpm)
+
+    def reset(self, index: Any = None) -> None:
+        """Put the motors of the drones ``index`` (``None``: all) at the hover speed."""
+        self.speed[slice(None) if index is None else index] = self.hover_rpm
+
+    def substep(self, command: np.ndarray) -> np.ndarray:
+        """Advance the speeds one substep towards ``command`` (RPM, ``(N, 4)``); return them (a fresh array).
+
+        ``n <- n_cmd + (n - n_cmd) exp(-h / tau)``: the lag's exact solution for a held command, the same as
+        ``n + (n_cmd - n)(1 - exp(-h / tau))``, written so that ``tau = 0`` gives ``n_cmd`` exactly.
+        """
+        command = np.asarray(command, dtype=np.float64)
+        decay = np.where(command > self.speed, self.rise_decay, self.fall_decay)
+        self.speed = command + (self.speed - command) * decay
+        return self.speed.copy()
+
+
+# ----------------------------------------------------------------------------------------------------
 # The interface
 # ----------------------------------------------------------------------------------------------------
 class PhysicsBackend(abc.ABC):
@@ -299,6 +391,8 @@ class PhysicsBackend(abc.ABC):
 
     :param params: the drone's parameters.
     :param drag: apply the rotor drag :func:`~gym_quad_adv.crazyflie.rotor_drag` (``True``) or not.
+    :param rotor_time_constants: ``None`` (the default: a motor runs at the commanded speed at once) or
+        ``(rise_s, fall_s)``, the time constants of the first-order rotor dynamics (module docstring).
     """
 
     #: control frequency (Hz): one :meth:`step` advances ``1 / control_hz`` seconds
@@ -310,9 +404,43 @@ class PhysicsBackend(abc.ABC):
     #: number of drones simulated together
     num_drones: int = 1
 
-    def __init__(self, params: CrazyflieParams = CF2X, drag: bool = True) -> None:
+    def __init__(
+        self,
+        params: CrazyflieParams = CF2X,
+        drag: bool = True,
+        rotor_time_constants: tuple[float, float] | None = None,
+    ) -> None:
         self.params = params
         self.drag = bool(drag)
+        time_constants = check_rotor_time_constants(rotor_time_constants)
+        #: ``(rise_s, fall_s)`` of the rotor dynamics, or ``None`` (none: the motors follow the command)
+        self.rotor_time_constants = time_constants
+        self._rotors: RotorLag | None = None  # one row per drone: set num_drones before this __init__
+        if time_constants is not None:
+            h = 1.0 / self.physics_hz
+            self._rotors = RotorLag(time_constants, h, self.num_drones, params.hover_rpm)
+
+    @property
+    def rotor_speed(self) -> np.ndarray | None:
+        """The motors' current speeds (RPM; ``(4,)`` or ``(N, 4)``), or ``None`` without rotor dynamics."""
+        if self._rotors is None:
+            return None
+        speed = self._rotors.speed.copy()
+        return speed[0] if self.num_drones == 1 else speed
+
+    def set_rotor_speed(self, rpm: np.ndarray, index: Any = None) -> None:
+        """Set the motor speeds (RPM) of the drones ``index`` (``None``: all); ``reset`` sets the hover speed.
+
+        Only with rotor dynamics: without them a motor has no speed of its own (``ValueError``).
+        """
+        if self._rotors is None:
+            raise ValueError(
+                "set_rotor_speed needs rotor dynamics: build the backend with rotor_time_constants"
+            )
+        rpm = np.asarray(rpm, dtype=np.float64)
+        if not np.all(np.isfinite(rpm)) or np.any(rpm < 0):
+            raise ValueError(f"rotor speeds must be finite and >= 0 (RPM), got {rpm!r}")
+        self._rotors.speed[slice(None) if index is None else index] = rpm
 
     @property
     def dt(self) -> float:

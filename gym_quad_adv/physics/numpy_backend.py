@@ -93,13 +93,23 @@ class NumpyBackend(PhysicsBackend):
     :param params: the drones' parameters (one set for all).
     :param drag: apply the rotor drag.
     :param num_drones: batch size ``N``; ``1`` gives the single-drone shapes.
+    :param rotor_time_constants: ``None`` (no rotor dynamics) or ``(rise_s, fall_s)``: each motor's speed
+        follows its command with a first-order lag, updated exactly at every substep
+        (:class:`~gym_quad_adv.physics.base.RotorLag`); the forces of a substep are then those of the
+        lagged speeds, so :func:`fused_substeps` runs one substep at a time.
     """
 
-    def __init__(self, params: CrazyflieParams = CF2X, drag: bool = True, num_drones: int = 1) -> None:
-        super().__init__(params=params, drag=drag)
+    def __init__(
+        self,
+        params: CrazyflieParams = CF2X,
+        drag: bool = True,
+        num_drones: int = 1,
+        rotor_time_constants: tuple[float, float] | None = None,
+    ) -> None:
         if int(num_drones) != num_drones or num_drones < 1:
             raise ValueError(f"num_drones must be a positive integer, got {num_drones!r}")
-        self.num_drones = int(num_drones)
+        self.num_drones = int(num_drones)  # before the base class sizes the rotor state
+        super().__init__(params=params, drag=drag, rotor_time_constants=rotor_time_constants)
         self._single = self.num_drones == 1
         self._state = np.zeros((self.num_drones, STATE_DIM))
         self._state[:, QUATERNION.start] = 1.0
@@ -122,19 +132,31 @@ class NumpyBackend(PhysicsBackend):
             raise ValueError("the state must be finite with a non-zero quaternion")
         state[:, QUATERNION] /= norm
         self._state = state
+        if self._rotors is not None:
+            self._rotors.reset()
 
     def reset_drones(self, index: np.ndarray, states: np.ndarray) -> None:
-        """Put only the drones ``index`` in ``states`` (shape ``(len(index), 13)``), e.g. at auto-reset."""
+        """Put only the drones ``index`` in ``states`` (shape ``(len(index), 13)``), e.g. at auto-reset.
+
+        With rotor dynamics, their motors are put back at the hover speed too, as :meth:`reset` does.
+        """
         states = np.array(states, dtype=np.float64).reshape(-1, STATE_DIM)
         states[:, QUATERNION] /= np.linalg.norm(states[:, QUATERNION], axis=-1, keepdims=True)
         self._state[index] = states
+        if self._rotors is not None:
+            self._rotors.reset(index)
 
     def step(self, rpm: np.ndarray, w_body: np.ndarray) -> None:
         rpm = self._batch(rpm, 4, "rpm")
         w_body = self._batch(w_body, 3, "w_body")
-        self._state = fused_substeps(
-            self._state, rpm, w_body, self.substeps, 1.0 / PHYSICS_HZ, self.params, self.drag
-        )
+        h = 1.0 / PHYSICS_HZ
+        if self._rotors is None:  # the motors run at the command: one fused call for all substeps
+            self._state = fused_substeps(self._state, rpm, w_body, self.substeps, h, self.params, self.drag)
+            return
+        state = self._state
+        for _ in range(self.substeps):  # the speeds change at every substep, and with them the forces
+            state = fused_substeps(state, self._rotors.substep(rpm), w_body, 1, h, self.params, self.drag)
+        self._state = state
 
     @property
     def state(self) -> np.ndarray:

@@ -60,14 +60,21 @@ class PyBulletBackend(PhysicsBackend):
     :param params: the drone's parameters (mass and inertia override the URDF's).
     :param drag: apply the rotor drag at every substep.
     :param urdf_path: the body's URDF; default :data:`CF2X_URDF`.
+    :param rotor_time_constants: ``None`` (no rotor dynamics) or ``(rise_s, fall_s)``: each motor's speed
+        follows its command with a first-order lag, updated exactly before every substep
+        (:class:`~gym_quad_adv.physics.base.RotorLag`), and that substep's wrench is the lagged speeds'.
     """
 
     num_drones = 1
 
     def __init__(
-        self, params: CrazyflieParams = CF2X, drag: bool = True, urdf_path: str | None = None
+        self,
+        params: CrazyflieParams = CF2X,
+        drag: bool = True,
+        urdf_path: str | None = None,
+        rotor_time_constants: tuple[float, float] | None = None,
     ) -> None:
-        super().__init__(params, drag)
+        super().__init__(params, drag, rotor_time_constants)
         self._client = -1
         self._client = pybullet.connect(pybullet.DIRECT)
         if self._client < 0:  # pragma: no cover - pybullet failure
@@ -129,8 +136,19 @@ class PyBulletBackend(PhysicsBackend):
         pybullet.resetBasePositionAndOrientation(self._body, (px, py, pz), orn, physicsClientId=c)
         pybullet.resetBaseVelocity(self._body, (vx, vy, vz), angular_world, physicsClientId=c)
         self._read()
+        if self._rotors is not None:
+            self._rotors.reset()
 
     def step(self, rpm: np.ndarray, w_body: np.ndarray) -> None:
+        if self._rotors is None:  # the motors run at the command, held for all substeps
+            self._step_held(rpm, w_body, self.substeps)
+            return
+        command = np.asarray(rpm, dtype=np.float64).reshape(1, 4)
+        for _ in range(self.substeps):  # the speeds change at every substep, and with them the wrench
+            self._step_held(self._rotors.substep(command)[0].tolist(), w_body, 1)
+
+    def _step_held(self, rpm: np.ndarray | list[float], w_body: np.ndarray, substeps: int) -> None:
+        """``substeps`` physics steps with the motor speeds ``rpm`` and the force ``w_body`` held."""
         r0, r1, r2, r3 = rpm.tolist() if isinstance(rpm, np.ndarray) else rpm  # a sequence of numbers
         wx, wy, wz = w_body.tolist() if isinstance(w_body, np.ndarray) else w_body
         s0, s1, s2, s3 = r0 * r0, r1 * r1, r2 * r2, r3 * r3
@@ -156,7 +174,7 @@ class PyBulletBackend(PhysicsBackend):
             gx, gy, gz = cx * rpm_sum, cy * rpm_sum, cz * rpm_sum
             get_pose, get_velocity = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
             pos, orn, lin, ang = self._pos, self._orn, self._lin, self._ang
-            for _ in range(self.substeps):
+            for _ in range(substeps):
                 # rotor drag from the body-frame velocity v_b = R^T v at the start of the substep
                 x, y, z, w = orn
                 bx, by, bz = rotate((w, x, y, z), lin, inverse=True)
@@ -169,7 +187,7 @@ class PyBulletBackend(PhysicsBackend):
             self._pos, self._orn, self._lin, self._ang = pos, orn, lin, ang
         else:
             force = (fx, fy, fz)
-            for _ in range(self.substeps):
+            for _ in range(substeps):
                 apply_force(body, -1, force, _ORIGIN, _LINK_FRAME, c)
                 apply_torque(body, -1, torque, _LINK_FRAME, c)
                 step_simulation(c)
