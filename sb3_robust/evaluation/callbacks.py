@@ -10,9 +10,13 @@ killed run keeps every evaluation it made. ``sb3-robust`` reads that file for th
 from __future__ import annotations
 
 import csv
+import ctypes
 import multiprocessing
 import os
 import shutil
+import signal
+import sys
+import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
@@ -47,6 +51,44 @@ def _monitor_folder(callback: BaseCallback) -> Path | None:
     handler = getattr(writers[0], "file_handler", None) if writers else None
     name = getattr(handler, "name", None)
     return Path(name).parent if name else None
+
+
+#: Linux's ``prctl`` option that sends the calling process a signal when its parent dies
+_PR_SET_PDEATHSIG = 1
+#: seconds between the watchdog's looks at the worker's parent
+PARENT_POLL_SECONDS = 0.5
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """The evaluation worker's initializer: make the worker end on its own when its training process dies.
+
+    A training killed with SIGKILL (the OOM killer, a preempted node, ``kill -9``) runs no clean-up, and
+    ``ProcessPoolExecutor``'s worker never notices: it waits on its call queue for ever, holding its
+    memory and the write end of multiprocessing's resource tracker's pipe, so the tracker (which exits
+    when every holder of that pipe has gone) lives for ever too. Two guards, so that the worker goes:
+
+    * on Linux, ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: the kernel kills the worker the moment its parent
+      dies. (It fires when the parent *thread* that spawned the worker ends; the executor spawns its
+      worker in the thread that submits, the training loop's, which lives as long as training.)
+    * everywhere, a daemon thread that polls ``os.getppid()``: an orphan is re-parented, so a changed
+      parent id means the training process has gone.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # no libc prctl: the watchdog below still ends the worker
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the guards were in place
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="parent-watchdog", daemon=True).start()
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Exit the process at once (no clean-up: nobody is left to read its results) once its parent is gone."""
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_SECONDS)
+    os._exit(1)
 
 
 def selection_score(rows: list[dict[str, Any]]) -> float:
@@ -222,7 +264,12 @@ class PaperEvalCallback(BaseCallback):
         checkpoint = self.path.parent / "checkpoints" / f"paper_eval_{self.num_timesteps}_steps.zip"
         self.model.save(checkpoint)
         if self._pool is None:  # spawn: a fresh interpreter, never a fork of torch's threads
-            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(
+                max_workers=1,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_exit_with_parent,  # a training killed with SIGKILL leaves no worker behind
+                initargs=(os.getpid(),),
+            )
         future = self._pool.submit(evaluate_policy_file, checkpoint, type(self.model), *settings)
         self._pending.append((self.num_timesteps, (seconds, wall), checkpoint, future))
         return []
