@@ -30,6 +30,7 @@ import gymnasium as gym
 import torch
 
 import gym_quad_adv  # noqa: F401  (registers the environments)
+from sb3_robust.common.atomic_files import WriteFailed
 from sb3_robust.evaluation.benchmark_config import STUDIES, BenchmarkConfig
 from sb3_robust.evaluation.policy_specs import (
     NormalizedPolicy,
@@ -214,6 +215,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except WriteFailed as err:  # a table or figure could not be written whole (a full disk): one line
+        print(f"error: {err}; free space there or pass another --out", file=sys.stderr)
+        return 1
     print((config.out / "report.md").read_text(encoding="utf-8"))
     print(f"results written to {args.out}/")
     return 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import io
 import os
 import signal
 import subprocess
@@ -116,3 +118,122 @@ def test_a_training_killed_with_sigkill_leaves_no_process_behind(tmp_path):
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
         training.wait(timeout=10)
+
+
+# --- Saves that are whole or absent: a full disk partway through a write --------------------------------
+
+
+class _FullDisk(io.FileIO):
+    """A file on a disk with ``left`` bytes free (shared by every file): past them, ``write`` raises ENOSPC.
+
+    The last write that fits is short (a partial write, as a real full disk gives), so a writer that does
+    not rename into place would leave a truncated file under its final name.
+    """
+
+    left = 0
+
+    def write(self, data) -> int:  # type: ignore[override]
+        data = bytes(memoryview(data).cast("B"))
+        if _FullDisk.left <= 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        taken = data[: _FullDisk.left]
+        _FullDisk.left -= len(taken)
+        return super().write(taken)
+
+
+def _fill_disk_after(monkeypatch, folder: Path, free: int) -> None:
+    """Make every file opened for writing under ``folder`` (through ``io.open``, as ``Path.open`` and SB3's
+    ``save`` open theirs) live on a disk with ``free`` bytes left."""
+    original = io.open
+    _FullDisk.left = free
+
+    def fake_open(file, mode="r", buffering=-1, encoding=None, errors=None, newline=None, *args, **kwargs):
+        writing = any(flag in mode for flag in "wax+")
+        if not writing or not str(file).startswith(str(folder)):
+            return original(file, mode, buffering, encoding, errors, newline, *args, **kwargs)
+        raw = _FullDisk(file, mode.replace("b", "").replace("t", ""))
+        buffered = io.BufferedRandom(raw) if "+" in mode else io.BufferedWriter(raw)
+        return buffered if "b" in mode else io.TextIOWrapper(buffered, encoding or "utf-8", errors, newline)
+
+    monkeypatch.setattr(io, "open", fake_open)
+
+
+def _check_whole(folder: Path) -> list[str]:
+    """Every file under a final name loads (zips as SB3 models, CSVs as tables of whole rows); no temporary
+    file is left. Returns the names checked."""
+    import pandas as pd
+    from stable_baselines3 import TD3
+
+    names = []
+    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+        assert not path.name.endswith(".tmp"), f"a temporary file was left: {path}"
+        names.append(path.name)
+        if path.suffix == ".zip":
+            TD3.load(path, device="cpu")  # raises on a truncated or empty zip
+        elif path.name == "evaluations.csv":
+            table = pd.read_csv(path)
+            assert not table.isna().any().any(), f"{path} holds a partial row"
+    return names
+
+
+def _paper_eval_training(folder: Path) -> None:
+    """TD3 with SB3's CheckpointCallback and a synchronous PaperEvalCallback (which keeps best_model.zip),
+    its SB3 saves made whole as the zoo bridge's training makes them."""
+    import gymnasium as gym
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    import gym_quad_adv  # noqa: F401
+    from sb3_robust.common.atomic_files import atomic_model_saves
+    from sb3_robust.evaluation.callbacks import PaperEvalCallback
+
+    callbacks = [
+        CheckpointCallback(save_freq=40, save_path=str(folder), name_prefix="rl_model"),
+        PaperEvalCallback(
+            eval_freq=40,
+            n_episodes=1,
+            bounds=(0.0,),
+            trajectories=("traj1",),
+            log_path=str(folder),
+            verbose=0,
+        ),
+    ]
+    model = TD3("MlpPolicy", gym.make("QuadTrack-v0"), learning_starts=20, train_freq=10,
+                policy_kwargs={"net_arch": [8]}, seed=0)  # fmt: skip
+    with atomic_model_saves():
+        model.learn(120, callback=callbacks)
+
+
+def test_a_full_disk_leaves_every_file_whole_or_absent(tmp_path, monkeypatch):
+    from sb3_robust.common.atomic_files import WriteFailed
+
+    _paper_eval_training(tmp_path / "free")  # the whole run, on a disk with room: how much it writes
+    written = sum(p.stat().st_size for p in (tmp_path / "free").rglob("*") if p.is_file())
+    for fraction in (0.05, 0.3, 0.6, 0.9):  # the disk fills during a checkpoint, a table, a best model...
+        folder = tmp_path / f"full_{fraction}"
+        folder.mkdir()
+        _fill_disk_after(monkeypatch, folder, int(fraction * written))
+        with pytest.raises(WriteFailed) as failed:
+            _paper_eval_training(folder)
+        monkeypatch.undo()
+        assert str(failed.value).startswith("could not write ") and f"to {folder}" in str(failed.value)
+        assert "No space left on device" in str(failed.value)
+        _check_whole(folder)
+
+
+def test_a_training_on_a_full_disk_stops_with_one_line(tmp_path, monkeypatch, capsys):
+    from sb3_robust import train
+
+    argv = ["--algo", "td3", "--env", "LinearGame-v0", "-n", "200", "--eval-freq", "-1", "--num-threads", "1",
+            "--save-freq", "50", "-params", "learning_starts:50", "-f", str(tmp_path)]  # fmt: skip
+    _fill_disk_after(monkeypatch, tmp_path, 600_000)  # room for some checkpoints, not for all of them
+    with pytest.raises(SystemExit) as exit_info:
+        train.main(argv)
+    monkeypatch.undo()
+    assert exit_info.value.code == 1
+    err = capsys.readouterr().err
+    run = tmp_path / "td3" / "LinearGame-v0_1"
+    assert "sb3-robust-train: error: could not write " in err and f"to {run}: No space left on device" in err
+    assert "free space there or pass another --log-folder" in err and "Traceback" not in err
+    names = _check_whole(run)
+    assert "rl_model_50_steps.zip" in names  # the checkpoints that fitted are there, whole

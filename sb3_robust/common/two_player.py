@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+from collections.abc import Iterable
 from io import BufferedIOBase
 from typing import Any, ClassVar, TypeVar
 
@@ -44,6 +45,7 @@ from stable_baselines3.common.utils import (
 )
 from stable_baselines3.td3 import TD3
 
+from sb3_robust.common.atomic_files import save_model
 from sb3_robust.common.buffers import GameReplayBuffer, check_eta
 from sb3_robust.common.channel import get_disturbance_space
 from sb3_robust.common.noise import check_noise_scales, make_noise
@@ -367,6 +369,19 @@ class TwoPlayerTD3(TD3):
         if isinstance(path, (str, pathlib.Path)):
             check_zip_algorithm(path, cls.__name__)
         return super().load(path, *args, **kwargs)
+
+    def save(
+        self,
+        path: str | pathlib.Path | BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """SB3's ``save``; to a path, through a temporary file renamed into place, so that a failed write
+        (a full disk) leaves no truncated zip under the model's name (``WriteFailed`` names the folder)."""
+        if isinstance(path, (str, pathlib.Path)):
+            save_model(self, path, exclude=exclude, include=include)
+        else:
+            super().save(path, exclude=exclude, include=include)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "adversary", "adversary_target"]

@@ -30,6 +30,7 @@ import pandas as pd
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_robust.common.atomic_files import atomic_write
 from sb3_robust.evaluation.attacks import train_attacker
 from sb3_robust.evaluation.policy_specs import parse_policies_on
 from sb3_robust.evaluation.protocol import PolicyLike, make_env_for
@@ -152,7 +153,8 @@ def plot_curves(curves: pd.DataFrame, path: Path) -> None:
     for ax in (ax_fail, ax_cost):
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic_write(path, "wb") as handle:
+        fig.savefig(handle, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
     plt.close(fig)
 
 
@@ -191,7 +193,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             curve.insert(0, "model", j)
             curve.insert(0, "policy", label)
             done = pd.concat([done, curve], ignore_index=True)
-            done.to_csv(path, index=False)  # after each policy: an interrupted run keeps what it measured
+            # after each policy, whole (renamed into place): an interrupted run keeps what it measured
+            with atomic_write(path, "w", newline="") as handle:
+                done.to_csv(handle, index=False)
             print(f"{label}#{j}: converged at {converged_budget(curve)} steps", flush=True)
     labelled = done.assign(policy=done["policy"] + "#" + done["model"].astype(str))
     plot_curves(labelled, args.out / "curve.png")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import ctypes
+import io
 import multiprocessing
 import os
 import shutil
@@ -25,6 +26,7 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
+from sb3_robust.common.atomic_files import append_text, atomic_path, save_model, write_text
 from sb3_robust.common.two_player import check_count
 
 __all__ = ["CURVE_COLUMNS", "PaperEvalCallback", "evaluate_policy_file", "selection_score"]
@@ -89,6 +91,13 @@ def _watch_parent(parent_pid: int) -> None:
     while os.getppid() == parent_pid:
         time.sleep(PARENT_POLL_SECONDS)
     os._exit(1)
+
+
+def _csv_text(rows: list[Any]) -> str:
+    """``rows`` as CSV text, as ``csv.writer`` writes them to a file opened with ``newline=""``."""
+    buffer = io.StringIO()
+    csv.writer(buffer).writerows(rows)
+    return buffer.getvalue()
 
 
 def selection_score(rows: list[dict[str, Any]]) -> float:
@@ -223,8 +232,7 @@ class PaperEvalCallback(BaseCallback):
                     by_step.setdefault(row["steps"], []).append(row)
                 self.best_score = min(selection_score(group) for group in by_step.values())
         else:
-            with self.path.open("w", newline="") as f:
-                csv.writer(f).writerow(CURVE_COLUMNS)
+            write_text(self.path, _csv_text([CURVE_COLUMNS]))
         self._next = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
         self._start = self._wall_start = time.perf_counter()
 
@@ -262,7 +270,7 @@ class PaperEvalCallback(BaseCallback):
             return rows
         assert self.path is not None
         checkpoint = self.path.parent / "checkpoints" / f"paper_eval_{self.num_timesteps}_steps.zip"
-        self.model.save(checkpoint)
+        save_model(self.model, checkpoint)  # whole or absent: the worker never loads half a zip
         if self._pool is None:  # spawn: a fresh interpreter, never a fork of torch's threads
             self._pool = ProcessPoolExecutor(
                 max_workers=1,
@@ -286,20 +294,17 @@ class PaperEvalCallback(BaseCallback):
         seconds, wall = (round(clock, 1) for clock in clocks)
         rows = [{"steps": steps, "seconds": seconds, **row, "wall_seconds": wall} for row in rows]
         assert self.path is not None
-        with self.path.open("a", newline="") as f:
-            writer = csv.DictWriter(f, CURVE_COLUMNS)
-            writer.writerows(rows)
-            f.flush()
-            os.fsync(f.fileno())
+        # the file rewritten whole with the new rows, renamed into place: a full disk leaves it as it was
+        append_text(self.path, _csv_text([[row[c] for c in CURVE_COLUMNS] for row in rows]))
         score = selection_score(rows)
         if self.save_best and score < self.best_score:
             self.best_score = score
             best = self.path.parent / "best_model.zip"
             if checkpoint is None:
-                self.model.save(best)
+                save_model(self.model, best)
             else:  # the evaluated checkpoint itself, replaced in one step
-                shutil.copyfile(checkpoint, best.with_suffix(".tmp"))
-                os.replace(best.with_suffix(".tmp"), best)
+                with atomic_path(best) as temporary:
+                    shutil.copyfile(checkpoint, temporary)
         if self.verbose:
             text = ", ".join(
                 f"{r['trajectory']}@{r['bound']:g}N {r['mean_cost']:.0f} ({r['failure_rate']:.0%} fail)"

@@ -21,6 +21,8 @@ import numpy as np
 import pandas as pd
 from tabulate import DataRow, TableFormat
 
+from sb3_robust.common.atomic_files import atomic_write, write_text
+
 __all__ = [
     "frame_markdown",
     "markdown_table",
@@ -59,7 +61,8 @@ def write_json(obj: Any, path: str | Path) -> Path:
     """Write ``obj`` as JSON with sorted keys and ``%.10g`` floats (NaN as null)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_clean(obj), sort_keys=True, indent=1) + "\n", encoding="utf-8")
+    # whole or absent (a temporary file renamed into place): a full disk leaves no truncated table
+    write_text(path, json.dumps(_clean(obj), sort_keys=True, indent=1) + "\n")
     return path
 
 
@@ -68,7 +71,8 @@ def write_table(table: pd.DataFrame, stem: str | Path) -> tuple[Path, Path]:
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     csv_path, json_path = stem.with_suffix(".csv"), stem.with_suffix(".json")
-    table.to_csv(csv_path, index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
+    with atomic_write(csv_path, "w", encoding="utf-8", newline="") as handle:
+        table.to_csv(handle, index=False, float_format=FLOAT_FORMAT, lineterminator="\n")
     write_json(table.to_dict(orient="records"), json_path)
     return csv_path, json_path
 
@@ -163,7 +167,8 @@ def save_figure(fig: plt.Figure, stem: str | Path, formats: Sequence[str] = ("pn
         for fmt in formats:
             path = stem.with_suffix("." + fmt)
             metadata = {"Date": None} if fmt in ("svg", "pdf") else {"Software": None}
-            fig.savefig(path, format=fmt, metadata=metadata, dpi=120)
+            with atomic_write(path, "wb") as handle:  # the format is given: the temporary name has none
+                fig.savefig(handle, format=fmt, metadata=metadata, dpi=120)
             paths.append(path)
     plt.close(fig)
     return paths

@@ -9,7 +9,7 @@ the table's order, which is also the order of ``OUT/report.md``.
 from __future__ import annotations
 
 import csv
-import os
+import io
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
+from sb3_robust.common.atomic_files import append_text, write_text
 from sb3_robust.evaluation import report, stats, studies
 from sb3_robust.evaluation.benchmark_config import BenchmarkConfig
 from sb3_robust.evaluation.protocol import EpisodeRecord, PolicyLike
@@ -72,7 +73,7 @@ def run_studies(config: BenchmarkConfig, policies: Mapping[str, list[PolicyLike]
     lines = ["# Benchmark results", ""]
     for name, result in results.items():
         lines += [f"## {name}", "", result["markdown"]]
-    (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text(out / "report.md", "\n".join(lines))
     return results
 
 
@@ -111,14 +112,13 @@ class PartialEpisodes:
         self.path.unlink(missing_ok=True)
 
     def __call__(self, rows: list[dict[str, Any]]) -> None:
-        new = not self.path.exists()
-        with self.path.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, list(rows[0]))
-            if new:
-                writer.writeheader()
-            writer.writerows(rows)
-            handle.flush()
-            os.fsync(handle.fileno())
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, list(rows[0]))
+        if not self.path.exists():
+            writer.writeheader()
+        writer.writerows(rows)
+        # rewritten whole and renamed into place (append_text): a full disk leaves no half row at its end
+        append_text(self.path, buffer.getvalue())
 
     def done(self) -> None:
         self.path.unlink(missing_ok=True)
@@ -143,7 +143,7 @@ def _write_tables(folder: Path, table: pd.DataFrame, seed: int) -> dict[str, Any
 
 
 def _write_markdown(folder: Path, result: dict[str, Any]) -> dict[str, Any]:
-    (folder / "table.md").write_text(result["markdown"], encoding="utf-8")
+    write_text(folder / "table.md", result["markdown"])
     return result
 
 

@@ -35,6 +35,7 @@ from typing import Any
 import pandas as pd
 import torch
 
+from sb3_robust.common.atomic_files import atomic_write
 from sb3_robust.evaluation.policy_specs import parse_policies_on
 from sb3_robust.evaluation.studies import PolicySet, env_factory, evaluate
 
@@ -124,6 +125,12 @@ def controller_calibration(
     return pd.DataFrame(rows)
 
 
+def _write_csv(table: pd.DataFrame, path: Path) -> None:
+    """``table`` as CSV at ``path``, whole or absent (a temporary file renamed into place)."""
+    with atomic_write(path, "w", newline="") as handle:
+        table.to_csv(handle, index=False)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sb3_robust.evaluation.wind", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -146,13 +153,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     episodes = wind_study(policies, args.bound, args.episodes)
-    episodes.to_csv(args.out / "episodes.csv", index=False)
+    _write_csv(episodes, args.out / "episodes.csv")
     summary = summarize_wind(episodes)
-    summary.to_csv(args.out / "summary.csv", index=False)
+    _write_csv(summary, args.out / "summary.csv")
     print(summary.to_markdown(index=False, floatfmt=".3g"))
     if args.calibrate:
         calibration = controller_calibration(controller)
-        calibration.to_csv(args.out / "calibration.csv", index=False)
+        _write_csv(calibration, args.out / "calibration.csv")
         print(calibration.to_markdown(index=False))
     return 0
 

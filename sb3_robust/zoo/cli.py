@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import errno
 import importlib
 import inspect
 import os
@@ -41,6 +42,7 @@ from typing import Any
 
 import yaml
 
+from sb3_robust.common.atomic_files import WriteFailed, atomic_model_saves
 from sb3_robust.zoo import registry, study
 
 __all__ = [
@@ -563,6 +565,13 @@ def _train(args: argparse.Namespace) -> None:
     print(f"Seed: {args.seed}")
     tracked = _start_wandb(args) if args.track else None
     manager = _manager(args)
+    # every SB3 save of the run (rl-zoo3's checkpoints, its final model) whole or absent, for any algorithm
+    with atomic_model_saves():
+        _run_manager(manager, tracked, args)
+
+
+def _run_manager(manager: Any, tracked: Any, args: argparse.Namespace) -> None:
+    """Set the experiment up, then optimize or train and save, as rl-zoo3's ``train()`` does."""
     try:
         results = manager.setup_experiment()
         if results is None:
@@ -595,6 +604,23 @@ def train(argv: Sequence[str] | None = None) -> None:
     except ValueError as error:
         print(f"{prog}: error: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+    except WriteFailed as error:  # a checkpoint, a table, the final model: whole files stay whole
+        print(f"{prog}: error: {error}; {_WRITE_HINT}", file=sys.stderr)
+        raise SystemExit(1) from None
+    except OSError as error:
+        if error.errno not in _FULL_DISK:  # not a place to write to: a real fault, with its traceback
+            raise
+        # a write of rl-zoo3's or SB3's own (monitor.csv, progress.csv) met a full disk or quota
+        print(
+            f"{prog}: error: could not write to {args.log_folder}: {error.strerror}; {_WRITE_HINT}",
+            file=sys.stderr,
+        )
+        raise SystemExit(1) from None
+
+
+#: the errors of a place that cannot take more data, told in one line rather than a traceback
+_FULL_DISK = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG)
+_WRITE_HINT = "free space there or pass another --log-folder (-f)"
 
 
 def run_registered(entry: str, prog: str) -> int:

@@ -29,6 +29,9 @@ from typing import Any
 import optuna
 from rl_zoo3.exp_manager import ExperimentManager
 from rl_zoo3.utils import get_latest_run_id
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from sb3_robust.common.atomic_files import atomic_path, save_model
 
 __all__ = ["ExclusiveExperimentManager", "RunFolderTaken", "claim_folder", "claim_next_run"]
 
@@ -95,6 +98,21 @@ class ExclusiveExperimentManager(ExperimentManager):
         if self.optimization_log_path is not None:
             claim_folder(Path(self.optimization_log_path) / f"trial_{trial.number}")
         return super().objective(trial)
+
+    def save_trained_model(self, model: BaseAlgorithm) -> None:
+        """rl-zoo3's final save (the model, its replay buffer, its ``VecNormalize`` statistics), each file
+        through a temporary name renamed into place: a full disk leaves no truncated file behind."""
+        print(f"Saving to {self.save_path}")
+        save_model(model, f"{self.save_path}/{self.env_name}")
+        if hasattr(model, "save_replay_buffer") and self.save_replay_buffer:
+            print("Saving replay buffer")
+            with atomic_path(os.path.join(self.save_path, "replay_buffer.pkl")) as temporary:
+                model.save_replay_buffer(temporary)
+        if self.normalize:
+            vec_normalize = model.get_vec_normalize_env()
+            assert vec_normalize is not None
+            with atomic_path(os.path.join(self.params_path, "vecnormalize.pkl")) as temporary:
+                vec_normalize.save(str(temporary))
 
     def release(self) -> None:
         """Remove the run folder this manager created, while it holds no model (a failed start)."""
