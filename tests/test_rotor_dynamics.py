@@ -230,3 +230,27 @@ def test_rotor_speeds_exist_only_with_rotor_dynamics():
     lagged.set_rotor_speed(np.zeros(4))  # from rest: the full step of 1 - exp(-t / tau)
     lagged.step(np.full(4, MAX_RPM), np.zeros(3))
     np.testing.assert_allclose(lagged.rotor_speed, MAX_RPM * (1 - math.exp(-DT / L2F_LAG[0])), rtol=1e-12)
+
+
+@pytest.mark.parametrize("trajectory", ["traj1", "traj2"])
+def test_the_rotor_lag_gains_fly_with_l2fs_lag_where_the_default_gains_crash(trajectory):
+    """Issue 42, goal 3: with 55 ms / 249 ms rotors, 5 s under +-0.2 N on the pybullet backend."""
+    from gym_quad_adv.controllers import CascadedController, ControllerGains
+
+    def fly(gains):
+        env = gym.make(
+            "QuadTrack-v0", trajectory=trajectory, disturbance="uniform", disturbance_bound=0.2,
+            rotor_time_constants=L2F_LAG, max_episode_steps=240,
+        )  # fmt: skip
+        controller, total, steps, done = CascadedController(gains), 0.0, 0, False
+        obs, _ = env.reset(seed=3)
+        while not done:
+            obs, _, terminated, truncated, info = env.step(controller.predict(obs)[0])
+            total, steps, done = total + info["cost_user"], steps + 1, terminated or truncated
+        env.close()
+        return terminated, steps, total
+
+    crashed, steps, _ = fly(ControllerGains())
+    assert crashed and steps < 48  # the default gains: within a second
+    crashed, steps, total = fly(ControllerGains.for_rotor_lag())
+    assert not crashed and steps == 240 and total < 400  # 159 and 155 over 5 s (391, 418 per 10 s on 50)
