@@ -6,12 +6,14 @@ from the defaults documented in :mod:`sb3_robust.zoo.cli`.
 """
 
 from sb3_robust.zoo.cli import hyperparams_dir, hyperparams_file, prepare_argv, validate_hyperparams
+from sb3_robust.zoo.experiment import experiment
 from sb3_robust.zoo.registry import ALGORITHMS, ZooAlgorithm, available_algorithms, register, unavailable
 
 __all__ = [
     "ALGORITHMS",
     "ZooAlgorithm",
     "available_algorithms",
+    "experiment",
     "hyperparams_dir",
     "hyperparams_file",
     "prepare_argv",
