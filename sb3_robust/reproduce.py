@@ -330,6 +330,15 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
             reused.append((algo, seed))
     if reused:
         print(f"sb3_robust.reproduce: recorded the shipped models of {reused} from {args.reuse_shipped}")
+    folder = Path(args.reuse_shipped)
+    gone = [point for point in reused if not (shipped_folder(folder, *point) / f"{ENV}.zip").is_file()]
+    if gone:  # a study's folder commits its tables, not its models
+        again = f"python -m sb3_robust.reproduce{' --game' if args.game else ''} --ship {folder}"
+        print(
+            f"sb3_robust.reproduce: {folder} holds the benchmark tables of {len(gone)} grid points but not "
+            f"their models; to train and ship them again: {again}",
+            flush=True,
+        )
     return reused
 
 

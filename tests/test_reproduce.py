@@ -9,7 +9,6 @@ lands while it waits there.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import signal
 import subprocess
@@ -310,30 +309,39 @@ def test_a_study_started_again_over_another_grid_is_refused_with_both_grids_name
         reproduce._open_study(other)
 
 
-def test_the_game_s_shipped_models_are_the_lever_runs_final_models_and_nothing_trains_again(
-    tmp_path: Path,
+def test_shipped_tables_without_their_models_are_recorded_and_say_how_to_train_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """trained_agents/game/ (benchmarks/ship_game.py): every grid point, each the final model of the lever run
-    that reproduce --game trains bit for bit, recorded as a finished trial with its protocol's mean."""
-    agents = Path(__file__).resolve().parents[1] / "trained_agents"
-    spec = importlib.util.spec_from_file_location("ship_game", agents.parent / "benchmarks" / "ship_game.py")
-    ship_game = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ship_game)
+    """A study's folder commits its benchmark tables, not its models: the grid still records the tables as
+    finished trials, and one line names the command that trains and ships the models again."""
+    shipped = _shipped(tmp_path, "rddpg", 1)
     args = reproduce.parse_args(
-        ["--game", "--reuse-shipped", str(agents / "game"), "--out", str(tmp_path / "grid")]
-    )
+        ["--game", "--algos", "rddpg", "--seeds", "1", "--reuse-shipped", str(shipped),
+         "--out", str(tmp_path / "grid")]
+    )  # fmt: skip
     (tmp_path / "grid").mkdir()
     study = reproduce._open_study(args)
-
-    every_point = sorted((algo, seed) for algo in reproduce.ALGORITHMS for seed in reproduce.SEEDS)
-    assert sorted(reproduce.reuse_shipped(study, args)) == every_point
-    assert reproduce.queue_grid(study, args) == []  # nothing left to train
-    for trial in study.get_trials():
-        algo, seed = trial.params["algo"], trial.params["seed"]
-        shipped = agents / "game" / algo / f"{reproduce.ENV}_{seed}"
-        lever = ship_game.LEVER_OF[algo]
-        run = agents / "robustness" / "levers" / lever / algo / f"{reproduce.ENV}_{seed}"
-        assert (shipped / f"{reproduce.ENV}.zip").read_bytes() == (run / f"{reproduce.ENV}.zip").read_bytes()
-        protocol = pd.read_csv(shipped / "benchmark" / "protocol" / "summary.csv")
-        assert protocol["n_episodes"].tolist() == [500, 500] and protocol["policy"].eq(algo).all()
-        assert trial.value == pytest.approx(protocol["mean"].mean(), rel=1e-12)
+    assert reproduce.reuse_shipped(study, args) == [("rddpg", 1)]
+    assert reproduce.queue_grid(study, args) == []
+    lines = [line for line in capsys.readouterr().out.splitlines() if "not their models" in line]
+    assert lines == [
+        f"sb3_robust.reproduce: {shipped} holds the benchmark tables of 1 grid points but not their models; "
+        f"to train and ship them again: python -m sb3_robust.reproduce --game --ship {shipped}"
+    ]
+    # with its model beside its tables, nothing to say
+    with_model = _shipped(tmp_path / "with_model", "td3", 1)
+    (reproduce.shipped_folder(with_model, "td3", 1) / f"{reproduce.ENV}.zip").write_bytes(b"a model")
+    args = reproduce.parse_args(
+        [
+            "--algos",
+            "td3",
+            "--seeds",
+            "1",
+            "--reuse-shipped",
+            str(with_model),
+            "--out",
+            str(tmp_path / "grid"),
+        ]
+    )
+    assert reproduce.reuse_shipped(reproduce._open_study(args), args) == [("td3", 1)]
+    assert "not their models" not in capsys.readouterr().out
