@@ -1,18 +1,16 @@
-"""``make quickstart``: train RDDPG with the full recipe on the batched env, evaluate it beside the
-shipped RDDPG model and the classical controller, and show it fly.
+"""``make quickstart``: train the default RDDPG, judge it against the classical controller, show it fly.
 
 The main job on 2 CPU cores (``python -m sb3_robust.quickstart --help``):
 
-1. train RDDPG on ``QuadTrack-v0`` through the zoo entry point with the recipe of
-   ``hyperparams/rddpg.yml`` (20 batched drones, its full budget, the in-training evaluation on the
-   second core), exactly as ``python -m sb3_robust.train --algo rddpg --env QuadTrack-v0`` does; the run
-   folder is ``<out>/logs/rddpg/QuadTrack-v0_<n>``, and its ``best_model.zip`` is the model the recipe
-   keeps;
-2. evaluate that model, the shipped RDDPG model (``trained_agents/rddpg/QuadTrack-v0_1``) and the
-   controller with ``python -m sb3_robust.benchmark`` on the paper's env: Traj (1) and Traj (2) under
-   uniform +-0.2 N forces and nominal, on common random numbers;
-3. say plainly whether the model flies (no failed episode under the forces, and a cost at most twice the
-   controller's) and write the animation of its flight beside the controller's.
+1. train RDDPG on ``QuadTrack-v0`` with its recommended setting, ``hyperparams/rddpg.yml`` (the paper's
+   game at eta = 10 on 20 batched drones, its full budget), exactly as ``python -m sb3_robust.train --algo
+   rddpg --env QuadTrack-v0`` does; the run folder is ``<out>/logs/rddpg/QuadTrack-v0_<n>`` and the model
+   judged is its final one, ``QuadTrack-v0.zip``;
+2. evaluate it beside the controller on the paper's protocol (``python -m sb3_robust.benchmark``: Traj (1)
+   and Traj (2) under i.i.d. uniform +-0.2 N forces and nominal, on common random numbers) and in the
+   wind at 0.1 N (``python -m sb3_robust.evaluation.wind``: forces that persist, gusts and sinusoids);
+3. say plainly where it stands against the controller (failures first, then the cost) and write the
+   animation of its flight beside the controller's.
 """
 
 from __future__ import annotations
@@ -24,11 +22,12 @@ from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["SHIPPED_RDDPG", "main", "verdict"]
+from sb3_robust import benchmark, train
+from sb3_robust.evaluation import video, wind
+from sb3_robust.evaluation.report import percent
+from sb3_robust.zoo.ship import newest_run
 
-#: the shipped RDDPG model of the recipe (seed 1), in rl-zoo3's layout
-SHIPPED_RDDPG = Path(__file__).resolve().parent.parent / "trained_agents" / "rddpg" / "QuadTrack-v0_1"
-
+__all__ = ["FLIES_WITHIN", "main", "verdict", "wind_verdict"]
 
 #: a model "flies" when no episode fails and its mean cost is at most this many times the controller's
 FLIES_WITHIN = 2.0
@@ -36,8 +35,6 @@ FLIES_WITHIN = 2.0
 
 def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") -> str:
     """One plain sentence per trajectory: does ``label`` fly, and its cost against ``reference``'s."""
-    from sb3_robust.evaluation.report import percent
-
     lines = []
     for trajectory, group in summary.groupby("trajectory", sort=False):
         row = group.set_index("policy")
@@ -61,27 +58,56 @@ def verdict(summary: pd.DataFrame, label: str, reference: str = "controller") ->
     return "\n".join(lines)
 
 
+def wind_verdict(summary: pd.DataFrame, label: str, reference: str = "controller") -> str:
+    """Per wind condition (both trajectories pooled): ``label``'s failures, then its flown cost's ratio.
+
+    ``summary`` is :func:`~sb3_robust.evaluation.wind.summarize_wind`'s table. The flown cost is the mean
+    over the episodes that fly to the end; a condition that ``label`` fails is named first.
+    """
+    pooled = summary.assign(failed=summary["failure_rate"] * summary["episodes"])
+    pooled = pooled.assign(flown_total=pooled["flown_mean_cost"] * (pooled["episodes"] - pooled["failed"]))
+    table = pooled.groupby(["condition", "policy"], sort=False)[["failed", "episodes", "flown_total"]].sum()
+    lines = []
+    for condition in dict.fromkeys(summary["condition"]):
+        own, ref = table.loc[(condition, label)], table.loc[(condition, reference)]
+        flown, ref_flown = (row["flown_total"] / (row["episodes"] - row["failed"]) for row in (own, ref))
+        failed = f"{int(own['failed'])} of {int(own['episodes'])} episodes fail"
+        ref_says = f"the {reference} fails {int(ref['failed'])} of {int(ref['episodes'])}"
+        if own["failed"] == own["episodes"]:
+            lines.append(f"{condition}: {label} fails every episode ({ref_says}).")
+            continue
+        cost = f"flown cost {flown:.0f}" + (
+            f" ({flown / ref_flown:.2f}x the {reference}'s {ref_flown:.0f}; {ref_says})"
+            if ref["failed"] < ref["episodes"]
+            else f" ({ref_says})"
+        )
+        lines.append(
+            f"{condition}: {label} {'flies every episode' if own['failed'] == 0 else failed}, {cost}."
+        )
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_robust.quickstart",
         description="Train RDDPG with the full recipe, judge it, film it (make quickstart).",
     )
     parser.add_argument(
-        "--timesteps", type=int, default=None, help="training env steps (default: the recipe's, 300000)"
+        "--timesteps", type=int, default=None, help="training env steps (default: the yml's, 450000)"
     )
-    parser.add_argument("--episodes", type=int, default=100, help="evaluation episodes per trajectory")
+    parser.add_argument("--episodes", type=int, default=100, help="protocol episodes per trajectory")
+    parser.add_argument(
+        "--wind-episodes", type=int, default=10, help="wind episodes per condition and trajectory"
+    )
     parser.add_argument("--seed", type=int, default=1, help="training seed (default 1)")
     parser.add_argument("--out", type=Path, default=Path("runs/quickstart"), help="output folder")
     args = parser.parse_args(argv)
-    if (args.timesteps is not None and args.timesteps < 1) or args.episodes < 1:
-        parser.error("--timesteps and --episodes must be positive")
-
-    from sb3_robust import benchmark, train
-    from sb3_robust.zoo.ship import newest_run
+    if (args.timesteps is not None and args.timesteps < 1) or args.episodes < 1 or args.wind_episodes < 1:
+        parser.error("--timesteps, --episodes and --wind-episodes must be positive")
 
     logs = args.out / "logs"
     budget = "its full budget" if args.timesteps is None else f"{args.timesteps} steps"
-    print(f"1/3 Training RDDPG on QuadTrack-v0 with the recipe (hyperparams/rddpg.yml), {budget}")
+    print(f"1/4 Training RDDPG on QuadTrack-v0 with its default setting (hyperparams/rddpg.yml), {budget}")
     start = time.perf_counter()
     steps = [] if args.timesteps is None else ["-n", str(args.timesteps)]
     train.main(
@@ -90,33 +116,29 @@ def main(argv: Sequence[str] | None = None) -> None:
             "--num-threads", "1", "--eval-freq", "-1", "--log-interval", "-2", "--progress",
         ]
     )  # fmt: skip
-    run = newest_run(logs / "rddpg")
-    model = run / "best_model.zip"
-    if not model.is_file():
-        model = run / "QuadTrack-v0.zip"
+    model = newest_run(logs / "rddpg") / "QuadTrack-v0.zip"  # the final model, not a checkpoint picked
     print(f"trained in {time.perf_counter() - start:.0f} s; evaluating {model}")
 
-    shipped = SHIPPED_RDDPG / "QuadTrack-v0.zip"
     specs = [f"quickstart=rddpg:{model}", "controller"]
-    if shipped.is_file():
-        specs.insert(1, f"shipped=rddpg:{shipped}")
-    else:
-        print(f"(no shipped model at {shipped}: evaluating the new model and the controller only)")
     out = args.out / "benchmark"
-    print(f"2/3 Evaluating on Traj (1) and Traj (2), {args.episodes} episodes each, +-0.2 N and nominal")
+    print(
+        f"2/4 The paper's protocol: Traj (1) and Traj (2), {args.episodes} episodes each, +-0.2 N and nominal"
+    )
     benchmark.main(
         [*specs, "--episodes", str(args.episodes), "--studies", "nominal", "--out", str(out), "--no-progress"]
     )
-    for condition, folder in (("under uniform +-0.2 N forces", "protocol"), ("nominal", "nominal")):
-        summary = pd.read_csv(out / folder / "summary.csv")
+    for condition, folder in (("under i.i.d. uniform +-0.2 N forces", "protocol"), ("nominal", "nominal")):
         print(f"\nVerdict, {condition}:")
-        for label in ("quickstart", "shipped"):
-            if label in set(summary["policy"]):
-                print(verdict(summary, label))
+        print(verdict(pd.read_csv(out / folder / "summary.csv"), "quickstart"))
     print(f"\nTables and figures: {out}/report.md")
-    print("3/3 Filming the new model beside the controller on Traj (1) under +-0.2 N")
-    from sb3_robust.evaluation import video
 
+    print(f"3/4 The wind at 0.1 N: {args.wind_episodes} episodes per condition and trajectory")
+    wind_out = args.out / "wind"
+    wind.main([*specs, "--bound", "0.1", "--episodes", str(args.wind_episodes), "--out", str(wind_out)])
+    print("\nVerdict, in the wind at 0.1 N:")
+    print(wind_verdict(pd.read_csv(wind_out / "summary.csv"), "quickstart"))
+
+    print("4/4 Filming the new model beside the controller on Traj (1) under +-0.2 N")
     animation = args.out / "fly_traj1.gif"
     video.main([f"quickstart=rddpg:{model}", "controller", "--seconds", "6", "--out", str(animation)])
     print(f"The animation: {animation}")

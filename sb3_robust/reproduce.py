@@ -61,6 +61,7 @@ import yaml
 from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
+from sb3_robust.zoo.cli import hyperparams_dir, hyperparams_file, recipe_file
 from sb3_robust.zoo.runs import RunFolderTaken
 from sb3_robust.zoo.ship import MODELS, chosen_model
 
@@ -111,12 +112,8 @@ def run_folder(folder: Path, algo: str) -> Path:
 
 def conf_file(algo: str, game: bool) -> Path | None:
     """The yml ``algo`` trains on: its game yml with ``--game`` (:data:`GAME_ALGORITHMS`), else its recipe."""
-    from sb3_robust.zoo.cli import hyperparams_dir, hyperparams_file
-
     return (
-        hyperparams_dir() / "game" / f"{algo}.yml"
-        if game and algo in GAME_ALGORITHMS
-        else hyperparams_file(algo)
+        hyperparams_dir() / "game" / f"{algo}.yml" if game and algo in GAME_ALGORITHMS else recipe_file(algo)
     )
 
 
@@ -154,9 +151,10 @@ def train_command(algo: str, seed: int, folder: Path, args: argparse.Namespace) 
     ]  # fmt: skip
     game = args.game
     n_timesteps = args.n_timesteps
-    if game and algo in GAME_ALGORITHMS:
-        command += ["--conf-file", str(conf_file(algo, game))]
-    elif game and n_timesteps is None:
+    conf = conf_file(algo, game)
+    if conf is not None and conf != hyperparams_file(algo):  # RDDPG's recipe, or a game yml
+        command += ["--conf-file", str(conf)]
+    if game and algo not in GAME_ALGORITHMS and n_timesteps is None:
         n_timesteps = int(_yml_entry(conf_file("rddpg", game))["n_timesteps"])
     if n_timesteps is not None:
         command += ["-n", str(n_timesteps)]

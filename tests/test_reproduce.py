@@ -239,6 +239,10 @@ def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() ->
     assert full.algos == list(reproduce.ALGORITHMS) and full.seeds == [1, 2, 3, 4, 5]
     assert full.storage == str(Path("runs/reproduce/study.log")) and full.episodes == 500
     assert "-params" not in reproduce.train_command("td3", 3, Path("/x"), full)  # the yml as it is
+    # the comparison trains RDDPG's recipe, not its default (the game): the recipe's file is named
+    rddpg = reproduce.train_command("rddpg", 1, Path("/x"), full)
+    assert Path(rddpg[rddpg.index("--conf-file") + 1]).parts[-2:] == ("recipe", "rddpg.yml")
+    assert "--conf-file" not in reproduce.train_command("td3", 1, Path("/x"), full)
 
 
 def test_the_game_grid_trains_the_game_ymls_and_the_baselines_on_the_game_s_budget() -> None:

@@ -508,6 +508,10 @@ def _check_paper_table(algo: str, quad: dict) -> None:
 def test_every_hyperparameter_file_has_the_three_entries_and_the_paper_values(algo: str) -> None:
     path = zoo.hyperparams_file(algo)
     assert path is not None, f"hyperparams/{algo}.yml is missing"
+    for key, entry in yaml.safe_load(path.read_text()).items():  # the recommended setting is valid
+        if algo in REGISTERED or algo == "td3":
+            zoo.validate_hyperparams(algo, entry, f"{path}, entry {key!r}")
+    path = zoo.recipe_file(algo)  # the comparison's recipe (RDDPG's own default is the game)
     config = yaml.safe_load(path.read_text())
     assert {"QuadTrack-v0", "LinearGame-v0", "default"} <= set(config)
     quad = config["QuadTrack-v0"]

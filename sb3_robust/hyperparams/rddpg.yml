@@ -1,56 +1,59 @@
-# RDDPG (the paper's method). QuadTrack-v0 holds the learning-to-fly recipe, the same as td3.yml's wherever
-# the two algorithms share a setting (docs/guide/learning_to_fly.md has its ablation); the paper's table as
-# printed is hyperparams/paper/rddpg.yml (--conf-file).
+# RDDPG (the paper's method), the recommended setting: the paper's H-infinity game at its eta = 10, with the
+# adversary learning faster than the user. python -m sb3_robust.train --algo rddpg --env QuadTrack-v0
+# trains it. The paper's table as printed is hyperparams/paper/rddpg.yml; the learning-to-fly recipe that the
+# seven algorithms' comparison trains is hyperparams/recipe/rddpg.yml. Each deviation from the paper below
+# says in one line what it does; the evidence is docs/guide/robustness.md.
 QuadTrack-v0:
-  n_timesteps: !!float 3e5
+  # Deviation: 450 000 steps (the paper: 300 000): the rates decay linearly to 0 over the budget
+  n_timesteps: !!float 4.5e5
   policy: 'MlpPolicy'
-  # Trains on a batch of 20 drones stepped together on the numpy backend (QuadTrackVecEnv, its channel
-  # batched); one batched drone trains bit for bit as one numpy env (docs/guide/performance.md)
+  # 20 drones stepped as one batch on the numpy backend; one batched drone trains as one env, bit for bit
   n_envs: 20
   vec_env_class: gym_quad_adv.vector_env.QuadTrackVecEnv
-  # Training-side options only (gym_quad_adv.training); the evaluation is the paper's env and cost.
   env_kwargs:
+    # Training only: an episode ends 1 m from the target (the evaluation: the paper's 5 m)
     max_position_error: 1.0
+    # Deviation: the adversary trains at 0.15 N, 1.5 times the 0.1 N bound the robustness tests use
+    disturbance_bound: 0.15
   env_wrapper:
-    # r = 0.5 + exp(-2 c_user) while flying, 0 on the failing step; the buffer adds eta^2 |w|^2
+    # The paper's game cost up to a positive scale and a constant: r = b - s (c_user + (k / s) |e_p|^2) while
+    # flying, 0 on the failing step; the buffer adds eta^2 |w|^2, so eta_paper = eta / sqrt(s) = 5 / 0.5 = 10.
+    # Deviation: position_weight 2 weighs the position error at alpha 18 (the paper: 10)
     - gym_quad_adv.training.FlightReward:
-        bonus: 0.5
-        cost_scale: 2.0
-        position_weight: 0.0
-        shape: exp
+        bonus: 2.0
+        cost_scale: 0.25
+        position_weight: 2.0
+        shape: linear
   callback:
-    # RDDPG's own setting: the adversary starts at mu(x) = 0 and does not learn for the first 100 000
-    # steps, so that the user learns to fly before it is pushed (without it, training episodes last about
-    # 40 steps: the adversary learns to push the drone out of the training ball at once)
+    # Deviation: the adversary stays at mu(x) = 0 for the first 100 000 steps, so the user learns to fly first
     - sb3_robust.common.callbacks.FreezeAdversary:
         until: 100000
+    # The paper's protocol every 25 000 steps, in a worker process on the second core
     - sb3_robust.evaluation.callbacks.PaperEvalCallback:
         eval_freq: 25000
         n_episodes: 50
-        # in a worker process on the second core, while training goes on
         asynchronous: true
-  # Deviation: the actors at the critics' rate (the paper: 1e-4 for both actors), all decayed linearly to 0
-  learning_rate: lin_1e-3
+  # Deviation: the user's actor at 3e-4 (the paper: 1e-4), decayed linearly to 0
+  learning_rate: lin_3e-4
+  # Deviation: the adversary at 1e-3 (the paper: 1e-4), the faster player: the game settles at a local
+  # minimax point instead of cycling, and no seed of five falls to the fresh attackers at 0.1 N
   adversary_learning_rate: lin_1e-3
   critic_learning_rate: lin_1e-3
-  # Deviation: eta = 5 instead of 10. The buffer adds eta^2 |w|^2 to a flight reward in (0.5, 1.5]: at
-  # eta = 10 an adversary at its bound adds up to 3 per step and swamps the user's signal (eta 20 hardly
-  # flew, eta 10 flew at 2.4x the controller, eta 5 at TD3's cost; docs/guide/learning_to_fly.md)
+  # eta = 5 on the scaled cost is the paper's eta = 10 (see env_wrapper)
   eta: 5.0
-  # Deviation: TD3's clipped double Q (in reward terms); the paper's min_cost never flew
+  # Deviation: TD3's clipped double Q in reward terms (the paper's min_cost never flew)
   target_aggregation: 'max_cost'
   batch_size: 256
   gamma: 0.99
-  # Deviation: exploration 0.1 for both players instead of 0.2
+  # Deviation: exploration noise 0.1 for both players (the paper: 0.2)
   action_noise: 0.1
   adversary_noise: 0.1
   learning_starts: 15000
-  # Deviation: 0.1 updates per env step, the actors every second one (as td3.yml)
-  # 0.1 updates per env step as gradient_steps / (train_freq * n_envs) = 2 / (1 * 20): SB3 counts train_freq
-  # in steps of all the envs together
+  # Deviation: 0.1 updates per env step (2 per step of the 20-drone batch), the actors every second one
   train_freq: 1
   gradient_steps: 2
   policy_delay: 2
+  # Deviation: [64, 64] tanh networks (the paper: [256, 256])
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
 
 LinearGame-v0:

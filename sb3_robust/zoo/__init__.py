@@ -5,7 +5,13 @@
 from the defaults documented in :mod:`sb3_robust.zoo.cli`.
 """
 
-from sb3_robust.zoo.cli import hyperparams_dir, hyperparams_file, prepare_argv, validate_hyperparams
+from sb3_robust.zoo.cli import (
+    hyperparams_dir,
+    hyperparams_file,
+    prepare_argv,
+    recipe_file,
+    validate_hyperparams,
+)
 from sb3_robust.zoo.experiment import experiment
 from sb3_robust.zoo.registry import ALGORITHMS, ZooAlgorithm, available_algorithms, register, unavailable
 
@@ -17,6 +23,7 @@ __all__ = [
     "hyperparams_dir",
     "hyperparams_file",
     "prepare_argv",
+    "recipe_file",
     "register",
     "unavailable",
     "validate_hyperparams",

@@ -50,6 +50,7 @@ __all__ = [
     "hyperparams_dir",
     "hyperparams_file",
     "prepare_argv",
+    "recipe_file",
     "run",
     "run_registered",
     "train",
@@ -88,6 +89,16 @@ def hyperparams_file(algo: str) -> Path | None:
     """The shipped ``<algo>.yml``, or ``None`` when the package has none (rl-zoo3's own file is used)."""
     path = hyperparams_dir() / f"{algo}.yml"
     return path if path.is_file() else None
+
+
+def recipe_file(algo: str) -> Path | None:
+    """The learning-to-fly recipe of ``algo``, the one the seven algorithms' comparison trains.
+
+    ``hyperparams/recipe/<algo>.yml`` where the algorithm's recommended setting is another one (RDDPG's is
+    the paper's game), else the shipped ``<algo>.yml``.
+    """
+    path = hyperparams_dir() / "recipe" / f"{algo}.yml"
+    return path if path.is_file() else hyperparams_file(algo)
 
 
 def _has_entry(path: Path, env_id: str) -> bool:

@@ -14,6 +14,9 @@ FAST="n_envs:40 batch_size:1024 train_freq:1 gradient_steps:1 policy_kwargs:dict
 declare -A SETTINGS=(
     [rddpg_fast]="rddpg hyperparams/rddpg.yml $FAST"
     [td3_fast]="td3 hyperparams/td3.yml $FAST policy_kwargs:dict(net_arch=[64,64],activation_fn=nn.ReLU,optimizer_kwargs=dict(fused=True))"
+    # the two halves of the fast path apart: ReLU alone at the recipe's cadence, and the big batch alone
+    [rddpg_relu]="rddpg hyperparams/rddpg.yml policy_kwargs:dict(net_arch=[64,64],activation_fn=nn.ReLU)"
+    [rddpg_batch_1024]="rddpg hyperparams/rddpg.yml n_envs:40 batch_size:1024 train_freq:1 gradient_steps:1"
     [rddpg_game_fast]="rddpg hyperparams/game/rddpg.yml $FAST adversary_learning_rate:'lin_1e-3'"
 )
 name=$1
