@@ -1,11 +1,12 @@
-"""The robustness and performance pages' table scripts (``benchmarks/l2_table.py``, ``lever_curves.py``,
-``merge_study.py``, ``worst_force_claim.py``, ``time_to_fly.py``) on hand-made inputs whose tables are
-computed by hand: a crashed run is counted and never averaged, the controller is read once from several
-studies, a run settles when its final cost is within 10 % of its best flown checkpoint, two studies merge
-with their shared controller once, the third claim reads policies from separate studies,
-``benchmarks/ship_lever.sh`` ships each algorithm's studies into its own folder, and a policy flies at the
-first checkpoint without failure within twice the controller's cost, and ``game_cycles.py`` bins a Monitor
-file's episodes by their steps and measures a relapse from the lowest earlier bin."""
+"""The robustness and performance pages' table scripts (``studies/robust_game/``'s ``l2_table.py``,
+``lever_curves.py``, ``merge_study.py``, ``worst_force_claim.py`` and ``benchmarks/time_to_fly.py``) on
+hand-made inputs whose tables are computed by hand: a crashed run is counted and never averaged, the
+controller is read once from several studies, a run settles when its final cost is within 10 % of its best
+flown checkpoint, two studies merge with their shared controller once, the third claim reads policies from
+separate studies, ``studies/robust_game/ship_lever.sh`` ships each algorithm's studies into its own folder,
+and a policy flies at the first checkpoint without failure within twice the controller's cost, and
+``game_cycles.py`` bins a Monitor file's episodes by their steps and measures a relapse from the lowest
+earlier bin."""
 
 from __future__ import annotations
 
@@ -17,11 +18,13 @@ import subprocess
 import pandas as pd
 import pytest
 
-BENCHMARKS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+BENCHMARKS = ROOT / "benchmarks"
+ROBUST_GAME = ROOT / "studies" / "robust_game"
 
 
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+def _load(name: str, folder: pathlib.Path = ROBUST_GAME):
+    spec = importlib.util.spec_from_file_location(name, folder / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -31,7 +34,7 @@ l2_table = _load("l2_table")
 lever_curves = _load("lever_curves")
 merge_study = _load("merge_study")
 worst_force_claim = _load("worst_force_claim")
-time_to_fly = _load("time_to_fly")
+time_to_fly = _load("time_to_fly", BENCHMARKS)
 game_cycles = _load("game_cycles")
 
 
@@ -187,8 +190,8 @@ def test_worst_force_claim_reads_each_policy_from_its_own_study(tmp_path: pathli
 
 def test_ship_lever_puts_each_algorithms_studies_in_its_own_folder(tmp_path: pathlib.Path) -> None:
     # robust_game.sh names another algorithm's studies <study>_<algo>_<seeds>/: td3_dr's are not td3's
-    (tmp_path / "benchmarks").mkdir()
-    shutil.copy(BENCHMARKS / "ship_lever.sh", tmp_path / "benchmarks")
+    (tmp_path / "studies" / "robust_game").mkdir(parents=True)
+    shutil.copy(ROBUST_GAME / "ship_lever.sh", tmp_path / "studies" / "robust_game")
     lever = tmp_path / "runs" / "levers" / "budget"
     for algo in ("rddpg", "td3", "td3_dr"):
         model = lever / f"{algo}_1" / algo / "QuadTrack-v0_1"
@@ -198,7 +201,7 @@ def test_ship_lever_puts_each_algorithms_studies_in_its_own_folder(tmp_path: pat
         tag = "1_2" if algo == "rddpg" else f"{algo}_1_2"  # RDDPG, the lever's own, without its name
         (lever / f"wind_{tag}").mkdir()
         (lever / f"wind_{tag}" / "episodes.csv").write_text(algo)
-    subprocess.run(["bash", "benchmarks/ship_lever.sh", "budget"], cwd=tmp_path, check=True)
+    subprocess.run(["bash", "studies/robust_game/ship_lever.sh", "budget"], cwd=tmp_path, check=True)
     shipped = tmp_path / "trained_agents" / "robustness" / "levers" / "budget"
     assert (shipped / "wind_episodes.csv").read_text() == "rddpg"
     for algo in ("td3", "td3_dr"):

@@ -7,7 +7,8 @@ It reads what exists and writes ``docs/guide/results.md`` and its figures under 
 * the trials of the ``make reproduce`` study (:mod:`sb3_robust.reproduce`), for the (algorithm, seed) pairs
   not shipped: each complete trial's user attributes hold its benchmark numbers, per condition and
   trajectory, and its run folder;
-* the robustness studies (``make robustness``) and the eta study (``benchmarks/eta_tuning.py --report``).
+* the robustness studies (``make robustness``) and the eta study
+  (``studies/eta_tuning/eta_tuning.py --report``).
 
 Per algorithm, condition and trajectory it reports the pooled mean and std of the episode cost, the
 failure rate and the distribution over episodes (the paper's figure); across seeds, the mean of the

@@ -38,7 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--robustness", default="trained_agents/robustness", help="the output of make robustness"
     )
     parser.add_argument(
-        "--eta-tuning", default="trained_agents/eta_tuning", help="the output of benchmarks/eta_tuning.py"
+        "--eta-tuning",
+        default="trained_agents/eta_tuning",
+        help="the output of studies/eta_tuning/eta_tuning.py",
     )
     parser.add_argument("--episodes", type=int, default=500, help="the controller's episodes")
     return parser

@@ -410,10 +410,10 @@ def robustness(folder: Path | None) -> Robustness | None:
 
 
 # ---------------------------------------------------------------------------------------------------
-# The eta study (the output of benchmarks/eta_tuning.py --report)
+# The eta study (the output of studies/eta_tuning/eta_tuning.py --report)
 # ---------------------------------------------------------------------------------------------------
 
-#: the groups of the eta study's protocol (benchmarks/eta_tuning.py), in the page's order
+#: the groups of the eta study's protocol (studies/eta_tuning/eta_tuning.py), in the page's order
 ETA_GROUPS = {
     "controller": "controller",
     "tuned": "RDDPG, the study's best trial",
@@ -439,7 +439,8 @@ class EtaStudy:
 
 
 def eta_study(folder: Path | None) -> EtaStudy | None:
-    """The eta study in ``folder``; None when ``benchmarks/eta_tuning.py --report`` has not written it."""
+    """The eta study in ``folder``; None when ``studies/eta_tuning/eta_tuning.py --report`` has not
+    written it."""
     if folder is None or not (folder / "trials.csv").is_file():
         return None
     best = folder / "best_trial.txt"

@@ -31,7 +31,7 @@ def write_page(
     """Compute every number, draw the figures into ``figures`` and write the Markdown ``page``.
 
     ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), ``eta_tuning`` that
-    of ``benchmarks/eta_tuning.py --report``, if any.
+    of ``studies/eta_tuning/eta_tuning.py --report``, if any.
     """
     results = numbers.compute_results(per_seed, trials, controller, robustness, eta_tuning)
     drawn = drawing.draw(results, figures)

@@ -2,7 +2,7 @@ r"""The seven algorithms on one budget: the comparison of the issue on robustnes
 
 The shipped models (the rest of the page) train each algorithm on its recipe for 300 000 steps. The
 robustness work trained every algorithm again on 450 000 steps, 5 seeds each
-(``benchmarks/game_lever.sh``, shipped by ``benchmarks/ship_lever.sh`` into
+(``studies/robust_game/game_lever.sh``, shipped by ``studies/robust_game/ship_lever.sh`` into
 ``trained_agents/robustness/levers/``):
 
 * RDDPG, RDPG and RARL, the algorithms whose training the paper's game changes, on the game yml's game
@@ -10,7 +10,7 @@ robustness work trained every algorithm again on 450 000 steps, 5 seeds each
 * TD3, TD3-DR, PR-MDP and NR-MDP on their recipe (``hyperparams/<algo>.yml``) with ``n_timesteps: 450000``
   (the lever ``recipe_budget_4.5e5``).
 
-Each algorithm's folder holds the episodes of the same studies (``benchmarks/robust_game.sh``): the
+Each algorithm's folder holds the episodes of the same studies (``studies/robust_game/robust_game.sh``): the
 protocol (``protocol_episodes.csv``), the wind at 0.1 N (``wind_episodes.csv``), the fresh attacker at 0.1 N
 and at 0.05 N (``attack_episodes.csv``, ``attack05_episodes.csv``) and the :math:`L_2` gain
 (``l2_summary.csv``). Each file holds the controller and that one learned policy, under the label its study
@@ -84,7 +84,7 @@ HELDOUT = {
     "heldout_2": ("attack_0.1_seed2/episodes.csv", "a third attacker (attacker seed 2)"),
 }
 #: a held-out study's label of each algorithm: ``<algo>_game`` on the game's lever, ``<algo>_budget`` on the
-#: recipe's (the labels ``benchmarks/robust_game.sh`` gives the lever's own studies)
+#: recipe's (the labels ``studies/robust_game/robust_game.sh`` gives the lever's own studies)
 HELDOUT_LABELS = {f"{a}_{'game' if lever == GAME_LEVER else 'budget'}": a for a, lever in LEVERS.items()}
 #: a run settles when its final checkpoint's cost is within 10 % of its best's (the issue's bar)
 SETTLES = 1.1
@@ -95,7 +95,7 @@ def _learned_label(frame: pd.DataFrame, path: Path) -> str:
     if len(learned) != 1:
         raise ValueError(
             f"{path} holds the policies {learned}: each algorithm's study file holds the controller and that "
-            "one algorithm (benchmarks/robust_game.sh); split the file by policy"
+            "one algorithm (studies/robust_game/robust_game.sh); split the file by policy"
         )
     return learned[0]
 

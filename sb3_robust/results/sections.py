@@ -416,11 +416,15 @@ def _eta_study_sentence(study: EtaStudy) -> str:
             f"`python -m sb3_robust.train --algo rddpg -optimize --search-space exploration`, "
             f"{_steps(record['n_timesteps'])} steps a trial, scored by rl-zoo3 at its end on the mean paper "
             f"cost of {record['eval_episodes']} episodes under uniform +-{record['eval_bound']:g} N, which "
-            "SB3's Monitor records below the training reward; `benchmarks/eta_tuning.py` holds the command"
+            "SB3's Monitor records below the training reward; `studies/eta_tuning/eta_tuning.py` holds the "
+            "command"
         )
     else:
         space = "eta"
-        how = "`benchmarks/eta_tuning.py` holds the command; the folder has no `study.json` with its budget"
+        how = (
+            "`studies/eta_tuning/eta_tuning.py` holds the command; the folder has no `study.json` with its "
+            "budget"
+        )
     return (
         f"An Optuna study of {len(trials)} trials ({done} complete, {pruned} pruned) over {space} and both "
         f"players' exploration standard deviations, with the rest of the recipe fixed ({how}). A pruned "
@@ -512,7 +516,7 @@ def eta_lines(study: EtaStudy | None, figures: Figures) -> list[str]:
     if study is None:
         return [
             "\n## Eta tuned\n",
-            "Not run yet: `benchmarks/eta_tuning.py --run --report` runs the study and writes "
+            "Not run yet: `studies/eta_tuning/eta_tuning.py --run --report` runs the study and writes "
             "`trained_agents/eta_tuning/`.\n",
         ]
     out = ["\n## Eta tuned\n", _eta_study_sentence(study)]

@@ -1,12 +1,13 @@
-"""The tables of docs/guide/robustness.md from ``benchmarks/robust_game.sh``'s outputs in ``runs/game/``.
+"""The tables of docs/guide/robustness.md from ``studies/robust_game/robust_game.sh``'s outputs in
+``runs/game/``.
 
 For each study (the wind at 0.1 N, the paper's protocol at +-0.2 N, the fresh attacker at 0.1 N), per
 policy: the failure rate pooled over its seeds and episodes, the worst seed's, and the mean cost of the
 episodes that flew to the end (a failed episode's cost holds the failure penalty, so it is left out).
 
-    python benchmarks/robust_game_report.py 1 2 3      # the seeds robust_game.sh ran; writes the table
-    python benchmarks/robust_game_report.py --merge-wind 1_2_3 4_5   # wind studies run on groups of seeds
-    python benchmarks/robust_game_report.py 1 2 3 4 5 --runs runs/levers/user_lr_3e-4 \
+    python studies/robust_game/robust_game_report.py 1 2 3     # the seeds robust_game.sh ran; the table
+    python studies/robust_game/robust_game_report.py --merge-wind 1_2_3 4_5   # wind run on seed groups
+    python studies/robust_game/robust_game_report.py 1 2 3 4 5 --runs runs/levers/user_lr_3e-4 \
         --table docs/_static/robust_game_user_lr.md       # a lever's (LEVER=... robust_game.sh)
 """
 
@@ -19,7 +20,7 @@ import pandas as pd
 
 from sb3_robust.evaluation.report import percent
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GAME = ROOT / "runs" / "game"
 TABLE = ROOT / "docs" / "_static" / "robust_game.md"
 ORDER = ["controller", "rddpg_game", "rddpg", "td3"]

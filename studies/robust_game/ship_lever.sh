@@ -2,9 +2,9 @@
 # Copy a lever's final models, curves and studies from runs/levers/<lever>/ (git-ignored) into
 # trained_agents/robustness/levers/<lever>/ (committed), in rl-zoo3's layout: <algo>/QuadTrack-v0_<seed>/.
 #
-#   bash benchmarks/ship_lever.sh user_lr_3e-4
+#   bash studies/robust_game/ship_lever.sh user_lr_3e-4
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 lever=$1
 from=runs/levers/$lever
 to=trained_agents/robustness/levers/$lever

@@ -7,11 +7,12 @@ RDPG, RARL, PR-MDP and NR-MDP) or by its training forces (TD3, TD3-DR), with bot
 noise on. Binned by the episodes' cumulative length (the run's steps, to within 20 x 480 of an episode's
 end), each bin's failed fraction is a curve of the training game itself, not of a test.
 
-``collect`` reads the Monitor files of ``benchmarks/game_lever.sh``'s runs into one small CSV (the files
-themselves are not shipped); ``report`` tables and draws that CSV for the Robustness page:
+``collect`` reads the Monitor files of ``studies/robust_game/game_lever.sh``'s runs into one small CSV
+(the files themselves are not shipped); ``report`` tables and draws that CSV for the Robustness page:
 
-    python benchmarks/game_cycles.py collect runs/levers --out trained_agents/robustness/training_failures.csv
-    python benchmarks/game_cycles.py report trained_agents/robustness/training_failures.csv \
+    python studies/robust_game/game_cycles.py collect runs/levers \
+        --out trained_agents/robustness/training_failures.csv
+    python studies/robust_game/game_cycles.py report trained_agents/robustness/training_failures.csv \
         --table docs/_static/game_cycles.md --figure docs/_static/game_cycles.png
 """
 

@@ -4,7 +4,7 @@
 (each run with the controller, the studies' reference) gives two folders of the same condition. This
 writes their episodes as one study, with the tables, Markdown and figure the benchmark writes:
 
-    python benchmarks/merge_study.py runs/rob_05a/attack_0.05 runs/rob_05b/attack_0.05 \
+    python studies/robust_game/merge_study.py runs/rob_05a/attack_0.05 runs/rob_05b/attack_0.05 \
         --out trained_agents/robustness/attack_0.05
 
 A policy in several folders must have flown the same episodes in each (the controller: the same reset
@@ -71,7 +71,8 @@ def main() -> None:
     write_attack_tables(args.out, table, args.seed)
     prune_for_shipping(args.out)  # as make robustness ships a study: its CSVs and PNGs only
     commands = [(s / "command.txt").read_text().strip() for s in args.studies if (s / "command.txt").exists()]
-    merged_by = "python benchmarks/merge_study.py " + " ".join(map(str, args.studies)) + f" --out {args.out}"
+    studies = " ".join(map(str, args.studies))
+    merged_by = f"python studies/robust_game/merge_study.py {studies} --out {args.out}"
     (args.out / "command.txt").write_text("\n".join([*commands, merged_by]) + "\n")
     print(f"{len(table)} episodes of {table['policy'].nunique()} policies in {args.out}")
 

@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # The Robustness page's two lever tables, rebuilt from the committed models and episodes
-# (trained_agents/robustness/, written by benchmarks/ship_lever.sh): each lever's training curves
+# (trained_agents/robustness/, written by studies/robust_game/ship_lever.sh): each lever's training curves
 # (docs/_static/lever_curves.md) and its final models against the wind, the protocol and the attackers
 # (docs/_static/levers_summary.md). A minute or so; nothing is trained.
 #
-#   bash benchmarks/levers_tables.sh
+#   bash studies/robust_game/levers_tables.sh
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
 T=trained_agents/robustness/levers
 GAME=user_lr_3e-4_bound_0.15_budget_4.5e5
-$PY benchmarks/levers_summary.py --out docs/_static/levers_summary.md >/dev/null
+$PY studies/robust_game/levers_summary.py --out docs/_static/levers_summary.md >/dev/null
 curves=(
     "the first game yml (user at 1e-3)=trained_agents/robustness/game/rddpg"
     "user_lr_3e-4, the game yml before the budget lever=$T/user_lr_3e-4/rddpg"
@@ -31,5 +31,5 @@ for algo in td3 td3_dr prmdp nrmdp; do
         curves+=("the recipe's ${NAMES[$algo]} on 450 000 steps (ALGO=$algo, recipe_budget_4.5e5)=$T/recipe_budget_4.5e5/$algo")
 done
 curves+=("RDPG on the game yml's game (ALGO=rdpg)=$T/$GAME/rdpg" "RARL on the game yml's game (ALGO=rarl)=$T/$GAME/rarl")
-$PY benchmarks/lever_curves.py "${curves[@]}" --out docs/_static/lever_curves.md >/dev/null
+$PY studies/robust_game/lever_curves.py "${curves[@]}" --out docs/_static/lever_curves.md >/dev/null
 echo "wrote docs/_static/levers_summary.md and docs/_static/lever_curves.md"

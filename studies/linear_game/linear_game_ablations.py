@@ -1,6 +1,6 @@
 """What the LinearGame-v0 setting of RDDPG depends on: one change at a time, and an exact-fit check.
 
-    .venv/bin/python benchmarks/linear_game_ablations.py      # about 5 minutes on one core
+    .venv/bin/python studies/linear_game/linear_game_ablations.py      # about 5 minutes on one core
 
 Each run is ``benchmarks/linear_game_convergence.py``'s setting at ``eta = 1.45`` (seed 0, 3000 steps)
 with one change: a ReLU critic, little adversary exploration, or the default random actor initialisation
@@ -20,9 +20,9 @@ import torch as th
 from gym_quad_adv.linear_game import LinearGameEnv
 from sb3_robust import RDDPG
 
-SPEC = importlib.util.spec_from_file_location(
-    "linear_game_convergence", pathlib.Path(__file__).resolve().parent / "linear_game_convergence.py"
-)
+#: the convergence benchmark, whose setting and model each ablation changes one thing of
+CONVERGENCE = pathlib.Path(__file__).resolve().parents[2] / "benchmarks" / "linear_game_convergence.py"
+SPEC = importlib.util.spec_from_file_location("linear_game_convergence", CONVERGENCE)
 bench = importlib.util.module_from_spec(SPEC)
 SPEC.loader.exec_module(bench)
 ETA = 1.45

@@ -3,13 +3,13 @@
 # docs/guide/robustness.md on the final models: the wind study at the training bound (0.1 N) and a fresh
 # attacker at 0.1 N, beside the shipped recipe's RDDPG and TD3 of the same seeds and the controller.
 #
-#   bash benchmarks/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)
-#   LEVER=user_lr_3e-4 bash benchmarks/robust_game.sh 1 2 3 4 5
-#   ALGO=td3 LABEL=td3_budget LEVER=recipe_budget_4.5e5 bash benchmarks/robust_game.sh 1 2 3 4 5
+#   bash studies/robust_game/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)
+#   LEVER=user_lr_3e-4 bash studies/robust_game/robust_game.sh 1 2 3 4 5
+#   ALGO=td3 LABEL=td3_budget LEVER=recipe_budget_4.5e5 bash studies/robust_game/robust_game.sh 1 2 3 4 5
 #
-# With LEVER, the models are a lever's of benchmarks/game_lever.sh (trained there if missing), the studies
-# go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes are
-# the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
+# With LEVER, the models are a lever's of studies/robust_game/game_lever.sh (trained there if missing), the
+# studies go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes
+# are the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
 # ALGO (rddpg) picks the lever's algorithm and LABEL (<algo>_game) its name in the studies' tables; another
 # algorithm's studies are named with it (wind_td3_1_2_3/), so that two algorithms share a lever's folder.
 #
@@ -19,12 +19,12 @@
 # trained_agents/robustness/levers/) is not trained again (an unfinished run folder is started afresh), and
 # a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
 LEVER=${LEVER:-}
 ALGO=${ALGO:-rddpg}
 LABEL=${LABEL:-${ALGO}_game}
-[[ $ALGO == rddpg || -n $LEVER ]] || { echo "ALGO=$ALGO needs a LEVER (benchmarks/game_lever.sh)" >&2; exit 2; }
+[[ $ALGO == rddpg || -n $LEVER ]] || { echo "ALGO=$ALGO needs a LEVER (studies/robust_game/game_lever.sh)" >&2; exit 2; }
 OUT=runs/game
 [[ -n $LEVER ]] && OUT=runs/levers/$LEVER
 EPISODES=${EPISODES:-20}
@@ -39,7 +39,7 @@ for seed in "${seeds[@]}"; do
     if [[ -n $LEVER && ! -f $model && -f $shipped ]]; then
         model=$shipped  # shipped by ship_lever.sh in an earlier session: its studies go on, no retraining
     elif [[ -n $LEVER && ! -f $model ]]; then
-        bash benchmarks/game_lever.sh "$LEVER" "$seed"
+        bash studies/robust_game/game_lever.sh "$LEVER" "$seed"
     elif [[ ! -f $model ]]; then
         rm -rf "$folder"
         echo "$(date -u +%FT%TZ) train seed $seed" | tee -a "$OUT/log.txt"

@@ -3,12 +3,12 @@
 ``make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game`` records every shipped grid point as a
 finished trial. This ships each point as a ``reproduce --game`` trial would: the run's final model, with the
 trial's own benchmark on it (``sb3_robust.reproduce.benchmark_command``: the protocol and nominal, 500
-episodes per trajectory). The runs are ``benchmarks/game_lever.sh``'s, which ``reproduce --game`` trains bit
-for bit (docs/guide/zoo.md): RDDPG, RDPG and RARL on the game yml (the lever that is the game yml's
+episodes per trajectory). The runs are ``studies/robust_game/game_lever.sh``'s, which ``reproduce --game``
+trains bit for bit (docs/guide/zoo.md): RDDPG, RDPG and RARL on the game yml (the lever that is the game yml's
 settings), the others on their recipe at 450 000 steps. A grid point already shipped is skipped; about 30 s
 of one core each.
 
-    python benchmarks/ship_game.py
+    python studies/robust_game/ship_game.py
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 from sb3_robust import reproduce
 from sb3_robust.zoo.ship import chosen_model, ship_run
 
-#: the lever of benchmarks/game_lever.sh whose runs each algorithm's grid points are
+#: the lever of studies/robust_game/game_lever.sh whose runs each algorithm's grid points are
 GAME_LEVER, RECIPE_LEVER = "user_lr_3e-4_bound_0.15_budget_4.5e5", "recipe_budget_4.5e5"
 LEVER_OF = {a: GAME_LEVER if a in reproduce.GAME_ALGORITHMS else RECIPE_LEVER for a in reproduce.ALGORITHMS}
 
@@ -43,7 +43,7 @@ def main() -> None:
                 continue
             run = lever_run(algo, seed)
             if not (run / f"{reproduce.ENV}.zip").is_file():
-                raise SystemExit(f"no finished run {run}: train it with benchmarks/game_lever.sh")
+                raise SystemExit(f"no finished run {run}: train it with studies/robust_game/game_lever.sh")
             model = chosen_model(run, trial.model, reproduce.ENV)
             command = reproduce.benchmark_command(algo, model, run / "benchmark", trial)
             reproduce._run(command, run / "benchmark.log")

@@ -6,7 +6,7 @@ the fresh attacker's failure rate per seed, a 95 % bootstrap interval over seeds
 This applies the same test to attack studies run in separate folders, each policy named by its label:
 
     L=trained_agents/robustness/levers
-    python benchmarks/worst_force_claim.py --reference rddpg_budget \
+    python studies/robust_game/worst_force_claim.py --reference rddpg_budget \
         rddpg_budget=$L/user_lr_3e-4_bound_0.15_budget_4.5e5/attack_episodes.csv:rddpg_game \
         td3_budget=$L/recipe_budget_4.5e5/td3/attack_episodes.csv:td3_budget
 """

@@ -4,7 +4,7 @@ Per seed: the cost under +-0.2 N (mean of Traj (1) and (2), 50 episodes each) an
 every 50 000 steps from the adversary's start to the run's budget, the best checkpoint, and whether the
 run settles (its final cost within 10 % of its best, the issue's bar).
 
-    python benchmarks/lever_curves.py "the game yml=trained_agents/robustness/game/rddpg" \
+    python studies/robust_game/lever_curves.py "the game yml=trained_agents/robustness/game/rddpg" \
         "user_lr_3e-4=runs/levers/user_lr_3e-4" --out docs/_static/lever_curves.md
 """
 

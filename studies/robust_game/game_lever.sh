@@ -2,16 +2,16 @@
 # One lever of the issue on robustness, tried on the game yml (hyperparams/game/rddpg.yml): the yml with
 # rl-zoo3's --hyperparams overrides, seed by seed, into runs/levers/<lever>/ (git-ignored).
 #
-#   bash benchmarks/game_lever.sh user_lr_3e-4 2 4    # a lever named in LEVERS below, then seeds
-#   ALGO=td3 bash benchmarks/game_lever.sh none 1 2   # another algorithm's game yml (hyperparams/game/)
-#   ALGO=td3 bash benchmarks/game_lever.sh recipe_budget_4.5e5 1  # a lever on the recipe's yml (CONFS below)
+#   bash studies/robust_game/game_lever.sh user_lr_3e-4 2 4    # a lever named in LEVERS below, then seeds
+#   ALGO=td3 bash studies/robust_game/game_lever.sh none 1 2   # another algorithm's game yml (hyperparams/game/)
+#   ALGO=td3 bash studies/robust_game/game_lever.sh recipe_budget_4.5e5 1  # a lever on the recipe (CONFS)
 #
 # Each seed's in-training curve (evaluations.csv: the paper's protocol every 25 000 steps) is what the
 # lever is judged on first (docs/guide/robustness.md, "Levers"); the wind and the attacker follow for the
 # lever that settles. Resumable: a seed whose final model exists is not trained again. Seeds given
 # together train side by side, one core each.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
 ALGO=${ALGO:-rddpg}
 # The game yml these levers were measured on, before the budget lever was promoted into it: 300 000 steps

@@ -1,10 +1,10 @@
 """One row per lever of the game yml: its final models against the wind, the protocol and the attacker.
 
 Read from the committed episodes (``trained_agents/robustness/game/`` for the game yml,
-``trained_agents/robustness/levers/<lever>/`` for each lever, ``benchmarks/ship_lever.sh``), so that the
-table is rebuilt from the repository alone:
+``trained_agents/robustness/levers/<lever>/`` for each lever, ``studies/robust_game/ship_lever.sh``), so
+that the table is rebuilt from the repository alone:
 
-    python benchmarks/levers_summary.py --out docs/_static/levers_summary.md
+    python studies/robust_game/levers_summary.py --out docs/_static/levers_summary.md
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pandas as pd
 
 from sb3_robust.evaluation.report import percent
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 ROBUSTNESS = ROOT / "trained_agents" / "robustness"
 #: the wind's five hardest conditions for the learned policies (docs/guide/robustness.md)
 HARDEST = ("constant", "gusts 0.5 s", "gusts 2 s", "sine 0.2 Hz", "sine 0.5 Hz")

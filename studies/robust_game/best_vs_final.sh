@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # The best in-training checkpoint (best_model.zip) of each seed against its final model, for the game yml
 # (the budget lever) and the force lever: the wind at 0.1 N, the protocol and the fresh attacker at 0.1 N,
-# with the same commands and seeds as benchmarks/robust_game.sh's studies of the final models, so that the
+# with the same commands and seeds as robust_game.sh's studies of the final models, so that the
 # episodes pair up (common random numbers; the controller's are equal in both). Needs the levers' run
-# folders (benchmarks/game_lever.sh). Resumable by done/; about 35 min of one core.
+# folders (studies/robust_game/game_lever.sh). Resumable by done/; about 35 min of one core.
 # docs/guide/robustness.md, "Why the game does not settle".
 #
-#   bash benchmarks/best_vs_final.sh
+#   bash studies/robust_game/best_vs_final.sh
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
 OUT=${OUT:-runs/best_vs_final}
 mkdir -p $OUT

@@ -14,7 +14,7 @@
    recipe, ``runs/learning_to_fly/explore/rddpg_eta10_s*``, shipped here as ``eta10_seed*.zip``) and the
    shipped RDDPG at eta = 5 (seeds 1-3).
 
-    MPLBACKEND=Agg OMP_NUM_THREADS=1 .venv/bin/python benchmarks/eta_tuning.py --run --report
+    MPLBACKEND=Agg OMP_NUM_THREADS=1 .venv/bin/python studies/eta_tuning/eta_tuning.py --run --report
 
 ``make results`` puts what ``--report`` wrote on the results page.
 """
@@ -35,7 +35,7 @@ import yaml
 from sb3_robust.evaluation.report import prune_for_shipping
 from sb3_robust.zoo.study import make_storage, save_study_plots
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 RUNS = REPO / "runs" / "tune_eta"
 OUT = REPO / "trained_agents" / "eta_tuning"
 STUDY = "rddpg_eta_exploration"
