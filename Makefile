@@ -69,7 +69,7 @@ reproduce: $(STAMP)
 # training bound 0.1 N and at 0.05 N; the wind at 0.1 N) on the shipped models' seed 1 and the controller,
 # into trained_agents/robustness/; more options through ROBUSTNESS_ARGS (--seeds 1 2 3 4 5, --studies).
 # The attackers train 10 000 steps, half the benchmark's default: the attacker's curve
-# (python -m sb3_robust.evaluation.attack_curve, docs/guide/robustness.md) says where the attack stops
+# (python -m sb3_robust.evaluation.attack_curve, docs/studies/robustness.md) says where the attack stops
 # improving.
 ROBUSTNESS_ARGS ?= --attack-steps 10000
 robustness: $(STAMP)

@@ -35,7 +35,7 @@ model) would need its private grid ids.
         --eval-freq 200 --eval-episodes 1 --train-params learning_starts:100    # a tiny grid (CI)
     python -m sb3_robust.reproduce --game --ship trained_agents/game   # the comparison on the paper's game
 
-``--game`` is the issue on robustness's fair comparison (``docs/guide/robustness.md``): RDDPG, RDPG and
+``--game`` is the issue on robustness's fair comparison (``docs/studies/robustness.md``): RDDPG, RDPG and
 RARL, whose training the game changes, train on ``hyperparams/game/<algo>.yml``, and the other algorithms
 on their recipe at the game yml's budget, in a study and folders of its own (``reproduce_game``,
 ``runs/reproduce_game``). It evaluates and ships each run's final model, not its best checkpoint: the issue
@@ -465,7 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--game",
         action="store_true",
-        help="the paper's game (docs/guide/robustness.md): RDDPG, RDPG and RARL on hyperparams/game/, the "
+        help="the paper's game (docs/studies/robustness.md): RDDPG, RDPG and RARL on hyperparams/game/, the "
         "other algorithms on their recipe at the game yml's budget; its own study and folders",
     )
     parser.add_argument(

@@ -10,7 +10,7 @@ its shipped models of ``--seeds`` (several models under one label are that algor
 * ``attack_0.1`` and ``attack_0.05``: the fresh attacker within the training bound, at 0.1 N and at half of
   it, on ``--attack-trajectories`` (Traj (1) by default: an attacker per model and trajectory is the
   costliest study). The 0.2 N ``attack`` crashes every policy, the controller's included, so it ranks
-  nothing; these discriminate (``docs/guide/robustness.md``);
+  nothing; these discriminate (``docs/studies/robustness.md``);
 * ``wind``: forces that persist, at the training bound (:mod:`sb3_robust.evaluation.wind`), with the
   controller's calibration: per condition the bound up to which it survives every episode.
 

@@ -19,7 +19,12 @@ import pytest
 from markdown_it import MarkdownIt
 
 REPO = Path(__file__).resolve().parents[1]
-PAGES = ["README.md", *(f"docs/guide/{p.name}" for p in sorted((REPO / "docs" / "guide").glob("*.md")))]
+#: the README, the guides and the studies' pages: the studies' code runs as written too
+PAGES = ["README.md"] + [
+    f"docs/{part}/{page.name}"
+    for part in ("guide", "studies")
+    for page in sorted((REPO / "docs" / part).glob("*.md"))
+]
 
 #: the benchmark at one episode of Traj (1)
 FEWER = " --episodes 1 --trajectories traj1 --no-progress"

@@ -1,4 +1,4 @@
-"""hyperparams/game/rddpg.yml plays the paper's game up to a positive affine map (docs/guide/robustness.md).
+"""hyperparams/game/rddpg.yml plays the paper's game up to a positive affine map (docs/studies/robustness.md).
 
 The learner's discounted return of an episode, with the yml's FlightReward and the buffer's
 eta_r^2 ||w||^2, must equal b / (1 - gamma) - s * (the paper's discounted game cost at eta = eta_r / sqrt(s),

@@ -49,7 +49,7 @@ class AttackConfig:
     episodes: int | None = None
     # The attacker's reward is c_user - eta^2 ||w||^2, here and in the l2 study. 0 (the default): the worst
     # force within the bound, the test; the paper's eta: the game's adversary, which the penalty makes
-    # weaker (docs/guide/robustness.md)
+    # weaker (docs/studies/robustness.md)
     eta: float = 0.0
 
 

@@ -356,10 +356,10 @@ def same_budget(results: Results, figures: Figures) -> list[str]:
         "eta = 10, the adversary trained at 0.15 N), and TD3, TD3-DR, PR-MDP and NR-MDP on their recipe with "
         "`n_timesteps: 450000`. Each model is its run's final one, not a chosen checkpoint. The models and "
         f"every episode are in `{same.folder}/` (`sb3_robust.results.same_budget` names each folder), and "
-        "{doc}`robustness` gives the commands that trained and studied them; the same models, with the "
-        "500-episode benchmark of a reproduce trial, are `trained_agents/game/`, which `make reproduce "
-        "SHIPPED=trained_agents/game REPRODUCE_ARGS=--game` records without training again ({doc}`zoo`). "
-        "The protocol here is 100 "
+        "{doc}`../studies/robustness` gives the commands that trained and studied them; the same models, "
+        "with the 500-episode benchmark of a reproduce trial, are `trained_agents/game/`, which "
+        "`make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game` records without training "
+        "again ({doc}`zoo`). The protocol here is 100 "
         "episodes per trajectory and seed under uniform +-0.2 N; the studies are those of the robustness "
         "section above, on these models.\n",
     ]

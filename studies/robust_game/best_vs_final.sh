@@ -4,7 +4,7 @@
 # with the same commands and seeds as robust_game.sh's studies of the final models, so that the
 # episodes pair up (common random numbers; the controller's are equal in both). Needs the levers' run
 # folders (studies/robust_game/game_lever.sh). Resumable by done/; about 35 min of one core.
-# docs/guide/robustness.md, "Why the game does not settle".
+# docs/studies/robustness.md, "Why the game does not settle".
 #
 #   bash studies/robust_game/best_vs_final.sh
 set -euo pipefail

@@ -7,7 +7,7 @@
 #   ALGO=td3 bash studies/robust_game/game_lever.sh recipe_budget_4.5e5 1  # a lever on the recipe (CONFS)
 #
 # Each seed's in-training curve (evaluations.csv: the paper's protocol every 25 000 steps) is what the
-# lever is judged on first (docs/guide/robustness.md, "Levers"); the wind and the attacker follow for the
+# lever is judged on first (docs/studies/robustness.md, "Levers"); the wind and the attacker follow for the
 # lever that settles. Resumable: a seed whose final model exists is not trained again. Seeds given
 # together train side by side, one core each.
 set -euo pipefail
@@ -59,7 +59,7 @@ declare -A LEVERS=(
     # the players' timescales the other way round: the adversary at lin_1e-3, 3.3 times the user's lin_3e-4
     # (the game yml: lin_1e-4, a third of it). Two-timescale gradient play in a min-max game settles at a
     # local minimax point when the maximising player is the faster one; with the slower adversary the
-    # training game cycles (docs/guide/robustness.md, "Why the game does not settle")
+    # training game cycles (docs/studies/robustness.md, "Why the game does not settle")
     [adversary_fast]="adversary_learning_rate:'lin_1e-3'"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")

@@ -18,7 +18,7 @@ from sb3_robust.evaluation.report import percent
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBUSTNESS = ROOT / "trained_agents" / "robustness"
-#: the wind's five hardest conditions for the learned policies (docs/guide/robustness.md)
+#: the wind's five hardest conditions for the learned policies (docs/studies/robustness.md)
 HARDEST = ("constant", "gusts 0.5 s", "gusts 2 s", "sine 0.2 Hz", "sine 0.5 Hz")
 #: a lever's policies as robust_game.sh labels them (LABEL), and what each is beside the lever's name
 POLICIES = {

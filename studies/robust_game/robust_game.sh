@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # RDDPG on the paper's game (hyperparams/game/rddpg.yml), seed by seed, then the robustness conditions of
-# docs/guide/robustness.md on the final models: the wind study at the training bound (0.1 N) and a fresh
+# docs/studies/robustness.md on the final models: the wind study at the training bound (0.1 N) and a fresh
 # attacker at 0.1 N, beside the shipped recipe's RDDPG and TD3 of the same seeds and the controller.
 #
 #   bash studies/robust_game/robust_game.sh 1 2 3          # seeds; runs/game/ (git-ignored)

@@ -1,4 +1,4 @@
-"""The tables of docs/guide/robustness.md from ``studies/robust_game/robust_game.sh``'s outputs in
+"""The tables of docs/studies/robustness.md from ``studies/robust_game/robust_game.sh``'s outputs in
 ``runs/game/``.
 
 For each study (the wind at 0.1 N, the paper's protocol at +-0.2 N, the fresh attacker at 0.1 N), per
