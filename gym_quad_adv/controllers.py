@@ -31,13 +31,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from gymnasium import spaces
 
 from gym_quad_adv.crazyflie import CF2X, MAX_RPM, CrazyflieParams, rotor_wrench
-from gym_quad_adv.force_observer import FORCE_DIM
+from gym_quad_adv.force_observer import FORCE_DIM, reads_force
 from gym_quad_adv.physics.base import STATE_DIM, quat_to_matrix
 from gym_quad_adv.quad_track import rpm_to_action
 
-__all__ = ["CascadedController", "ControllerGains"]
+__all__ = ["CascadedController", "ControllerGains", "DisturbanceObserverController"]
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,23 @@ class CascadedController:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, None]:
         """The action(s) for ``observation``; ``state``, ``episode_start``, ``deterministic`` are ignored."""
+        obs = self._checked(observation)
+        action = self._act(*self._split(np.atleast_2d(obs)))
+        return (action[0] if obs.ndim == 1 else action), None
+
+    __call__ = predict
+
+    def commanded_acceleration(self, observation: np.ndarray) -> np.ndarray:
+        """The outer loop's ``a_des`` (world frame, m/s², after the limits) for ``observation``.
+
+        The acceleration whose ``m a_des`` the inner loop turns into thrust and attitude; shape ``(3,)`` or
+        ``(n, 3)`` as the observation is one or a batch.
+        """
+        obs = self._checked(observation)
+        acc = self._acceleration(*self._split(np.atleast_2d(obs)))
+        return acc[0] if obs.ndim == 1 else acc
+
+    def _checked(self, observation: np.ndarray) -> np.ndarray:
         obs = np.asarray(observation, dtype=np.float64)
         # k stacked frames, behind the force estimate of observe_force (3 + 13 k values), which it ignores
         width = obs.shape[-1] if obs.ndim else 0
@@ -141,24 +159,35 @@ class CascadedController:
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation contains NaN or infinite values")
-        action = self._act(np.atleast_2d(obs)[:, -STATE_DIM:])
-        return (action[0] if obs.ndim == 1 else action), None
+        return obs
 
-    __call__ = predict
+    def _split(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(newest frame, world-frame acceleration to cancel or None)`` of a batch of observations."""
+        return obs[:, -STATE_DIM:], None
 
-    def _act(self, x: np.ndarray) -> np.ndarray:
+    def _act(self, x: np.ndarray, cancel: np.ndarray | None = None) -> np.ndarray:
+        return self._attitude_loop(x, self._acceleration(x, cancel))
+
+    def _acceleration(self, x: np.ndarray, cancel: np.ndarray | None = None) -> np.ndarray:
+        """The outer loop: ``a_des`` minus ``cancel`` (world frame, m/s²), then the limits."""
         g, p = self.gains, self.params
-        e_p, e_v, q, omega = x[:, 0:3], x[:, 3:6], x[:, 6:10], x[:, 10:13]
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-
-        # outer loop: desired acceleration, with the tilt limited
+        e_p, e_v = x[:, 0:3], x[:, 3:6]
         acc = np.empty_like(e_p)
         acc[:, :2] = g.kp_xy * e_p[:, :2] + g.kd_xy * e_v[:, :2]
         acc[:, 2] = g.kp_z * e_p[:, 2] + g.kd_z * e_v[:, 2] + p.gravity
+        if cancel is not None:
+            acc -= cancel
         acc[:, 2] = np.maximum(acc[:, 2], 0.2 * p.gravity)
         horizontal = np.linalg.norm(acc[:, :2], axis=1)
         limit = acc[:, 2] * np.tan(g.max_tilt)
         acc[:, :2] *= np.minimum(1.0, limit / np.maximum(horizontal, 1e-9))[:, None]
+        return acc
+
+    def _attitude_loop(self, x: np.ndarray, acc: np.ndarray) -> np.ndarray:
+        """The inner loop and the rotor map: ``F = m a_des`` to a normalized action."""
+        g, p = self.gains, self.params
+        q, omega = x[:, 6:10], x[:, 10:13]
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
         force = p.mass * acc
 
         # inner loop: attitude error on SO(3) towards b3d = F/|F| with yaw 0
@@ -180,3 +209,89 @@ class CascadedController:
         wrench = np.concatenate([np.maximum(thrust, 0.0)[:, None], torque], axis=1)
         rpm_sq = np.clip(wrench @ self._unmix.T, 0.0, MAX_RPM**2)
         return rpm_to_action(np.sqrt(rpm_sq)).astype(np.float32)
+
+
+class DisturbanceObserverController(CascadedController):
+    r"""The cascaded controller with the disturbance observer's estimate fed forward (a DOB controller).
+
+    :mod:`gym_quad_adv.force_observer` estimates the external force :math:`\hat w` (body frame, N) from the
+    velocity, the attitude and the commanded motor speeds, low-passed with :math:`\tau = 0.1` s; the
+    observation of ``observe_force=True`` holds :math:`\hat w / m` (m/s²) in front of the frames. This
+    controller rotates it to the world frame with the newest frame's attitude :math:`R` and subtracts it
+    from the outer loop's acceleration, before the limits, so that the rotors cancel the push:
+
+    .. math::
+
+        a_\text{des} = K_p\,e_p + K_d\,e_v + g\,e_z - R\,\frac{\hat w}{m},
+        \qquad F_\text{des} = m\,a_\text{des},
+
+    and the inner loop is :class:`CascadedController`'s. With :math:`\hat w = 0` its action is the plain
+    controller's, bit for bit. With a push that holds, the estimate converges to it and the drone's
+    acceleration is :math:`a_\text{des}` again: the steady offset :math:`R w / (m K_p)` of the stateless
+    controller (0.15 m for 0.1 N) goes. It adds no integrator on the tracking error: its one state is the
+    observer's first-order filter.
+
+    **Why it reads the estimate from the observation.** A controller that ran its own observer would
+    need the drone's velocity :math:`v_k`, and the observation holds :math:`e_v = v_\text{target} - v`:
+    the target's acceleration, which the observation does not carry, would be read as a force. The env's
+    ``observe_force=True`` runs the observer on the simulator's state, as the state estimator on board
+    would (:class:`~gym_quad_adv.force_observer.ForceObservation`, and
+    :class:`~gym_quad_adv.vector_env.QuadTrackVecEnv` for the batched evaluation). The controller's
+    ``observation_space`` (``3 + 13`` values) says that it reads the estimate, so
+    :func:`~sb3_robust.evaluation.protocol.make_env_for` makes the evaluation's env with
+    ``observe_force=True`` and every other policy of the comparison reads the same episodes' frames
+    without it: the estimate is only an observation, the forces and the flight are the same. The policy
+    spec is ``controller_dob`` (``python -m sb3_robust.benchmark controller controller_dob``).
+
+    **Measured** (the evaluation guide's section "The observer-fed controller", ``docs/guide/evaluation.md``,
+    holds both tables in full): mean cost on Traj (1) / Traj (2), no episode failing, from
+
+    * ``python -m sb3_robust.evaluation.wind controller controller_dob --bound 0.1 --episodes 10
+      --out runs/dob_wind`` (the flown mean cost, 10 episodes a cell) and
+    * ``python -m sb3_robust.benchmark controller controller_dob --episodes 100 --studies nominal
+      --out runs/dob_protocol --no-progress`` (100 episodes a cell).
+
+    ========================  ==================  ====================  =======
+    forces                    the controller      this controller       ratio
+    ========================  ==================  ====================  =======
+    none (nominal)            11.31 / 14.61       11.30 / 14.60         1.00
+    constant, 0.1 N           187 / 191           69.3 / 73.0           0.38
+    gusts 0.5 s, 0.1 N        194 / 201           117 / 121             0.61
+    gusts 2 s, 0.1 N          171 / 175           75.9 / 81.4           0.45
+    sine 0.2 Hz, 0.1 N        259 / 262           97.8 / 103            0.38
+    sine 1 Hz, 0.1 N          363 / 367           377 / 383             1.04
+    sine 2 Hz, 0.1 N          216 / 219           313 / 316             1.44
+    i.i.d., 0.1 N             35.5 / 39.3         41.1 / 44.8           1.15
+    i.i.d., 0.2 N (paper's)   108.5 / 111.9       129.1 / 132.7         1.19
+    ========================  ==================  ====================  =======
+
+    It pays where the force persists, and costs where the force changes within the filter's time (the
+    estimate lags it by :math:`\tau` and a step).
+
+    ``predict`` accepts ``3 + 13 k`` values (the estimate in front of ``k`` stacked frames) or a batch of
+    them; a plain frame stack raises ``ValueError`` naming ``observe_force=True``.
+
+    :param gains: the loop gains (:class:`ControllerGains`).
+    :param params: the drone model the controller assumes; its mass turns the estimate into a force.
+    """
+
+    def __init__(self, gains: ControllerGains | None = None, params: CrazyflieParams = CF2X) -> None:
+        super().__init__(gains, params)
+        width = FORCE_DIM + STATE_DIM  # the estimate and one frame: make_env_for reads the width
+        self.observation_space = spaces.Box(-np.inf, np.inf, (width,), dtype=np.float32)
+
+    def _checked(self, observation: np.ndarray) -> np.ndarray:
+        obs = super()._checked(observation)
+        if not reads_force(obs.shape[-1]):
+            raise ValueError(
+                f"DisturbanceObserverController reads the force estimate in front of the frames (3 + 13 k "
+                f"values), got {obs.shape[-1]} values of frames alone: make the env with "
+                "gymnasium.make('QuadTrack-v0', observe_force=True)"
+            )
+        return obs
+
+    def _split(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        x = obs[:, -STATE_DIM:]
+        q = x[:, 6:10] / np.linalg.norm(x[:, 6:10], axis=1, keepdims=True)
+        per_mass = obs[:, :FORCE_DIM]  # w_hat / m, body frame (m/s^2)
+        return x, np.einsum("nij,nj->ni", quat_to_matrix(q), per_mass)  # R w_hat / m, world frame

@@ -2,8 +2,9 @@
 
 Policies are given as specs (:mod:`sb3_robust.evaluation.policy_specs`): ``path/to/model.zip`` or
 ``algo:path/to/model.zip``, an rl-zoo3 log folder (every run in it is one training seed of its
-algorithm), ``controller`` (the classical cascaded controller) or ``zero`` (the zero action), each
-optionally named as ``label=spec``; several specs with one label are seeds of one algorithm.
+algorithm), ``controller`` (the classical cascaded controller), ``controller_dob`` (it with the
+disturbance observer's estimate fed forward) or ``zero`` (the zero action), each optionally named as
+``label=spec``; several specs with one label are seeds of one algorithm.
 
 The Python API, :func:`run_benchmark`, also takes any object with ``predict(obs)``.
 
@@ -90,7 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_robust.benchmark", description=__doc__.split("\n\n")[0]
     )
-    policies_help = "policy specs: path.zip, algo:path.zip, a zoo log folder, controller, zero; label=spec"
+    policies_help = (
+        "policy specs: path.zip, algo:path.zip, a zoo log folder, controller, controller_dob, zero; "
+        "label=spec"
+    )
     parser.add_argument("policies", nargs="+", help=policies_help)
     add = parser.add_argument
     add(

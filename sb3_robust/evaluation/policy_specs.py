@@ -7,8 +7,11 @@ A spec is one of
   found is one training seed of its algorithm. The ``vecnormalize.pkl`` of a model's own rl-zoo3 run
   (``<run>/<env_id>/vecnormalize.pkl``, beside its ``config.yml``) is applied, and the output says so;
   no other file is opened. Model zips and statistics are pickles: load them only from trusted sources;
-* ``controller`` (the classical cascaded controller of :mod:`gym_quad_adv.controllers`) or ``zero``
-  (the zero action: hover thrust on ``QuadTrack-v0``);
+* ``controller`` (the classical cascaded controller of :mod:`gym_quad_adv.controllers`),
+  ``controller_dob`` (the same controller with the disturbance observer's estimate fed forward,
+  :class:`~gym_quad_adv.controllers.DisturbanceObserverController`: it reads ``observe_force``'s
+  estimate, so the studies make their env with it and the other policies read the frames alone) or
+  ``zero`` (the zero action: hover thrust on ``QuadTrack-v0``);
 
 optionally prefixed by ``label=`` to name it; several specs with one label are seeds of one algorithm.
 """
@@ -42,21 +45,23 @@ __all__ = [
     "parse_spec",
 ]
 
-BUILTIN = ("controller", "zero")
+BUILTIN = ("controller", "controller_dob", "zero")
 
 
 @dataclass(frozen=True)
 class PolicySpec:
     """One parsed spec: what to load (``source``) and, when the text gives them, its label and algorithm."""
 
-    source: Literal["controller", "zero", "path"]
+    source: Literal["controller", "controller_dob", "zero", "path"]
     label: str | None = None
     algo: str | None = None
     path: Path | None = None
 
 
 def parse_spec(text: str) -> PolicySpec:
-    """``[label=](controller | zero | [algo:]path)`` -> :class:`PolicySpec`; ``ValueError`` names a bad part.
+    """``[label=](controller | controller_dob | zero | [algo:]path)`` -> :class:`PolicySpec`.
+
+    ``ValueError`` names a bad part.
 
     A text that is itself an existing path is read as one, so that a path may hold ``=`` or ``:``.
     """
@@ -159,8 +164,8 @@ def _load(spec: PolicySpec, env: gym.Env) -> list[tuple[str, PolicyLike]]:
     """``(label, model)`` per model the spec names; the label defaults to the algorithm's name."""
     if spec.source == "zero":
         return [(spec.label or "zero", ZeroPolicy(env.action_space))]
-    if spec.source == "controller":
-        return [(spec.label or "controller", _controller())]
+    if spec.source in ("controller", "controller_dob"):
+        return [(spec.label or spec.source, _controller(observer=spec.source == "controller_dob"))]
     path = spec.path
     assert path is not None
     if not path.exists():
@@ -325,12 +330,14 @@ def _check_spaces(model: Any, env: gym.Env, where: str) -> None:
             )
 
 
-def _controller() -> PolicyLike:
+def _controller(observer: bool = False) -> PolicyLike:
+    """The cascaded controller, or with ``observer`` its disturbance-observer-fed variant."""
     try:
         from gym_quad_adv import controllers
     except ImportError:
         raise ValueError("the classical controller (gym_quad_adv.controllers) is not available") from None
-    if not hasattr(controllers, "CascadedController"):
-        raise ValueError("gym_quad_adv.controllers defines no CascadedController")
+    name = "DisturbanceObserverController" if observer else "CascadedController"
+    if not hasattr(controllers, name):
+        raise ValueError(f"gym_quad_adv.controllers defines no {name}")
     # The nominal model and gains: under model mismatch the controller, like a policy, does not know.
-    return controllers.CascadedController()
+    return getattr(controllers, name)()
