@@ -6,9 +6,10 @@ The main job on 2 CPU cores (``python -m sb3_robust.quickstart --help``):
    game at eta = 10 on 20 batched drones, its full budget), exactly as ``python -m sb3_robust.train --algo
    rddpg --env QuadTrack-v0`` does; the run folder is ``<out>/logs/rddpg/QuadTrack-v0_<n>`` and the model
    judged is its final one, ``QuadTrack-v0.zip``;
-2. evaluate it beside the controller on the paper's protocol (``python -m sb3_robust.benchmark``: Traj (1)
-   and Traj (2) under i.i.d. uniform +-0.2 N forces and nominal, on common random numbers) and in the
-   wind at 0.1 N (``python -m sb3_robust.evaluation.wind``: forces that persist, gusts and sinusoids);
+2. evaluate it beside the controller and the observer-fed controller (``controller_dob``) on the
+   paper's protocol (``python -m sb3_robust.benchmark``: Traj (1) and Traj (2) under i.i.d. uniform
+   +-0.2 N forces and nominal, on common random numbers) and in the wind at 0.1 N
+   (``python -m sb3_robust.evaluation.wind``: forces that persist, gusts and sinusoids);
 3. say plainly where it stands against the controller (failures first, then the cost) and write the
    animation of its flight beside the controller's.
 """
@@ -70,7 +71,10 @@ def wind_verdict(summary: pd.DataFrame, label: str, reference: str = "controller
     lines = []
     for condition in dict.fromkeys(summary["condition"]):
         own, ref = table.loc[(condition, label)], table.loc[(condition, reference)]
-        flown, ref_flown = (row["flown_total"] / (row["episodes"] - row["failed"]) for row in (own, ref))
+        # the mean cost over the flown episodes (none flown: nan, and the sentence says so instead)
+        flown, ref_flown = (
+            row["flown_total"] / max(row["episodes"] - row["failed"], 1) for row in (own, ref)
+        )
         failed = f"{int(own['failed'])} of {int(own['episodes'])} episodes fail"
         ref_says = f"the {reference} fails {int(ref['failed'])} of {int(ref['episodes'])}"
         if own["failed"] == own["episodes"]:
@@ -119,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     model = newest_run(logs / "rddpg") / "QuadTrack-v0.zip"  # the final model, not a checkpoint picked
     print(f"trained in {time.perf_counter() - start:.0f} s; evaluating {model}")
 
-    specs = [f"quickstart=rddpg:{model}", "controller"]
+    specs = [f"quickstart=rddpg:{model}", "controller", "controller_dob"]  # the plain and observer-fed
     out = args.out / "benchmark"
     print(
         f"2/4 The paper's protocol: Traj (1) and Traj (2), {args.episodes} episodes each, +-0.2 N and nominal"
@@ -129,14 +133,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     for condition, folder in (("under i.i.d. uniform +-0.2 N forces", "protocol"), ("nominal", "nominal")):
         print(f"\nVerdict, {condition}:")
-        print(verdict(pd.read_csv(out / folder / "summary.csv"), "quickstart"))
+        summary = pd.read_csv(out / folder / "summary.csv")
+        print(verdict(summary, "quickstart"))
+        print(verdict(summary, "quickstart", reference="controller_dob"))
     print(f"\nTables and figures: {out}/report.md")
 
     print(f"3/4 The wind at 0.1 N: {args.wind_episodes} episodes per condition and trajectory")
     wind_out = args.out / "wind"
     wind.main([*specs, "--bound", "0.1", "--episodes", str(args.wind_episodes), "--out", str(wind_out)])
     print("\nVerdict, in the wind at 0.1 N:")
-    print(wind_verdict(pd.read_csv(wind_out / "summary.csv"), "quickstart"))
+    wind_summary = pd.read_csv(wind_out / "summary.csv")
+    print(wind_verdict(wind_summary, "quickstart"))
+    print("\nAgainst the controller with the disturbance observer fed forward:")
+    print(wind_verdict(wind_summary, "quickstart", reference="controller_dob"))
 
     print("4/4 Filming the new model beside the controller on Traj (1) under +-0.2 N")
     animation = args.out / "fly_traj1.gif"

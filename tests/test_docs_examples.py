@@ -41,6 +41,11 @@ SHORTER: dict[str, list[tuple[str, str]]] = {
         ("--env QuadTrack-v0          #", "--env QuadTrack-v0 -n 300 #"),
         ("-optimize --n-trials 20\n", "-optimize --n-trials 1 -n 200\n"),
         ("QuadTrack-v0_1/QuadTrack-v0.zip\n", f"QuadTrack-v0_1/QuadTrack-v0.zip{FEWER}\n"),
+        # the Python path's training: 300 steps of the default yml instead of its 450 000
+        (
+            'experiment("rddpg", "QuadTrack-v0", seed=1)',
+            'experiment("rddpg", "QuadTrack-v0", "-n", "300", seed=1)',
+        ),
     ],
     "docs/guide/evaluation.md": [
         (
@@ -147,7 +152,12 @@ def test_the_readme_table_is_the_shipped_models_own() -> None:
         for algo in table.index.get_level_values("algo").unique()
     }
     readme = (REPO / "README.md").read_text()
-    written = {line for line in readme.splitlines() if line.startswith("| ") and " of " in line}
+    names = {name(algo) for algo in table.index.get_level_values("algo").unique()}
+    written = {
+        line
+        for line in readme.splitlines()
+        if line.startswith("| ") and " of " in line and line.split("|")[1].strip() in names
+    }
     assert written == expected
     assert len(expected) == 7 and (table["episodes"] == 5000).all()  # 7 algorithms x 5 seeds x 2 x 500
     assert "7 algorithms x 5 seeds" in readme

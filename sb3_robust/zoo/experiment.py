@@ -6,10 +6,11 @@ script trains::
 
     from sb3_robust.zoo import experiment
 
-    manager = experiment("rddpg", "QuadTrack-v0", seed=1)  # hyperparams/rddpg.yml
-    model, _ = manager.setup_experiment()  # the RDDPG model on the yml's env, wrappers and callbacks
-    manager.learn(model)
-    manager.save_trained_model(model)  # logs/rddpg/QuadTrack-v0_<n>/QuadTrack-v0.zip
+    if __name__ == "__main__":  # the yml's asynchronous evaluation spawns a worker that imports this file
+        manager = experiment("rddpg", "QuadTrack-v0", seed=1)  # hyperparams/rddpg.yml
+        model, _ = manager.setup_experiment()  # the RDDPG model on the yml's env, wrappers and callbacks
+        manager.learn(model)
+        manager.save_trained_model(model)  # logs/rddpg/QuadTrack-v0_<n>/QuadTrack-v0.zip
 
 ``setup_experiment``, ``learn`` and ``save_trained_model`` are rl-zoo3's own methods.
 """

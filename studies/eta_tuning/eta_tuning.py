@@ -2,7 +2,8 @@
 
 1. ``--run`` runs (or resumes: the journal study keeps its finished trials) the Optuna study
 
-       python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 -optimize --search-space exploration ...
+       python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --conf-file hyperparams/recipe/rddpg.yml \
+           -optimize --search-space exploration ...
 
    eta log-uniform on [1, 100] and both players' exploration standard deviations on [0.05, 0.5], everything
    else the yml's recipe; each trial trains 150 000 steps (RDDPG's best checkpoint under the recipe came at
@@ -52,6 +53,7 @@ FREEZE = (
 def tuning_command(trials: int) -> list[str]:
     return [
         sys.executable, "-m", "sb3_robust.train", "--algo", "rddpg", "--env", "QuadTrack-v0", "-optimize",
+        "--conf-file", str(REPO / "hyperparams" / "recipe" / "rddpg.yml"),  # the recipe the study tuned
         "--search-space", "exploration", "--max-total-trials", str(trials), "-n", str(N_TIMESTEPS),
         "--n-evaluations", "3", "--eval-episodes", str(EVAL_EPISODES),
         "--eval-env-kwargs", "disturbance:'uniform'", f"disturbance_bound:{EVAL_BOUND}",
@@ -64,7 +66,7 @@ def tuning_command(trials: int) -> list[str]:
 
 def study_record(trials: int, distributions: dict[str, optuna.distributions.BaseDistribution]) -> dict:
     """``study.json``: what the results page says of the study (budget, scoring, search space, command)."""
-    recipe = yaml.safe_load((REPO / "hyperparams" / "rddpg.yml").read_text())["QuadTrack-v0"]
+    recipe = yaml.safe_load((REPO / "hyperparams" / "recipe" / "rddpg.yml").read_text())["QuadTrack-v0"]
     command = ["python" if c == sys.executable else c for c in tuning_command(trials)]
     return {
         "command": " ".join(command).replace(str(REPO) + os.sep, ""),
