@@ -2,9 +2,9 @@
 # adversary learning faster than the user. python -m sb3_robust.train --algo rddpg --env QuadTrack-v0
 # trains it. The paper's table as printed is hyperparams/paper/rddpg.yml; the learning-to-fly recipe that the
 # seven algorithms' comparison trains is hyperparams/recipe/rddpg.yml. Each deviation from the paper below
-# says in one line what it does; the evidence is docs/guide/robustness.md.
+# says in one line what it does; the evidence is docs/studies/robustness.md.
 QuadTrack-v0:
-  # Deviation: 450 000 steps (the paper: 300 000): the rates decay linearly to 0 over the budget
+  # Deviation: 450 000 steps (paper/rddpg.yml: 500 000, the recipe: 300 000): the rates decay to 0 over them
   n_timesteps: !!float 4.5e5
   policy: 'MlpPolicy'
   # 20 drones stepped as one batch on the numpy backend; one batched drone trains as one env, bit for bit
@@ -18,6 +18,7 @@ QuadTrack-v0:
   env_wrapper:
     # The paper's game cost up to a positive scale and a constant: r = b - s (c_user + (k / s) |e_p|^2) while
     # flying, 0 on the failing step; the buffer adds eta^2 |w|^2, so eta_paper = eta / sqrt(s) = 5 / 0.5 = 10.
+    # Deviation: bonus 2 sets the failure penalty b / (s (1 - gamma)) at 800 (the paper's 1000 is bonus 2.5)
     # Deviation: position_weight 2 weighs the position error at alpha 18 (the paper: 10)
     - gym_quad_adv.training.FlightReward:
         bonus: 2.0
@@ -38,6 +39,7 @@ QuadTrack-v0:
   # Deviation: the adversary at 1e-3 (the paper: 1e-4), the faster player: the game settles at a local
   # minimax point instead of cycling, and no seed of five falls to the fresh attackers at 0.1 N
   adversary_learning_rate: lin_1e-3
+  # Deviation: the critics at the paper's 1e-3, decayed linearly to 0
   critic_learning_rate: lin_1e-3
   # eta = 5 on the scaled cost is the paper's eta = 10 (see env_wrapper)
   eta: 5.0
@@ -48,6 +50,7 @@ QuadTrack-v0:
   # Deviation: exploration noise 0.1 for both players (the paper: 0.2)
   action_noise: 0.1
   adversary_noise: 0.1
+  # Deviation: 15 000 env steps of random actions before the first update (paper/rddpg.yml: 10 000)
   learning_starts: 15000
   # Deviation: 0.1 updates per env step (2 per step of the 20-drone batch), the actors every second one
   train_freq: 1

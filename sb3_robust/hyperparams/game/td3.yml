@@ -1,51 +1,46 @@
-# Stock Stable-Baselines3 TD3 on the reward of the paper's game (python -m sb3_robust.train --algo td3
-# --env QuadTrack-v0 --conf-file hyperparams/game/td3.yml): hyperparams/td3.yml's recipe with
-# hyperparams/game/rddpg.yml's linear reward instead of the bounded exp shaping, the baseline the game's
-# RDDPG is compared with. Measured in docs/guide/robustness.md.
+# TD3 on the reward of the paper's game, the game study's baseline (docs/studies/robustness.md): td3.yml's
+# recipe with game/rddpg.yml's linear reward in place of the bounded exp one, so that TD3 and the game's RDDPG
+# are compared on one reward. Train it with python -m sb3_robust.train --algo td3 --env QuadTrack-v0
+# --conf-file hyperparams/game/td3.yml. The paper's table as printed is hyperparams/paper/td3.yml.
 QuadTrack-v0:
+  # Deviation: 300 000 steps (paper/td3.yml: 500 000, the paper gives none): the rate decays to 0 over them
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  # Trains on a batch of 20 drones stepped together on the numpy backend (QuadTrackVecEnv, its channel
-  # batched); one batched drone trains bit for bit as one numpy env (docs/guide/performance.md)
+  # 20 drones stepped as one batch on the numpy backend; one batched drone trains as one env, bit for bit
   n_envs: 20
   vec_env_class: gym_quad_adv.vector_env.QuadTrackVecEnv
-  # Training-side options only; the evaluation is the paper's env and cost. Episodes fail at 1 m instead
-  # of 5 m (gym_quad_adv.training explains each option).
   env_kwargs:
+    # Training only: an episode ends 1 m from the target (the evaluation: the paper's 5 m)
     max_position_error: 1.0
   env_wrapper:
-    # The game yml's reward without its adversary (hyperparams/game/rddpg.yml): r = b - s (c_user + (k / s)
-    # ||e_p||^2) while flying, 0 on the failing step, the paper's cost up to a positive scale and a constant
-    # (docs/guide/robustness.md), so that TD3 and RDDPG are compared on one reward.
+    # The game's reward without its adversary, the paper's cost up to a positive scale and a constant:
+    # r = b - s (c_user + (k / s) |e_p|^2) while flying, 0 on the failing step (as game/rddpg.yml)
+    # Deviation: bonus 2 sets the failure penalty b / (s (1 - gamma)) at 800 (the paper's 1000 is bonus 2.5)
+    # Deviation: position_weight 2 weighs the position error at alpha 18 (the paper: 10)
     - gym_quad_adv.training.FlightReward:
         bonus: 2.0
         cost_scale: 0.25
         position_weight: 2.0
         shape: linear
   callback:
-    # the paper's cost on Traj (1) and (2), nominal and +-0.2 N, every 25 000 steps: evaluations.csv and
-    # best_model.zip in the run folder (its episodes are seeded apart from the final evaluation's)
+    # The paper's protocol every 25 000 steps, in a worker process on the second core
     - sb3_robust.evaluation.callbacks.PaperEvalCallback:
         eval_freq: 25000
         n_episodes: 50
-        # in a worker process on the second core, while training goes on
         asynchronous: true
-  # Deviation: SB3's TD3 has one learning rate for its actor and its critics: the paper's critic rate,
-  # decayed linearly to 0 (a constant rate lets a flying policy drift off again).
+  # Deviation: SB3's one rate for actor and critics at the paper's critic rate, decayed linearly to 0
   learning_rate: lin_1e-3
   batch_size: 256
   gamma: 0.99
   noise_type: 'normal'
-  # Deviation: exploration 0.1 instead of 0.2 (0.2 is about +-40 % thrust on a motor below hover).
+  # Deviation: exploration noise 0.1 (the paper: 0.2, about +-40 % of a motor's thrust below hover)
   noise_std: 0.1
+  # Deviation: 15 000 env steps of random actions before the first update (paper/td3.yml: 10 000)
   learning_starts: 15000
-  # Deviation: 0.1 updates per env step, the actor every second one (Learning to Fly in Seconds).
-  # 0.1 updates per env step as gradient_steps / (train_freq * n_envs) = 2 / (1 * 20): SB3 counts train_freq
-  # in steps of all the envs together
+  # Deviation: 0.1 updates per env step (2 per step of the 20-drone batch), the actor every second one
   train_freq: 1
   gradient_steps: 2
   policy_delay: 2
-  # The paper gives no network size: [64, 64] tanh, as Learning to Fly in Seconds.
-  # Adam's fused kernel, as the robust algorithms' policies use by default (the same update to float
-  # rounding, about a quarter less time per gradient step here: benchmarks/fused_adam.py)
+  # Deviation: [64, 64] tanh networks (paper/td3.yml: [256, 256])
+  # Adam's fused kernel: the same update to float rounding, a quarter less time (benchmarks/fused_adam.py)
   policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh, optimizer_kwargs=dict(fused=True))"

@@ -1,8 +1,7 @@
-# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
-# ../nrmdp.yml: python -m sb3_robust.train --algo nrmdp --env QuadTrack-v0 --conf-file <this file>.
-# docs/guide/learning_to_fly.md compares the two.
-# NR-MDP (Tessler, Efroni and Mannor 2019): the executed action is (1 - alpha) u + alpha u_adv. The
-# paper's table (same values for every algorithm) and its alpha = 0.1.
+# NR-MDP (Tessler, Efroni and Mannor 2019): the paper's table ("Algorithm parameters"), as printed.
+# The budget, the networks and learning_starts, which the paper does not give, are ours. Train it with
+# python -m sb3_robust.train --algo nrmdp --env QuadTrack-v0 --conf-file hyperparams/paper/nrmdp.yml
+# The recipe is ../nrmdp.yml; docs/guide/learning_to_fly.md compares the two.
 QuadTrack-v0:
   n_timesteps: !!float 5e5
   policy: 'MlpPolicy'

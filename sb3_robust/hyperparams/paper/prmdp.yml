@@ -1,8 +1,7 @@
-# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
-# ../prmdp.yml: python -m sb3_robust.train --algo prmdp --env QuadTrack-v0 --conf-file <this file>.
-# docs/guide/learning_to_fly.md compares the two.
-# PR-MDP (Tessler, Efroni and Mannor 2019): with probability alpha the adversary's action replaces
-# the user's. The paper's table (same values for every algorithm) and its alpha = 0.1.
+# PR-MDP (Tessler, Efroni and Mannor 2019): the paper's table ("Algorithm parameters"), as printed.
+# The budget, the networks and learning_starts, which the paper does not give, are ours. Train it with
+# python -m sb3_robust.train --algo prmdp --env QuadTrack-v0 --conf-file hyperparams/paper/prmdp.yml
+# The recipe is ../prmdp.yml; docs/guide/learning_to_fly.md compares the two.
 QuadTrack-v0:
   n_timesteps: !!float 5e5
   policy: 'MlpPolicy'

@@ -1,10 +1,7 @@
-# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
-# ../rarl.yml: python -m sb3_robust.train --algo rarl --env QuadTrack-v0 --conf-file <this file>.
-# docs/guide/learning_to_fly.md compares the two.
-# RARL (Pinto et al. 2017) in its off-policy TD3 form: two TD3 learners in alternating phases. The
-# paper's table, the same for every algorithm: user actor lr 1e-4 (learning_rate), adversary lr 1e-4,
-# critic lr 1e-3, batch 256, gamma 0.99, sigma 0.2 for both players. RARL has no eta: its adversary's
-# reward is +c_user, bounded only by the env's disturbance box.
+# RARL (Pinto et al. 2017; no eta): the paper's table ("Algorithm parameters"), as printed.
+# The budget, the networks and learning_starts, which the paper does not give, are ours. Train it with
+# python -m sb3_robust.train --algo rarl --env QuadTrack-v0 --conf-file hyperparams/paper/rarl.yml
+# The recipe is ../rarl.yml; docs/guide/learning_to_fly.md compares the two.
 QuadTrack-v0:
   n_timesteps: !!float 5e5
   policy: 'MlpPolicy'

@@ -1,9 +1,8 @@
-# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
-# ../rddpg.yml: python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --conf-file <this file>.
-# docs/guide/learning_to_fly.md compares the two.
-# RDDPG (the paper's method). The paper's table, every value as given: user actor lr 1e-4
-# (learning_rate), adversary lr 1e-4, critic lr 1e-3, batch 256, gamma 0.99, sigma 0.2 for both
-# players' exploration (normalized units), eta 10.
+# RDDPG (the paper's method): the paper's table ("Algorithm parameters"), as printed.
+# The budget, the networks and learning_starts, which the paper does not give, are ours. Train it with
+# python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --conf-file hyperparams/paper/rddpg.yml
+# The recommended setting is ../rddpg.yml, the comparison's recipe ../recipe/rddpg.yml;
+# docs/guide/learning_to_fly.md compares them.
 QuadTrack-v0:
   n_timesteps: !!float 5e5
   policy: 'MlpPolicy'

@@ -1,8 +1,7 @@
-# The paper's table, every value as printed ("Algorithm parameters"), for comparison with the recipe in
-# ../rdpg.yml: python -m sb3_robust.train --algo rdpg --env QuadTrack-v0 --conf-file <this file>.
-# docs/guide/learning_to_fly.md compares the two.
-# RDPG: RDDPG's deterministic-policy-gradient form (one critic, no delay, no target smoothing).
-# The same values as rddpg.yml, from the paper's table.
+# RDPG (RDDPG's deterministic-policy-gradient form): the paper's table ("Algorithm parameters"), as printed.
+# The budget, the networks and learning_starts, which the paper does not give, are ours. Train it with
+# python -m sb3_robust.train --algo rdpg --env QuadTrack-v0 --conf-file hyperparams/paper/rdpg.yml
+# The recipe is ../rdpg.yml; docs/guide/learning_to_fly.md compares the two.
 QuadTrack-v0:
   n_timesteps: !!float 5e5
   policy: 'MlpPolicy'
