@@ -108,11 +108,14 @@ def rotor_wrench(rpm: np.ndarray, params: CrazyflieParams = CF2X) -> tuple[np.nd
     """Body-frame thrust force and torque of the four rotors.
 
     :param rpm: motor speeds, shape ``(..., 4)``, in RPM.
+    :param params: the drone's parameters; for a batch of drones with their own models (the numpy
+        backend's model randomisation), ``k_f`` and ``k_m`` may be arrays of shape ``rpm.shape[:-1]``.
     :return: ``(force, torque)``, each of shape ``(..., 3)``, in N and N m, in the body frame.
     """
     rpm = np.asarray(rpm, dtype=np.float64)
     rpm_sq = rpm * rpm
-    thrusts = params.k_f * rpm_sq
+    k_f = params.k_f
+    thrusts = (k_f[..., None] if isinstance(k_f, np.ndarray) else k_f) * rpm_sq
     half_arm = params.arm_length / np.sqrt(2.0)
     force = np.zeros((*rpm.shape[:-1], 3))
     force[..., 2] = thrusts.sum(axis=-1)

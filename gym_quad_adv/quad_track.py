@@ -14,6 +14,7 @@ from gym_quad_adv import DEFAULT_EPISODE_STEPS
 from gym_quad_adv.checks import all_finite, check_options, check_seed
 from gym_quad_adv.cost import COST_TERMS, PAPER_COST, CostWeights, user_cost
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
+from gym_quad_adv.model_randomisation import ModelDraw, check_model_randomisation, draw_model
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
 from gym_quad_adv.physics.base import check_rotor_time_constants, euler_angles, euler_to_quat
 from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory, random_trajectories
@@ -147,6 +148,7 @@ class QuadTrackEnv(gym.Env):
     | ``hover_probability`` | 0.25 | share of hover points among random targets |
     | ``params`` | ``CF2X`` | the simulated drone's parameters (a changed copy models a mismatch) |
     | ``rotor_time_constants`` | None | ``(rise_s, fall_s)``: first-order rotor dynamics (below); None: none |
+    | ``model_randomisation`` | None | training only: ranges of a new model drawn at each reset (below) |
     | ``backend`` | ``"pybullet"`` | physics backend |
     | ``render_mode`` | None | ``"rgb_array"`` (frames for video), ``"human"`` (a window; needs a display) |
     | ``render_size``, ``camera_distance`` | (480, 360), 1.0 | frame size (pixels), view half-width (m) |
@@ -158,6 +160,18 @@ class QuadTrackEnv(gym.Env):
     otherwise; the thrust and torques are those of ``n``. ``reset()`` puts every motor at the hover speed
     ``params.hover_rpm``; ``backend.rotor_speed`` reads the speeds. The default ``None`` is the paper's
     model, where ``n = n_cmd`` (:mod:`gym_quad_adv.physics.base`).
+
+    ``model_randomisation`` (a training-side option, as TD3-DR's training disturbance; the evaluation never
+    sets it) draws the simulated drone anew at every ``reset()``, from the env's own seeded
+    ``np_random`` and uniformly in each range: ``mass``, ``inertia`` (each diagonal moment apart),
+    ``thrust`` (``K_F``) and ``torque`` (the yaw torque per newton of thrust) as factors on ``params``,
+    and ``rotor_rise``, ``rotor_fall`` as time constants in seconds that replace
+    ``rotor_time_constants``'s; a key left out keeps the nominal value. For instance
+    ``model_randomisation=dict(CRAZYFLIE_RANGES)`` (:mod:`gym_quad_adv.model_randomisation`, the ranges
+    and their sources on the environment page): ``dict(mass=(0.9, 1.2), inertia=(0.6, 1.4),
+    thrust=(0.85, 1.15), torque=(0.15, 1.2), rotor_rise=(0.03, 0.1), rotor_fall=(0.03, 0.3))``. The
+    action's map to motor speeds and the force observer keep the nominal ``params``; ``episode_model``
+    holds the episode's draw. ``None`` (the default) draws nothing: the env is unchanged bit for bit.
 
     ``render()`` draws the drone, its thrust axis, the force, the target, its next 2 s and the flown path
     (:mod:`gym_quad_adv.rendering`). ``gymnasium.make("QuadTrack-v0", ...)`` also takes ``disturbance``
@@ -189,6 +203,7 @@ class QuadTrackEnv(gym.Env):
         params: CrazyflieParams = CF2X,
         backend: str = "pybullet",
         rotor_time_constants: tuple[float, float] | None = None,
+        model_randomisation: dict[str, tuple[float, float]] | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
         camera_distance: float = 1.0,
@@ -214,6 +229,10 @@ class QuadTrackEnv(gym.Env):
                 f"params must be a gym_quad_adv.crazyflie.CrazyflieParams (such as CF2X), got {params!r}"
             )
         rotor_time_constants = check_rotor_time_constants(rotor_time_constants)
+        #: the ranges of the model drawn at each reset (checked), or ``None``: the nominal model throughout
+        self.model_randomisation = check_model_randomisation(model_randomisation)
+        #: the model of the current episode with ``model_randomisation``; ``None`` without it
+        self.episode_model: ModelDraw | None = None
         self.cost_weights = CostWeights(alpha, beta, epsilon, zeta, max_position_error)
         self.trajectory = trajectory
         self.reset_noise_scale = float(reset_noise_scale)
@@ -297,6 +316,11 @@ class QuadTrackEnv(gym.Env):
             "body_rates": u[9:12],
         }
         start.update({name: _start_option(name, options[name]) for name in start if name in options})
+        if self.model_randomisation is not None:  # drawn after the start, so that it shifts no draw above
+            self.episode_model = draw_model(
+                self.np_random, self.model_randomisation, self.params, self.backend.rotor_time_constants
+            )
+            self.backend.set_model(self.episode_model.params, self.episode_model.rotor_time_constants)
         self.backend.reset([x for part in start.values() for x in part])
         self._state = self.backend.state_list()
         self._step_index = 0

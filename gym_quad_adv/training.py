@@ -9,10 +9,14 @@ defaults). A training recipe may add, around the disturbance channel, in this or
 * :class:`DisturbanceRamp`: the adversary's force scaled from 0 up to its full bound over the first
   training steps, so that the user first learns to fly.
 
-Neither changes what a policy needs at deployment: the observation and the action are the env's own, so
-a model trained behind them is evaluated on the plain env as it is. The training env's failure radius is
-the env's own ``max_position_error`` argument (the recipe uses 1 m: the drone is never useful farther out,
-and short failing episodes give the critic the ends it must learn).
+The env itself takes one more training-side option, ``model_randomisation`` (an ``env_kwargs`` entry, as
+TD3-DR's training ``disturbance``): a new drone model drawn at every reset, within stated ranges
+(:mod:`gym_quad_adv.model_randomisation`, its recommended ``CRAZYFLIE_RANGES``).
+
+Neither wrapper changes what a policy needs at deployment: the observation and the action are the env's
+own, so a model trained behind them is evaluated on the plain env as it is. The training env's failure
+radius is the env's own ``max_position_error`` argument (the recipe uses 1 m: the drone is never useful
+farther out, and short failing episodes give the critic the ends it must learn).
 """
 
 from __future__ import annotations

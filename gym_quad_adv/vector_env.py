@@ -129,7 +129,10 @@ class QuadTrackVecEnv(VecEnv):
     :param env_kwargs: the other :class:`~gym_quad_adv.quad_track.QuadTrackEnv` arguments (``trajectory``,
         ``drag``, cost weights, ``params``, ``rotor_time_constants``...); ``backend`` is always ``"numpy"``.
         With ``rotor_time_constants`` every drone's motors lag their commands as in the single env, and a
-        slot's reset (automatic ones too) puts its motors back at the hover speed.
+        slot's reset (automatic ones too) puts its motors back at the hover speed. With
+        ``model_randomisation`` each slot draws its drone's model at each of its resets from its own
+        ``np_random``, as the single env does (:mod:`gym_quad_adv.model_randomisation`), and the batch
+        flies every drone with its own (``backend.drone_models``).
     """
 
     def __init__(
@@ -267,6 +270,9 @@ class QuadTrackVecEnv(VecEnv):
             sequence = opts.pop("disturbance_sequence", None)
             slot = self._slots[i]
             slot.reset(seed=seed, options=opts or None)
+            if slot.episode_model is not None:  # model_randomisation: the model the slot drew
+                draw = slot.episode_model
+                self.backend.set_model(draw.params, draw.rotor_time_constants, index=[i])
             states.append(slot.state)
             self.trajectories[i] = slot.current_trajectory
             self._target_position[i], self._target_velocity[i] = self._targets(slot.current_trajectory)

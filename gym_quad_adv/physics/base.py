@@ -58,6 +58,13 @@ those of the updated speeds ``n`` in place of ``rpm``. A time constant of 0 is n
 ``params.hover_rpm`` (thrust equal to weight), so an episode starts with the rotors in hover, not at
 rest; :meth:`PhysicsBackend.set_rotor_speed` sets other speeds.
 
+Model randomisation (optional)
+------------------------------
+:meth:`PhysicsBackend.set_model` changes the simulated mass, inertia, thrust and torque coefficients and
+rotor time constants of some or all drones before a reset (a batch gives each drone its own); the env's
+``model_randomisation`` draws them (:mod:`gym_quad_adv.model_randomisation`). Without a call the backend
+simulates the ``params`` it was built with, on the same code as before the option existed.
+
 The backend interface
 ---------------------
 :class:`PhysicsBackend` is what :class:`gym_quad_adv.quad_track.QuadTrackEnv` talks to: ``reset(state)``,
@@ -359,13 +366,35 @@ class RotorLag:
         if checked is None:
             raise ValueError(_TIME_CONSTANTS_FIX)
         self.time_constants = checked
-        self.rise_decay, self.fall_decay = _decay(checked[0], h), _decay(checked[1], h)
-        self.hover_rpm = float(hover_rpm)
+        self.h = float(h)
+        # floats shared by every drone, or (N, 1) columns once set_drones gives drones their own
+        self.rise_decay: float | np.ndarray = _decay(checked[0], h)
+        self.fall_decay: float | np.ndarray = _decay(checked[1], h)
+        self.hover_rpm: float | np.ndarray = float(hover_rpm)
         self.speed = np.full((int(num_drones), 4), self.hover_rpm)
+
+    def set_drones(self, index: Any, time_constants: tuple[float, float] | None, hover_rpm: float) -> None:
+        """Give the drones ``index`` (``None``: all) their own time constants and hover speed.
+
+        :param time_constants: ``(rise_s, fall_s)``, or ``None`` to keep theirs.
+        :param hover_rpm: the speed :meth:`reset` puts their motors at (RPM).
+        """
+        if not isinstance(self.hover_rpm, np.ndarray):  # from now on one row per drone
+            column = np.ones((self.speed.shape[0], 1))
+            self.rise_decay, self.fall_decay = column * self.rise_decay, column * self.fall_decay
+            self.hover_rpm = column * self.hover_rpm
+        rows = slice(None) if index is None else index
+        checked = check_rotor_time_constants(time_constants)
+        if checked is not None:
+            self.rise_decay[rows] = _decay(checked[0], self.h)
+            self.fall_decay[rows] = _decay(checked[1], self.h)
+        self.hover_rpm[rows] = float(hover_rpm)
 
     def reset(self, index: Any = None) -> None:
         """Put the motors of the drones ``index`` (``None``: all) at the hover speed."""
-        self.speed[slice(None) if index is None else index] = self.hover_rpm
+        rows = slice(None) if index is None else index
+        hover = self.hover_rpm
+        self.speed[rows] = hover[rows] if isinstance(hover, np.ndarray) else hover
 
     def substep(self, command: np.ndarray) -> np.ndarray:
         """Advance the speeds one substep towards ``command`` (RPM, ``(N, 4)``); return them (a fresh array).
@@ -419,6 +448,48 @@ class PhysicsBackend(abc.ABC):
         if time_constants is not None:
             h = 1.0 / self.physics_hz
             self._rotors = RotorLag(time_constants, h, self.num_drones, params.hover_rpm)
+
+    def set_model(
+        self,
+        params: CrazyflieParams,
+        rotor_time_constants: tuple[float, float] | None = None,
+        index: Any = None,
+    ) -> None:
+        """Simulate the drones ``index`` (``None``: all) with ``params`` from now on (model randomisation).
+
+        Only the mass, the inertia and the thrust and torque coefficients may differ from the backend's
+        ``params``; the arm, the drag coefficients and gravity are the backend's (``ValueError``
+        otherwise). The drones' rotor dynamics take ``rotor_time_constants`` (``None``: they keep theirs;
+        a backend built without them gains them), and :meth:`reset` puts their motors at the new
+        ``params.hover_rpm``. Call it before :meth:`reset`. With ``index=None`` the backend's ``params``
+        becomes ``params``; with an ``index`` it stays the shared one the backend was built with.
+        ``gym_quad_adv.model_randomisation`` draws the models.
+        """
+        if not isinstance(params, CrazyflieParams):
+            raise ValueError(f"set_model needs a gym_quad_adv.crazyflie.CrazyflieParams, got {params!r}")
+        for name in ("arm_length", "drag_xy", "drag_z", "gravity"):
+            if getattr(params, name) != getattr(self.params, name):
+                raise ValueError(
+                    f"set_model changes the mass, the inertia and the thrust and torque coefficients only; "
+                    f"{name} is {getattr(params, name)!r}, the backend's {getattr(self.params, name)!r}: "
+                    "build a backend with those params instead"
+                )
+        time_constants = check_rotor_time_constants(rotor_time_constants)
+        if time_constants is not None and self._rotors is None:
+            h = 1.0 / self.physics_hz
+            self._rotors = RotorLag(time_constants, h, self.num_drones, self.params.hover_rpm)
+        self._set_params(params, index)
+        if self._rotors is not None:
+            self._rotors.set_drones(index, time_constants, params.hover_rpm)
+        if index is None:
+            self.params = params
+
+    def _set_params(self, params: CrazyflieParams, index: Any) -> None:
+        """The backend's part of :meth:`set_model`: simulate the drones ``index`` with ``params``."""
+        raise NotImplementedError(
+            f"{type(self).__name__} cannot change its drone's model: model randomisation needs a backend "
+            "with _set_params (the numpy and pybullet backends have it)"
+        )
 
     @property
     def rotor_speed(self) -> np.ndarray | None:

@@ -15,6 +15,9 @@ With ``num_drones=1`` it is a drop-in single-drone backend for :class:`~gym_quad
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
 from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wrench
@@ -27,7 +30,48 @@ from gym_quad_adv.physics.base import (
     rotate,
 )
 
-__all__ = ["NumpyBackend", "fused_substeps"]
+__all__ = ["DroneModels", "NumpyBackend", "fused_substeps"]
+
+
+@dataclass
+class DroneModels:
+    """The parameters of ``N`` drones that each have their own model (:meth:`NumpyBackend.set_model`).
+
+    What :func:`fused_substeps` reads of a :class:`~gym_quad_adv.crazyflie.CrazyflieParams`, with the
+    randomised quantities as one entry per drone: ``mass``, ``k_f`` and ``k_m`` of shape ``(N,)``, and
+    ``inertia`` of shape ``(3, N)`` (so that ``ix, iy, iz = inertia`` unpacks three ``(N,)`` rows); the
+    others are shared floats.
+    """
+
+    mass: np.ndarray
+    k_f: np.ndarray
+    k_m: np.ndarray
+    inertia: np.ndarray
+    arm_length: float
+    drag_xy: float
+    drag_z: float
+    gravity: float
+
+    @classmethod
+    def of(cls, params: CrazyflieParams, num_drones: int) -> DroneModels:
+        """``num_drones`` copies of ``params``."""
+        ones = np.ones(num_drones)
+        return cls(
+            mass=params.mass * ones,
+            k_f=params.k_f * ones,
+            k_m=params.k_m * ones,
+            inertia=np.asarray(params.inertia, dtype=np.float64)[:, None] * ones,
+            arm_length=params.arm_length,
+            drag_xy=params.drag_xy,
+            drag_z=params.drag_z,
+            gravity=params.gravity,
+        )
+
+    def set(self, index: Any, params: CrazyflieParams) -> None:
+        """Give the drones ``index`` (``None``: all) the mass, inertia and coefficients of ``params``."""
+        rows = slice(None) if index is None else index
+        self.mass[rows], self.k_f[rows], self.k_m[rows] = params.mass, params.k_f, params.k_m
+        self.inertia[:, rows] = np.asarray(params.inertia, dtype=np.float64)[:, None]
 
 
 def fused_substeps(
@@ -36,10 +80,13 @@ def fused_substeps(
     w_body: np.ndarray,
     substeps: int,
     h: float,
-    params: CrazyflieParams = CF2X,
+    params: CrazyflieParams | DroneModels = CF2X,
     drag: bool = True,
 ) -> np.ndarray:
     """``substeps`` applications of :func:`reference_substep` to an ``(N, 13)`` batch, fused.
+
+    ``params`` is one drone's for all, or :class:`DroneModels` (one mass, inertia and pair of coefficients
+    per drone); the arithmetic is the same, element by element.
 
     The forces are :func:`~gym_quad_adv.crazyflie.rotor_wrench` and
     :func:`~gym_quad_adv.crazyflie.rotor_drag`, both evaluated once per control step: the wrench
@@ -97,6 +144,10 @@ class NumpyBackend(PhysicsBackend):
         follows its command with a first-order lag, updated exactly at every substep
         (:class:`~gym_quad_adv.physics.base.RotorLag`); the forces of a substep are then those of the
         lagged speeds, so :func:`fused_substeps` runs one substep at a time.
+
+    :meth:`~gym_quad_adv.physics.base.PhysicsBackend.set_model` gives some drones models of their own
+    (:class:`DroneModels`, read by :attr:`drone_models`); a batch then steps every drone with its own
+    mass, inertia and coefficients, element by element as a single drone with that model.
     """
 
     def __init__(
@@ -113,6 +164,23 @@ class NumpyBackend(PhysicsBackend):
         self._single = self.num_drones == 1
         self._state = np.zeros((self.num_drones, STATE_DIM))
         self._state[:, QUATERNION.start] = 1.0
+        self._models: DroneModels | None = None  # each drone's own model, after set_model
+
+    def _set_params(self, params: CrazyflieParams, index: Any) -> None:
+        if self._models is None:
+            self._models = DroneModels.of(self.params, self.num_drones)
+        self._models.set(index, params)
+
+    @property
+    def drone_models(self) -> DroneModels | None:
+        """Each drone's model after :meth:`set_model` (a copy), or ``None``: all fly ``params``."""
+        if self._models is None:
+            return None
+        m = self._models
+        return DroneModels(
+            m.mass.copy(), m.k_f.copy(), m.k_m.copy(), m.inertia.copy(), m.arm_length, m.drag_xy,
+            m.drag_z, m.gravity,
+        )  # fmt: skip
 
     def _batch(self, array: np.ndarray, width: int, name: str) -> np.ndarray:
         array = np.asarray(array, dtype=np.float64)
@@ -150,12 +218,13 @@ class NumpyBackend(PhysicsBackend):
         rpm = self._batch(rpm, 4, "rpm")
         w_body = self._batch(w_body, 3, "w_body")
         h = 1.0 / PHYSICS_HZ
+        params = self.params if self._models is None else self._models
         if self._rotors is None:  # the motors run at the command: one fused call for all substeps
-            self._state = fused_substeps(self._state, rpm, w_body, self.substeps, h, self.params, self.drag)
+            self._state = fused_substeps(self._state, rpm, w_body, self.substeps, h, params, self.drag)
             return
         state = self._state
         for _ in range(self.substeps):  # the speeds change at every substep, and with them the forces
-            state = fused_substeps(state, self._rotors.substep(rpm), w_body, 1, h, self.params, self.drag)
+            state = fused_substeps(state, self._rotors.substep(rpm), w_body, 1, h, params, self.drag)
         self._state = state
 
     @property

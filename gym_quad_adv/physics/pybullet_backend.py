@@ -4,7 +4,8 @@ The world holds the drone alone (no ground plane, free space), with gravity ``-g
 of 1/240 s and no internal substeps. The body is ``assets/cf2x.urdf``, loaded with
 ``URDF_USE_INERTIA_FROM_FILE``; its mass and inertia are then set from the
 :class:`~gym_quad_adv.crazyflie.CrazyflieParams` and read back, so a scaled model (``params.scaled``) is
-simulated as given. pybullet's default damping is switched off (``linearDamping = angularDamping = 0``),
+simulated as given (and :meth:`~gym_quad_adv.physics.base.PhysicsBackend.set_model` sets them again
+for a randomised model). pybullet's default damping is switched off (``linearDamping = angularDamping = 0``),
 sleeping is disabled, and the multibody velocity clamp (100 rad/s by default) is lifted, so the only
 forces are the model's (see :mod:`gym_quad_adv.physics.base`).
 
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import math
 from importlib import resources
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -94,13 +96,28 @@ class PyBulletBackend(PhysicsBackend):
         pybullet.changeDynamics(
             self._body,
             -1,
-            mass=params.mass,
-            localInertiaDiagonal=list(params.inertia),
             linearDamping=0.0,
             angularDamping=0.0,
             maxJointVelocity=1e6,
             activationState=pybullet.ACTIVATION_STATE_DISABLE_SLEEPING,
             physicsClientId=c,
+        )
+        self._set_params(params, None)
+        self._pos: tuple[float, ...] = (0.0, 0.0, 1.0)
+        self._orn: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)  # pybullet's (x, y, z, w)
+        self._lin: tuple[float, ...] = (0.0, 0.0, 0.0)
+        self._ang: tuple[float, ...] = (0.0, 0.0, 0.0)  # world frame, as pybullet reports it
+        self._read()
+
+    def _set_params(self, params: CrazyflieParams, index: Any) -> None:
+        """The body's mass and inertia and the rotor map of ``params`` (at construction, and by set_model)."""
+        if index is not None:
+            raise ValueError(
+                f"the pybullet backend simulates one drone: set_model takes no index, got {index!r}"
+            )
+        c = self._client
+        pybullet.changeDynamics(
+            self._body, -1, mass=params.mass, localInertiaDiagonal=list(params.inertia), physicsClientId=c
         )
         info = pybullet.getDynamicsInfo(self._body, -1, physicsClientId=c)
         if not (np.isclose(info[0], params.mass) and np.allclose(info[2], params.inertia)):
@@ -109,11 +126,6 @@ class PyBulletBackend(PhysicsBackend):
         self._mixer_rows = [tuple(float(x) for x in row) for row in self._mixer]
         self._thrust_along_z = not self._mixer[:2].any()  # then the x and y force rows are skipped
         self._drag_gain = _drag_gain(params)
-        self._pos: tuple[float, ...] = (0.0, 0.0, 1.0)
-        self._orn: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)  # pybullet's (x, y, z, w)
-        self._lin: tuple[float, ...] = (0.0, 0.0, 0.0)
-        self._ang: tuple[float, ...] = (0.0, 0.0, 0.0)  # world frame, as pybullet reports it
-        self._read()
 
     # -- the interface --------------------------------------------------------------------------------
     def reset(self, state: np.ndarray) -> None:
