@@ -13,6 +13,11 @@ freshly initialised adversary pushes with forces near zero (about a tenth of the
 networks), so the user learns to fly first against a nearly idle, slightly noisy opponent, and the
 critics learn on the very forces the adversary then plays. (Scaling the applied force down instead would
 leave the critics without data at the forces the adversary's own update asks them about.)
+
+:class:`AverageUserIterates` deploys the uniform average of the user's late iterates instead of its last
+one (stochastic weight averaging, :class:`torch.optim.swa_utils.AveragedModel`): in a min-max game the
+last iterate of gradient play can cycle around the saddle point while the average of the iterates
+approaches it.
 """
 
 from __future__ import annotations
@@ -22,11 +27,12 @@ from collections.abc import Callable
 
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from torch.optim.swa_utils import AveragedModel
 
 from sb3_robust.common.buffers import check_eta
 from sb3_robust.common.two_player import check_count
 
-__all__ = ["EtaSchedule", "FreezeAdversary", "FrozenUntil"]
+__all__ = ["AverageUserIterates", "EtaSchedule", "FreezeAdversary", "FrozenUntil"]
 
 
 class EtaSchedule(BaseCallback):
@@ -142,3 +148,52 @@ class FreezeAdversary(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class AverageUserIterates(BaseCallback):
+    """At the end of training, replace the user's actor by the uniform average of its late iterates.
+
+    From ``start`` env steps on, the user's actor is added to a uniform running average every ``every``
+    env steps (:class:`torch.optim.swa_utils.AveragedModel`: ``theta_avg = (1 / K) sum_k theta_k``). When
+    training ends, the average is loaded into the actor and its target, so the final model that rl-zoo3
+    saves (and ``predict`` uses) is the average. Put it before an evaluation callback in the callback list,
+    so that the final evaluation sees the average. The critics, the adversary and training itself are
+    unchanged. A resumed run averages from where it resumes.
+
+    :param start: env steps before the first iterate enters the average (for example half the budget).
+    :param every: env steps between two iterates added to the average.
+    """
+
+    def __init__(self, start: int, every: int = 1000) -> None:
+        super().__init__()
+        self.start = check_count(start, "AverageUserIterates: start")
+        self.every = check_count(every, "AverageUserIterates: every", minimum=1)
+        self.average: AveragedModel | None = None
+        self._next = self.start
+
+    def _init_callback(self) -> None:
+        if not hasattr(self.model, "actor") or not hasattr(self.model, "actor_target"):
+            name = type(self.model).__name__
+            raise ValueError(
+                f"AverageUserIterates needs an algorithm with an actor (TD3's family), got {name}"
+            )
+        self._next = max(self.start, self.num_timesteps)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            if self.average is None:
+                self.average = AveragedModel(self.model.actor)  # a copy; its first update is this iterate
+            self.average.update_parameters(self.model.actor)
+            while self._next <= self.num_timesteps:
+                self._next += self.every
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.average is None:
+            return  # training ended before ``start``: the last iterate stays
+        averaged = self.average.module.state_dict()
+        self.model.actor.load_state_dict(averaged)
+        self.model.actor_target.load_state_dict(averaged)
+        if self.verbose:
+            count = int(self.average.n_averaged)
+            print(f"AverageUserIterates: the user's actor is the average of {count} iterates")
