@@ -10,6 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from episodes import controller_episode
 
 import gym_quad_adv
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
@@ -192,21 +193,6 @@ def test_the_first_episode_starts_as_the_nominal_envs_does():
     nominal.close(), randomised.close()
 
 
-def _controller_episode(**kwargs):
-    """The controller's Traj (1) episode, seed 7, under +-0.2 N: its observations and total cost."""
-    from gym_quad_adv.controllers import CascadedController
-
-    env = gym.make("QuadTrack-v0", trajectory="traj1", disturbance="uniform", disturbance_bound=0.2, **kwargs)
-    controller, total, done, observations = CascadedController(), 0.0, False, []
-    obs, _ = env.reset(seed=7)
-    while not done:
-        obs, _, terminated, truncated, info = env.step(controller.predict(obs)[0])
-        observations.append(obs)
-        total, done = total + info["cost_user"], terminated or truncated
-    env.close()
-    return np.array(observations), total
-
-
 @pytest.mark.parametrize(
     ("backend", "expected"), [("pybullet", 100.5650480633312), ("numpy", 100.56504809528987)]
 )
@@ -215,16 +201,16 @@ def test_the_default_is_the_env_without_randomisation_bit_for_bit(backend, expec
 
     ``expected``: the episode's total measured on the code before issue 42 (tests/test_rotor_dynamics.py).
     """
-    default, total = _controller_episode(backend=backend)
+    default, total = controller_episode(backend=backend)
     assert len(default) == 480 and total == pytest.approx(expected, rel=1e-12)
-    observations, none_total = _controller_episode(backend=backend, model_randomisation=None)
+    observations, none_total = controller_episode(backend=backend, model_randomisation=None)
     np.testing.assert_array_equal(observations, default)
     assert none_total == total
     ones = {key: (1.0, 1.0) for key in ("mass", "inertia", "thrust", "torque")}
-    observations, ones_total = _controller_episode(backend=backend, model_randomisation=ones)
+    observations, ones_total = controller_episode(backend=backend, model_randomisation=ones)
     np.testing.assert_array_equal(observations, default)
     assert ones_total == total
-    changed, _ = _controller_episode(backend=backend, model_randomisation={"mass": (1.1, 1.1)})
+    changed, _ = controller_episode(backend=backend, model_randomisation={"mass": (1.1, 1.1)})
     assert not np.array_equal(changed[: len(default)], default[: len(changed)])  # the option does change it
 
 

@@ -10,6 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from episodes import controller_episode
 
 import gym_quad_adv  # noqa: F401
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM
@@ -90,21 +91,6 @@ def test_the_thrust_is_that_of_the_lagged_speeds(name):
     backend.close()
 
 
-def _controller_episode(**kwargs):
-    """The controller's Traj (1) episode, seed 7, under +-0.2 N: its observations and total cost."""
-    from gym_quad_adv.controllers import CascadedController
-
-    env = gym.make("QuadTrack-v0", trajectory="traj1", disturbance="uniform", disturbance_bound=0.2, **kwargs)
-    controller, total, done, observations = CascadedController(), 0.0, False, []
-    obs, _ = env.reset(seed=7)
-    while not done:
-        obs, _, terminated, truncated, info = env.step(controller.predict(obs)[0])
-        observations.append(obs)
-        total, done = total + info["cost_user"], terminated or truncated
-    env.close()
-    return np.array(observations), total
-
-
 @pytest.mark.parametrize(
     ("backend", "expected"), [("pybullet", 100.5650480633312), ("numpy", 100.56504809528987)]
 )
@@ -113,13 +99,13 @@ def test_the_default_is_the_env_without_rotor_dynamics_bit_for_bit(backend, expe
 
     ``expected``: the episode's total measured on the code before issue 42 (and before issue #13).
     """
-    default, total = _controller_episode(backend=backend)
+    default, total = controller_episode(backend=backend)
     assert len(default) == 480 and total == pytest.approx(expected, rel=1e-12)
     for lag in (None, (0.0, 0.0)):
-        observations, lag_total = _controller_episode(backend=backend, rotor_time_constants=lag)
+        observations, lag_total = controller_episode(backend=backend, rotor_time_constants=lag)
         np.testing.assert_array_equal(observations, default)
         assert lag_total == total
-    lagged, _ = _controller_episode(backend=backend, rotor_time_constants=(0.02, 0.02))
+    lagged, _ = controller_episode(backend=backend, rotor_time_constants=(0.02, 0.02))
     assert not np.array_equal(lagged[: len(default)], default[: len(lagged)])  # the option does change it
 
 
