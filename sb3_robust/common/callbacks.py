@@ -156,9 +156,11 @@ class AverageUserIterates(BaseCallback):
     From ``start`` env steps on, the user's actor is added to a uniform running average every ``every``
     env steps (:class:`torch.optim.swa_utils.AveragedModel`: ``theta_avg = (1 / K) sum_k theta_k``). When
     training ends, the average is loaded into the actor and its target, so the final model that rl-zoo3
-    saves (and ``predict`` uses) is the average. Put it before an evaluation callback in the callback list,
-    so that the final evaluation sees the average. The critics, the adversary and training itself are
-    unchanged. A resumed run averages from where it resumes.
+    saves (and ``predict`` uses) is the average. The critics, the adversary and training itself are
+    unchanged (the run trains bit for bit as without it). An in-training evaluation sees the iterate of
+    its step: when the budget ends on an evaluation step, as with the yml's 25 000-step evaluations, the
+    curve's last point is the last iterate, and the average is judged on the saved final model. A resumed
+    run averages from where it resumes.
 
     :param start: env steps before the first iterate enters the average (for example half the budget).
     :param every: env steps between two iterates added to the average.

@@ -62,8 +62,8 @@ declare -A LEVERS=(
     # training game cycles (docs/studies/robustness.md, "Why the game does not settle")
     [adversary_fast]="adversary_learning_rate:'lin_1e-3'"
     # adversary_fast (the default yml since it was measured) deploying the uniform average of the user's
-    # iterates over the second half of training, one every 1000 env steps (AverageUserIterates, before
-    # the evaluation so that its last point is the average): the last iterate cycles, the average may not
+    # iterates over the second half of training, one every 1000 env steps (AverageUserIterates; it trains
+    # bit for bit as adversary_fast, and only the saved final model differs): the last iterate cycles
     [average_user]="adversary_learning_rate:'lin_1e-3' callback:[{'sb3_robust.common.callbacks.FreezeAdversary':{'until':100000}},{'sb3_robust.common.callbacks.AverageUserIterates':{'start':225000,'every':1000}},{'sb3_robust.evaluation.callbacks.PaperEvalCallback':{'eval_freq':25000,'n_episodes':50,'asynchronous':True}}]"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
