@@ -29,6 +29,11 @@ QuadTrack-v0:
     # Deviation: the adversary stays at mu(x) = 0 for the first 100 000 steps, so the user learns to fly first
     - sb3_robust.common.callbacks.FreezeAdversary:
         until: 100000
+    # Deviation: the model saved is the uniform average of the user's iterates over the second half of
+    # training, one every 1000 steps, not its last iterate (the last iterate of the game cycles)
+    - sb3_robust.common.callbacks.AverageUserIterates:
+        start: 225000
+        every: 1000
     # The paper's protocol every 25 000 steps, in a worker process on the second core
     - sb3_robust.evaluation.callbacks.PaperEvalCallback:
         eval_freq: 25000
