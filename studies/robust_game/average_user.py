@@ -2,9 +2,10 @@
 
 Both are the same five training runs (the average trains bit for bit as adversary_fast; only the saved
 final model differs), flown on common random numbers with the commands of ``robust_game.sh``: the paper's
-protocol (+-0.2 N, 100 episodes per trajectory) and the wind at 0.1 N (20 episodes per condition and
-trajectory). The last iterates' episodes are ``trained_agents/robustness/levers/adversary_fast/``, the
-averages' ``trained_agents/default/`` (the default yml's shipped models).
+protocol (+-0.2 N, 100 episodes per trajectory), the wind at 0.1 N (20 episodes per condition and
+trajectory) and the fresh attacker at 0.1 N (Traj (1), 20 episodes, 10 000 attacker steps). The last
+iterates' episodes are ``trained_agents/robustness/levers/adversary_fast/``, the averages'
+``trained_agents/default/`` (the default yml's shipped models).
 
     python studies/robust_game/average_user.py     # prints the table, writes average_user.md here
 """
@@ -26,6 +27,7 @@ def per_seed(folder: Path, policy: str) -> pd.DataFrame:
     """Per seed: the protocol's mean cost per trajectory and failures, the wind's failures and flown cost."""
     protocol = pd.read_csv(folder / "protocol_episodes.csv").query("policy == @policy")
     wind = pd.read_csv(folder / "wind_episodes.csv").query("policy == @policy")
+    attack = pd.read_csv(folder / "attack_episodes.csv").query("policy == @policy and attack == 'td3'")
     costs = protocol.pivot_table(index="model", columns="trajectory", values="cost", aggfunc="mean")
     table = pd.DataFrame(
         {
@@ -34,6 +36,8 @@ def per_seed(folder: Path, policy: str) -> pd.DataFrame:
             "protocol failed": protocol.groupby("model")["failed"].sum(),
             "wind failed": wind.groupby("model")["failed"].sum(),
             "wind flown cost": wind[~wind["failed"]].groupby("model")["cost"].mean(),
+            "attacked failed": attack.groupby("model")["failed"].sum(),
+            "attacked cost": attack.groupby("model")["cost"].mean(),
         }
     )
     table.index = table.index + 1
@@ -46,7 +50,7 @@ def main() -> None:
     for name, table in tables.items():
         spread = ", ".join(
             f"{column} {table[column].max() / table[column].median():.2f}"
-            for column in ("protocol Traj (1)", "protocol Traj (2)", "wind flown cost")
+            for column in ("protocol Traj (1)", "protocol Traj (2)", "wind flown cost", "attacked cost")
         )
         lines += [
             f"**{name}**",
