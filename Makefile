@@ -53,20 +53,21 @@ docs: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m gym_quad_adv.speed
 
-# The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 as one resumable Optuna study.
+# The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 on its recipe as one resumable
+# Optuna study, shipped in trained_agents/recipe/ (the default RDDPG is trained_agents/rddpg/).
 # make reproduce WORKERS=2; more options (--storage postgresql://..., a tiny grid) through REPRODUCE_ARGS.
 # The models shipped in SHIPPED count as their grid points' trials, and each new one is shipped there;
 # make reproduce SHIPPED= trains every grid point again and ships nothing.
 # make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game: the comparison on the paper's game
 # (hyperparams/game/ for RDDPG, RDPG and RARL, the recipe at the game's budget for the others).
 WORKERS ?= 1
-SHIPPED ?= trained_agents
+SHIPPED ?= trained_agents/recipe
 REPRODUCE_ARGS ?=
 reproduce: $(STAMP)
 	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(if $(SHIPPED),--reuse-shipped $(SHIPPED) --ship $(SHIPPED)) $(REPRODUCE_ARGS)
 
 # The robustness studies (force sweep, fresh attacker at 0.2 N, L2 gain, mismatch; the fresh attacker at the
-# training bound 0.1 N and at 0.05 N; the wind at 0.1 N) on the shipped models' seed 1 and the controller,
+# training bound 0.1 N and at 0.05 N; the wind at 0.1 N) on the recipe's models' seed 1 and the controller,
 # into trained_agents/robustness/; more options through ROBUSTNESS_ARGS (--seeds 1 2 3 4 5, --studies).
 # The attackers train 10 000 steps, half the benchmark's default: the attacker's curve
 # (python -m sb3_robust.evaluation.attack_curve, docs/studies/robustness.md) says where the attack stops

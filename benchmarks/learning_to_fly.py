@@ -266,7 +266,7 @@ def report() -> None:
             table += _run_line(folder.split("/")[1], row, keys)
     (DOCS / "explore_runs.md").write_text(table)
 
-    curves = load_curves([ROOT / "trained_agents"])
+    curves = load_curves([ROOT / "trained_agents" / "recipe"])
     references = {0.0: np.mean([controller["nominal traj1"], controller["nominal traj2"]]),
                   0.2: np.mean([controller["+-0.2 N traj1"], controller["+-0.2 N traj2"]])}  # fmt: skip
     for path in plot_learning_curves(curves, DOCS / "curves", references=references):

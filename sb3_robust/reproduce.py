@@ -523,11 +523,17 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         args.study_name = f"{STUDY_NAME}_game" if args.game else STUDY_NAME
     if args.model is None:
         args.model = "final" if args.game else "best"
-    recipe_models = Path("trained_agents").resolve()
-    if args.game and any(d and Path(d).resolve() == recipe_models for d in (args.reuse_shipped, args.ship)):
+    shipped = {Path(d).resolve() for d in (args.reuse_shipped, args.ship) if d}
+    if Path("trained_agents").resolve() in shipped:
         parser.error(
-            "--game: trained_agents/ holds the recipe's models, not the game's; ship the game's elsewhere "
+            "trained_agents/ holds the default RDDPG (hyperparams/rddpg.yml), not a grid: the recipe's grid "
+            "ships to trained_agents/recipe (make reproduce), the game's to trained_agents/game "
             "(make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game)"
+        )
+    if args.game and Path("trained_agents/recipe").resolve() in shipped:
+        parser.error(
+            "--game: trained_agents/recipe/ holds the recipe's models, not the game's; ship the game's "
+            "elsewhere (make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game)"
         )
     if args.storage is None:
         args.storage = str(Path(args.out) / "study.log")

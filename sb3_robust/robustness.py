@@ -74,7 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--shipped", default="trained_agents", help="the shipped models (rl-zoo3 layout)")
+    parser.add_argument(
+        "--shipped", default="trained_agents/recipe", help="the recipe's shipped models (rl-zoo3 layout)"
+    )
     parser.add_argument("--seeds", nargs="+", type=int, default=[1], help="training seeds (default: 1)")
     parser.add_argument("--algos", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)
     parser.add_argument("--studies", nargs="+", default=list(STUDIES), choices=STUDIES)

@@ -266,13 +266,21 @@ def test_the_game_grid_trains_the_game_ymls_and_the_baselines_on_the_game_s_budg
 
 
 def test_the_game_grid_refuses_to_ship_into_the_recipe_s_models() -> None:
+    recipe = "trained_agents/recipe"
     with pytest.raises(SystemExit):
-        reproduce.parse_args(["--game", "--reuse-shipped", "trained_agents", "--ship", "trained_agents"])
+        reproduce.parse_args(["--game", "--reuse-shipped", recipe, "--ship", recipe])
+
+
+@pytest.mark.parametrize("game", [[], ["--game"]])
+def test_no_grid_ships_over_the_default_rddpg(game: list[str], capsys: pytest.CaptureFixture) -> None:
+    with pytest.raises(SystemExit):
+        reproduce.parse_args([*game, "--ship", "trained_agents"])
+    assert "holds the default RDDPG" in capsys.readouterr().err
 
 
 def _shipped(tmp_path: Path, algo: str, seed: int) -> Path:
     """A shipped folder holding only a real shipped model's benchmark tables."""
-    source = REPO / "trained_agents" / "td3" / f"{reproduce.ENV}_1" / "benchmark"
+    source = REPO / "trained_agents" / "recipe" / "td3" / f"{reproduce.ENV}_1" / "benchmark"
     target = reproduce.shipped_folder(tmp_path / "shipped", algo, seed) / "benchmark"
     for condition in ("protocol", "nominal"):
         (target / condition).mkdir(parents=True)

@@ -1,4 +1,6 @@
-"""The shipped models (trained_agents/, rl-zoo3's layout) load and fly the paper's env."""
+"""The shipped models (rl-zoo3's layout) load and fly the paper's env: the default RDDPG
+(``trained_agents/rddpg/``, ``hyperparams/rddpg.yml``) and the seven algorithms' recipe comparison
+(``trained_agents/recipe/<algo>/``)."""
 
 from pathlib import Path
 
@@ -10,7 +12,11 @@ import gym_quad_adv
 from gym_quad_adv.cost import PAPER_COST
 
 AGENTS = Path(__file__).resolve().parent.parent / "trained_agents"
-SHIPPED = sorted(AGENTS.glob("*/QuadTrack-v0_*/QuadTrack-v0.zip"))
+RECIPE = AGENTS / "recipe"
+#: the recipe comparison's 35 models
+SHIPPED = sorted(RECIPE.glob("*/QuadTrack-v0_*/QuadTrack-v0.zip"))
+#: the default RDDPG's 5 models
+DEFAULT = sorted((AGENTS / "rddpg").glob("QuadTrack-v0_*/QuadTrack-v0.zip"))
 SEEDS = (1, 2, 3, 4, 5)
 
 # How far a shipped model's costs may lie from its own episodes.csv on another CPU. numpy and torch pick
@@ -58,19 +64,24 @@ def median_relative_difference(both: pd.DataFrame) -> float:
     return float(np.median(np.abs(both["cost"] / both["cost_shipped"] - 1.0)))
 
 
+def _id(path: Path) -> str:
+    return str(path.parent.relative_to(AGENTS)).replace("/", "-")
+
+
 def test_every_algorithm_ships_five_seeds_with_what_enjoy_reads():
     from sb3_robust.zoo.registry import ALGORITHMS
 
     found = {(path.parent.parent.name, path.parent.name) for path in SHIPPED}
     expected = {(algo, f"QuadTrack-v0_{seed}") for algo in ("td3", *ALGORITHMS) for seed in SEEDS}
     assert found == expected, sorted(found ^ expected)
-    for path in SHIPPED:  # what enjoy reads beside each model
+    assert [path.parent.name for path in DEFAULT] == [f"QuadTrack-v0_{seed}" for seed in SEEDS]
+    for path in SHIPPED + DEFAULT:  # what enjoy reads beside each model
         assert (path.parent / "QuadTrack-v0" / "config.yml").is_file()
         assert (path.parent / "QuadTrack-v0" / "args.yml").is_file()
 
 
 @pytest.mark.cpu_sensitive
-@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
+@pytest.mark.parametrize("path", SHIPPED + DEFAULT, ids=_id)
 def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
     both = _nominal_episodes(path)
     assert not both["failed"].any(), both
@@ -81,22 +92,24 @@ def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
     ]
     # the learning-to-fly models fly tightly; a baseline of the comparison may fly loosely (RDPG seed 4:
     # about 1070 a nominal episode, without failing), which its tables and the results page show
-    if path.parent.parent.name in ("td3", "rddpg"):
+    if path in DEFAULT:  # precise it is not: it holds a steady offset (nominal means 136 to 347 over seeds)
+        assert both["cost"].max() < 500
+    elif path.parent.parent.name in ("td3", "rddpg"):
         assert both["cost"].max() < 300
 
 
 @pytest.mark.cpu_sensitive
 def test_the_comparison_tells_another_seed_and_a_changed_cost_apart():
     """The tolerance above is loose enough for any CPU and tight enough to fail on a wrong result."""
-    path = AGENTS / "rddpg" / "QuadTrack-v0_1" / "QuadTrack-v0.zip"
-    other_seed = AGENTS / "rddpg" / "QuadTrack-v0_2" / "QuadTrack-v0.zip"
+    path = RECIPE / "rddpg" / "QuadTrack-v0_1" / "QuadTrack-v0.zip"
+    other_seed = RECIPE / "rddpg" / "QuadTrack-v0_2" / "QuadTrack-v0.zip"
     assert median_relative_difference(_nominal_episodes(path)) <= MEDIAN_RTOL
     assert median_relative_difference(_nominal_episodes(path, model_path=other_seed)) > 10 * MEDIAN_RTOL
     alpha = PAPER_COST.alpha
     assert median_relative_difference(_nominal_episodes(path, alpha=1.01 * alpha)) > 5 * MEDIAN_RTOL
 
 
-@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: f"{p.parent.parent.name}-{p.parent.name}")
+@pytest.mark.parametrize("path", SHIPPED + DEFAULT, ids=_id)
 def test_a_shipped_run_carries_what_its_evaluation_needs(path):
     """The model acts on the plain env's own spaces (no training wrapper changes them), at full authority,
     and its run records every training-side option it was trained with."""
@@ -109,7 +122,19 @@ def test_a_shipped_run_carries_what_its_evaluation_needs(path):
     assert model.action_space == plain.action_space  # [-1, 1]^4: the paper's full RPM range
     config = read_run_args(path.parent / "QuadTrack-v0" / "config.yml")
     randomised = {"disturbance": "uniform"} if path.parent.parent.name == "td3_dr" else {}  # TD3-DR's own
-    assert config["env_kwargs"] == {"max_position_error": 1.0, **randomised}
+    game = {"disturbance_bound": 0.15} if path in DEFAULT else {}  # the default's adversary bound
+    assert config["env_kwargs"] == {"max_position_error": 1.0, **randomised, **game}
     assert [next(iter(w)) for w in config["env_wrapper"]] == ["gym_quad_adv.training.FlightReward"]
     assert "action_scale" not in str(config)  # trained at full authority: nothing to carry to deployment
     assert read_run_args(path.parent / "QuadTrack-v0" / "args.yml")["seed"] == int(path.parent.name[-1])
+
+
+def test_the_readme_rows_of_the_default_are_its_benchmark_tables():
+    readme = (AGENTS.parent / "README.md").read_text()
+    for condition, row in (("protocol", "| paper's protocol, ±0.2 N"), ("nominal", "| nominal (no force)")):
+        tables = [path.parent / "benchmark" / condition / "episodes.csv" for path in DEFAULT]
+        episodes = pd.concat([pd.read_csv(table) for table in tables])
+        means = episodes.groupby("trajectory")["cost"].mean()
+        failed = f"{int(episodes['failed'].sum())} of {len(episodes)} failed"
+        (line,) = [line for line in readme.splitlines() if line.startswith(row)]
+        assert f"| {means['traj1']:.0f} / {means['traj2']:.0f}, {failed} |" in line, line

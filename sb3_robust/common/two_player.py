@@ -412,6 +412,10 @@ class ChannelTD3(TwoPlayerTD3):
     """
 
     replay_buffer: GameReplayBuffer | None
+    #: the fraction of training episodes in which the adversary does not act (RDDPG's ``nominal_episodes``)
+    nominal_episodes: float = 0.0
+    #: per env, whether its current episode is force-free (drawn at each episode's start)
+    _force_free: np.ndarray | None = None
 
     def __init__(
         self,
@@ -497,6 +501,11 @@ class ChannelTD3(TwoPlayerTD3):
     ) -> tuple[np.ndarray, np.ndarray]:
         """``[u, w]`` in physical units for ``env.step``, and normalized for the replay buffer."""
         u, w = self._sample_players(learning_starts, action_noise, self.adversary_noise, n_envs)
+        if self.nominal_episodes > 0:
+            # a force-free episode stores w = 0 exactly, which is how train() tells its transitions apart
+            if self._force_free is None or len(self._force_free) != n_envs:
+                self._force_free = np.random.random(n_envs) < self.nominal_episodes
+            w = np.where(self._force_free[:, None], 0.0, w)
         return self._joint_action(u, w)
 
     def _joint_action(self, u: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -540,6 +549,9 @@ class ChannelTD3(TwoPlayerTD3):
         stats[2] += float(np.sum(user_costs, dtype=np.float64))
         stats[3] += len(applied)
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        if self._force_free is not None:  # each new episode is force-free with probability nominal_episodes
+            ended = np.asarray(dones, dtype=bool)
+            self._force_free[ended] = np.random.random(int(ended.sum())) < self.nominal_episodes
 
     def dump_logs(self) -> None:
         count = self._game_stats[3]
@@ -551,4 +563,4 @@ class ChannelTD3(TwoPlayerTD3):
         super().dump_logs()
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_game_stats"]
+        return [*super()._excluded_save_params(), "_game_stats", "_force_free"]

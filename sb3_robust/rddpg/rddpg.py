@@ -86,6 +86,12 @@ class RDDPG(ChannelTD3):
     :param target_aggregation: ``"min_cost"`` (the paper) or ``"max_cost"`` over the target critics.
     :param actor_update: ``"simultaneous"`` (the paper) or ``"sequential"`` (the adversary against the
         updated user).
+    :param nominal_episodes: the fraction ``p`` of training episodes in which the adversary does not act
+        (``w = 0``, drawn per env at each episode's start; 0, the paper: every episode is the game's). Their
+        transitions store ``w = 0`` exactly, and for them the critics' target takes ``w~ = 0`` and the
+        user descends ``Q_psi_1(x, pi_theta(x), 0)``: the user's objective is the mixture of the game and
+        the nominal task, so that it cannot lean against a push that is not there. The adversary ascends
+        on its own episodes' transitions only.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: TensorBoard log directory (``None``: no TensorBoard).
     :param policy_kwargs: keyword arguments of the policy (``net_arch``, ``adversary_net_arch``, ...).
@@ -125,6 +131,7 @@ class RDDPG(ChannelTD3):
         adversary_target_noise_clip: float = 0.5,
         target_aggregation: Literal["min_cost", "max_cost"] = "min_cost",
         actor_update: Literal["simultaneous", "sequential"] = "simultaneous",
+        nominal_episodes: float = 0.0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -171,8 +178,14 @@ class RDDPG(ChannelTD3):
             )
         if actor_update not in ACTOR_UPDATES:
             raise ValueError(f"actor_update={actor_update!r}; choose one of {ACTOR_UPDATES}")
+        if isinstance(nominal_episodes, bool) or not 0.0 <= float(nominal_episodes) < 1.0:
+            raise ValueError(
+                f"nominal_episodes={nominal_episodes!r}: the fraction of force-free training episodes "
+                "must be in [0, 1) (0: the paper's game in every episode)"
+            )
         self.target_aggregation = target_aggregation
         self.actor_update = actor_update
+        self.nominal_episodes = float(nominal_episodes)
         if _init_setup_model:
             self._setup_model()
 
@@ -188,12 +201,13 @@ class RDDPG(ChannelTD3):
             )  # type: ignore[union-attr,assignment]
             # The critics estimate the cost c = c_user - eta^2 ||w||^2, the buffer's game reward negated
             cost = -batch.rewards
+            force_free = self._force_free_rows(batch)
             costs.append(cost.mean().item())
             abs_w.append(batch.disturbances.abs().mean().item())
 
             # L_critic(psi_i) = 1/|B| sum (y - Q_psi_i(x, u, w))^2,  y = c + gamma * min_i Q'_i(x', u~, w~)
             # psi_i <- psi_i - alpha_critic grad L_critic
-            critic_loss = self._critic_loss(batch, cost)
+            critic_loss = self._critic_loss(batch, cost, force_free)
             critic_losses.append(critic_loss.item())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
@@ -203,7 +217,7 @@ class RDDPG(ChannelTD3):
                 # L_actor(theta, phi; B) = 1/|B| sum Q_psi_1(x, pi_theta(x), mu_phi(x))
                 # theta <- theta - alpha_actor grad_theta L_actor   (the user minimizes the cost)
                 # phi <- phi + beta_actor grad_phi L_actor          (the adversary maximizes it)
-                actor_loss, adversary_q = self._update_actors(batch.observations)
+                actor_loss, adversary_q = self._update_actors(batch.observations, force_free)
                 actor_losses.append(actor_loss.item())
                 q_values.append(adversary_q.item())
 
@@ -219,7 +233,15 @@ class RDDPG(ChannelTD3):
             self.logger.record("train/adversary_loss", -np.mean(q_values))
             self.logger.record("train/q_value", np.mean(q_values))
 
-    def _critic_loss(self, batch: GameReplayBufferSamples, cost: th.Tensor) -> th.Tensor:
+    def _force_free_rows(self, batch: GameReplayBufferSamples) -> th.Tensor | None:
+        """With ``nominal_episodes``, the rows of force-free episodes (their stored ``w`` is 0 exactly)."""
+        if self.nominal_episodes == 0:
+            return None
+        return (batch.disturbances == 0).all(dim=1, keepdim=True)
+
+    def _critic_loss(
+        self, batch: GameReplayBufferSamples, cost: th.Tensor, force_free: th.Tensor | None = None
+    ) -> th.Tensor:
         """``L_critic = sum_i 1/|B| sum (y - Q_psi_i(x, u, w))^2``, with the target ``y`` held fixed."""
         with th.no_grad():
             # u~ = pi_theta'(x') + clip(eps_1, -delta, delta)
@@ -233,6 +255,7 @@ class RDDPG(ChannelTD3):
                 self.adversary_target_noise,
                 self.adversary_target_noise_clip,
             )
+            next_w = _without_force(next_w, force_free)  # a force-free episode goes on without w
             next_q = th.cat(self.critic_target(next_obs, th.cat([next_u, next_w], dim=1)), dim=1)
             # y = c + gamma * min_i Q'_i(x', u~, w~)   (max_i for "max_cost"; y = c at terminal states)
             if self.target_aggregation == "min_cost":
@@ -246,19 +269,24 @@ class RDDPG(ChannelTD3):
         assert isinstance(critic_loss, th.Tensor)
         return critic_loss
 
-    def _update_actors(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+    def _update_actors(
+        self, obs: th.Tensor, force_free: th.Tensor | None = None
+    ) -> tuple[th.Tensor, th.Tensor]:
         """One step of both players on ``L_actor = 1/|B| sum Q_psi_1(x, pi_theta(x), mu_phi(x))``.
 
         The user descends and the adversary ascends, at the same ``(theta, phi)`` ("simultaneous") or
         against the updated user ("sequential"). Gradients go to the actors' parameters only (backward's
         inputs): the critic's are unused.
 
+        On the rows of force-free episodes (``force_free``) the user's loss is ``Q_psi_1(x, pi_theta(x), 0)``
+        and the adversary gets no gradient.
+
         :return: the user's loss and the ``Q_psi_1`` the adversary ascended (one tensor when simultaneous).
         """
         user, adversary = list(self.actor.parameters()), list(self.adversary.parameters())
         self.actor.optimizer.zero_grad()
         self.adversary.optimizer.zero_grad()
-        w = self.adversary(obs)
+        w = _without_force(self.adversary(obs), force_free)
         if self.actor_update == "simultaneous":
             # Both players at the same (theta, phi): one backward pass gives both gradients
             actor_loss = self.critic.q1_forward(obs, th.cat([self.actor(obs), w], dim=1)).mean()
@@ -279,3 +307,8 @@ class RDDPG(ChannelTD3):
                 param.grad.neg_()
         self.adversary.optimizer.step()
         return actor_loss, adversary_q
+
+
+def _without_force(w: th.Tensor, force_free: th.Tensor | None) -> th.Tensor:
+    """``w`` with 0 on the rows of force-free episodes (``force_free`` is ``None``: ``w`` unchanged)."""
+    return w if force_free is None else th.where(force_free, th.zeros_like(w), w)

@@ -2,7 +2,7 @@ r"""``python -m sb3_robust.results`` (``make results``): the results page from t
 
 It reads what exists and writes ``docs/guide/results.md`` and its figures under ``docs/_static/results/``:
 
-* the shipped models, ``trained_agents/<algo>/QuadTrack-v0_<seed>/benchmark/{protocol,nominal}/`` (the
+* the shipped models, ``trained_agents/recipe/<algo>/QuadTrack-v0_<seed>/benchmark/{protocol,nominal}/`` (the
   models a user has, so they come first);
 * the trials of the ``make reproduce`` study (:mod:`sb3_robust.reproduce`), for the (algorithm, seed) pairs
   not shipped: each complete trial's user attributes hold its benchmark numbers, per condition and

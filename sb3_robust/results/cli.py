@@ -25,7 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--storage", default="runs/reproduce/study.log", help="the make reproduce study")
     parser.add_argument("--study-name", default=STUDY_NAME)
-    parser.add_argument("--shipped", default="trained_agents", help="shipped models (rl-zoo3 layout)")
+    parser.add_argument(
+        "--shipped", default="trained_agents/recipe", help="the recipe's shipped models (rl-zoo3 layout)"
+    )
     parser.add_argument("--page", default="docs/guide/results.md")
     parser.add_argument("--figures", default="docs/_static/results")
     parser.add_argument(

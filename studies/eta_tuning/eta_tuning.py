@@ -102,7 +102,7 @@ def report(episodes: int) -> None:
     for run in sorted(ETA10_RUNS.glob("rddpg_eta10_s*/rddpg/QuadTrack-v0_1/best_model.zip")):
         shutil.copyfile(run, OUT / f"eta10_seed{run.parents[2].name[-1]}.zip")
     eta10 = sorted(OUT.glob("eta10_seed*.zip"))
-    eta5 = sorted((REPO / "trained_agents" / "rddpg").glob("QuadTrack-v0_[123]/QuadTrack-v0.zip"))
+    eta5 = sorted((REPO / "trained_agents" / "recipe" / "rddpg").glob("QuadTrack-v0_[123]/QuadTrack-v0.zip"))
     specs = [
         "controller",
         f"tuned=rddpg:{OUT / 'best_trial.zip'}",

@@ -5,7 +5,7 @@ final model differs), flown on common random numbers with the commands of ``robu
 protocol (+-0.2 N, 100 episodes per trajectory), the wind at 0.1 N (20 episodes per condition and
 trajectory) and the fresh attacker at 0.1 N (Traj (1), 20 episodes, 10 000 attacker steps). The last
 iterates' episodes are ``trained_agents/robustness/levers/adversary_fast/``, the averages'
-``trained_agents/default/`` (the default yml's shipped models).
+``trained_agents/rddpg/`` (the default yml's shipped models).
 
     python studies/robust_game/average_user.py     # prints the table, writes average_user.md here
 """
@@ -19,7 +19,7 @@ import pandas as pd
 REPO = Path(__file__).resolve().parents[2]
 SETTINGS = {
     "last iterate": (REPO / "trained_agents" / "robustness" / "levers" / "adversary_fast", "rddpg_game"),
-    "average of the second half": (REPO / "trained_agents" / "default", "rddpg_default"),
+    "average of the second half": (REPO / "trained_agents" / "rddpg", "rddpg_default"),
 }
 
 

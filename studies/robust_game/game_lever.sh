@@ -65,6 +65,15 @@ declare -A LEVERS=(
     # iterates over the second half of training, one every 1000 env steps (AverageUserIterates; it trains
     # bit for bit as adversary_fast, and only the saved final model differs): the last iterate cycles
     [average_user]="adversary_learning_rate:'lin_1e-3' callback:[{'sb3_robust.common.callbacks.FreezeAdversary':{'until':100000}},{'sb3_robust.common.callbacks.AverageUserIterates':{'start':225000,'every':1000}},{'sb3_robust.evaluation.callbacks.PaperEvalCallback':{'eval_freq':25000,'n_episodes':50,'asynchronous':True}}]"
+    # the default yml (CONFS below) with a quarter of the training episodes force-free (nominal_episodes):
+    # there the stored w is 0, the critics' target takes w~ = 0 and the user descends Q(x, pi(x), 0), so the
+    # user's objective mixes the game with the nominal task (the default leans against the adversary's
+    # steady push: 0.1 to 0.2 m off the target with no force)
+    [nominal_0.25]="nominal_episodes:0.25"
+    # nominal_0.25 with both players reading the disturbance observer's estimate (observe_force): with
+    # force-free episodes the estimate varies apart from the state, so the user can learn to cancel the force
+    # it senses instead of the push it expects
+    [nominal_0.25_force]="nominal_episodes:0.25 env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15,observe_force=True)"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"
@@ -72,11 +81,14 @@ declare -A LEVERS=(
 # the levers on another yml than the game's: the recipe's (hyperparams/<algo>.yml), for the baselines
 declare -A CONFS=(
     [recipe_budget_4.5e5]="hyperparams/$ALGO.yml"
+    [nominal_0.25]="hyperparams/rddpg.yml"
+    [nominal_0.25_force]="hyperparams/rddpg.yml"
 )
 lever=$1
 shift
 [[ -n ${LEVERS[$lever]+set} ]] || { echo "unknown lever $lever; choose one of: ${!LEVERS[*]}" >&2; exit 2; }
 conf=${CONFS[$lever]:-hyperparams/game/$ALGO.yml}
+[[ $conf == hyperparams/rddpg.yml && $lever == recipe_* ]] && conf=hyperparams/recipe/rddpg.yml  # RDDPG's recipe
 [[ -f $conf ]] || { echo "no yml $conf for ALGO=$ALGO; choose an ALGO with one" >&2; exit 2; }
 read -r -a params <<<"${LEVERS[$lever]}"
 OUT=runs/levers/$lever

@@ -50,8 +50,8 @@ for seed in "${seeds[@]}"; do
     fi
     game+=("$LABEL=$ALGO:$model")
     if [[ -z $LEVER ]]; then
-        shipped_rddpg+=("rddpg=rddpg:trained_agents/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip")
-        shipped_td3+=("td3=td3:trained_agents/td3/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+        shipped_rddpg+=("rddpg=rddpg:trained_agents/recipe/rddpg/QuadTrack-v0_$seed/QuadTrack-v0.zip")
+        shipped_td3+=("td3=td3:trained_agents/recipe/td3/QuadTrack-v0_$seed/QuadTrack-v0.zip")
     fi
 done
 tag=$(IFS=_; echo "${seeds[*]}")

@@ -2,7 +2,7 @@
 
 Each row is one seed of one setting: its final in-training evaluation (the paper's protocol, 50 episodes
 per trajectory under +-0.2 N, both trajectories averaged), its best, and the first evaluation with no
-failure. Today's models are the committed ones (the recipe's ``trained_agents/rddpg/``, the default's
+failure. Today's models are the committed ones (the recipe's ``trained_agents/recipe/rddpg/``, the default's
 ``trained_agents/robustness/levers/adversary_fast/rddpg/``); the others are ``train.sh``'s runs under
 ``runs/train_at_the_floor/`` (git-ignored).
 
@@ -27,7 +27,7 @@ def run(name: str) -> str:
 
 #: (label, the yml it trains, the lever, where its curves are)
 SETTINGS = [
-    ("recipe, today", "recipe", TODAY, "trained_agents/rddpg/QuadTrack-v0_{seed}/evaluations.csv"),
+    ("recipe, today", "recipe", TODAY, "trained_agents/recipe/rddpg/QuadTrack-v0_{seed}/evaluations.csv"),
     ("recipe, relu", "recipe", "ReLU", run("rddpg_relu")),
     ("recipe, relu + batch 1024", "recipe", f"ReLU, {BIG_BATCH}", run("rddpg_fast")),
     ("default, today", "default", TODAY,

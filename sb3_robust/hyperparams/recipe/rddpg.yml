@@ -1,5 +1,5 @@
 # RDDPG's learning-to-fly recipe, the one the seven algorithms' comparison trains (make reproduce,
-# trained_agents/rddpg/), td3.yml's wherever the two share a setting. Its bounded reward leaves the game
+# trained_agents/recipe/rddpg/), td3.yml's wherever the two share a setting. Its bounded reward leaves the game
 # empty (J <= 0 for every pair of policies), so RDDPG's default is hyperparams/rddpg.yml. Train it with
 # python -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --conf-file hyperparams/recipe/rddpg.yml.
 # The paper's table as printed is hyperparams/paper/rddpg.yml; the evidence is docs/guide/learning_to_fly.md.

@@ -2,7 +2,7 @@
 - - - algo
     - rddpg
   - - conf_file
-    - /work/main/sb3_robust/hyperparams/rddpg.yml
+    - hyperparams/game/rddpg.yml
   - - device
     - auto
   - - env
@@ -18,9 +18,19 @@
   - - gym_packages
     - []
   - - hyperparams
-    - eta: 5.0
+    - adversary_learning_rate: lin_1e-3
+      callback:
+      - sb3_robust.common.callbacks.FreezeAdversary:
+          until: 100000
+      - sb3_robust.common.callbacks.AverageUserIterates:
+          every: 1000
+          start: 225000
+      - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+          asynchronous: true
+          eval_freq: 25000
+          n_episodes: 50
   - - log_folder
-    - /work/main/runs/learning_to_fly/explore/rddpg_eta5_s2
+    - runs/levers/average_user/rddpg_2
   - - log_interval
     - -1
   - - max_total_trials
@@ -52,7 +62,7 @@
   - - sampler
     - tpe
   - - save_freq
-    - 50000
+    - -1
   - - save_replay_buffer
     - false
   - - seed

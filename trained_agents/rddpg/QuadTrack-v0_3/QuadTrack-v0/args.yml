@@ -2,7 +2,7 @@
 - - - algo
     - rddpg
   - - conf_file
-    - /work/main/sb3_robust/hyperparams/rddpg.yml
+    - hyperparams/game/rddpg.yml
   - - device
     - auto
   - - env
@@ -18,15 +18,19 @@
   - - gym_packages
     - []
   - - hyperparams
-    - env_wrapper:
-      - gym_quad_adv.training.FlightReward:
-          bonus: 0.5
-          cost_scale: 2.0
-          position_weight: 0.0
-          shape: exp
-      eta: 5.0
+    - adversary_learning_rate: lin_1e-3
+      callback:
+      - sb3_robust.common.callbacks.FreezeAdversary:
+          until: 100000
+      - sb3_robust.common.callbacks.AverageUserIterates:
+          every: 1000
+          start: 225000
+      - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+          asynchronous: true
+          eval_freq: 25000
+          n_episodes: 50
   - - log_folder
-    - /work/main/runs/learning_to_fly/explore/rddpg_eta5_s3
+    - runs/levers/average_user/rddpg_3
   - - log_interval
     - -1
   - - max_total_trials
@@ -58,7 +62,7 @@
   - - sampler
     - tpe
   - - save_freq
-    - 50000
+    - -1
   - - save_replay_buffer
     - false
   - - seed

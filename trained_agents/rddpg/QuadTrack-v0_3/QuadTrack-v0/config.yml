@@ -10,31 +10,38 @@
   - - callback
     - - sb3_robust.common.callbacks.FreezeAdversary:
           until: 100000
+      - sb3_robust.common.callbacks.AverageUserIterates:
+          every: 1000
+          start: 225000
       - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+          asynchronous: true
           eval_freq: 25000
           n_episodes: 50
   - - critic_learning_rate
     - lin_1e-3
   - - env_kwargs
-    - max_position_error: 1.0
+    - disturbance_bound: 0.15
+      max_position_error: 1.0
   - - env_wrapper
     - - gym_quad_adv.training.FlightReward:
-          bonus: 0.5
-          cost_scale: 2.0
-          position_weight: 0.0
-          shape: exp
+          bonus: 2.0
+          cost_scale: 0.25
+          position_weight: 2.0
+          shape: linear
   - - eta
     - 5.0
   - - gamma
     - 0.99
   - - gradient_steps
-    - 1
+    - 2
   - - learning_rate
-    - lin_1e-3
+    - lin_3e-4
   - - learning_starts
     - 15000
+  - - n_envs
+    - 20
   - - n_timesteps
-    - 300000.0
+    - 450000.0
   - - policy
     - MlpPolicy
   - - policy_delay
@@ -44,4 +51,6 @@
   - - target_aggregation
     - max_cost
   - - train_freq
-    - 10
+    - 1
+  - - vec_env_class
+    - gym_quad_adv.vector_env.QuadTrackVecEnv

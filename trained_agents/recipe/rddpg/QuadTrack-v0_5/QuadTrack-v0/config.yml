@@ -1,0 +1,47 @@
+!!python/object/apply:collections.OrderedDict
+- - - action_noise
+    - 0.1
+  - - adversary_learning_rate
+    - lin_1e-3
+  - - adversary_noise
+    - 0.1
+  - - batch_size
+    - 256
+  - - callback
+    - - sb3_robust.common.callbacks.FreezeAdversary:
+          until: 100000
+      - sb3_robust.evaluation.callbacks.PaperEvalCallback:
+          eval_freq: 25000
+          n_episodes: 50
+  - - critic_learning_rate
+    - lin_1e-3
+  - - env_kwargs
+    - max_position_error: 1.0
+  - - env_wrapper
+    - - gym_quad_adv.training.FlightReward:
+          bonus: 0.5
+          cost_scale: 2.0
+          position_weight: 0.0
+          shape: exp
+  - - eta
+    - 5.0
+  - - gamma
+    - 0.99
+  - - gradient_steps
+    - 1
+  - - learning_rate
+    - lin_1e-3
+  - - learning_starts
+    - 15000
+  - - n_timesteps
+    - 300000.0
+  - - policy
+    - MlpPolicy
+  - - policy_delay
+    - 2
+  - - policy_kwargs
+    - dict(net_arch=[64, 64], activation_fn=nn.Tanh)
+  - - target_aggregation
+    - max_cost
+  - - train_freq
+    - 10
