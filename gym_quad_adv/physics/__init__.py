@@ -1,4 +1,4 @@
-"""Physics backends for the Crazyflie: the interface, the state layout, and the pybullet backend.
+"""Physics backends for the Crazyflie: the interface, the state layout, and the backends by name.
 
 ``make_backend("pybullet", params=..., drag=...)`` builds one by name. A new backend subclasses
 :class:`~gym_quad_adv.physics.base.PhysicsBackend` and joins :data:`BACKENDS` (a name and a factory).
@@ -52,9 +52,16 @@ def _numpy(**kwargs: Any) -> PhysicsBackend:
     return NumpyBackend(**kwargs)
 
 
-#: backend name -> factory taking ``params``, ``drag`` and ``rotor_time_constants`` keywords (``numpy`` also
-#: takes ``num_drones``)
-BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {"pybullet": _pybullet, "numpy": _numpy}
+def _l2f(**kwargs: Any) -> PhysicsBackend:
+    # imported on use: the l2f package is an optional extra (pip install -e .[l2f])
+    from gym_quad_adv.physics.l2f_backend import L2FBackend
+
+    return L2FBackend(**kwargs)
+
+
+#: backend name -> factory taking ``params``, ``drag`` and ``rotor_time_constants`` keywords (``numpy`` and
+#: ``l2f`` also take ``num_drones``; ``l2f``, Learning to Fly's own simulator and Crazyflie, takes ``model``)
+BACKENDS: dict[str, Callable[..., PhysicsBackend]] = {"pybullet": _pybullet, "numpy": _numpy, "l2f": _l2f}
 
 
 def make_backend(name: str = "pybullet", **kwargs: Any) -> PhysicsBackend:

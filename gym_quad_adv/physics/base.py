@@ -408,6 +408,19 @@ class RotorLag:
         return self.speed.copy()
 
 
+def checked_rotor_speed(rpm: Any, has_dynamics: bool) -> np.ndarray:
+    """``rpm`` for ``set_rotor_speed``: finite and >= 0 RPM, on a backend with rotor dynamics.
+
+    :raises ValueError: naming the problem (no rotor dynamics, or a bad speed).
+    """
+    if not has_dynamics:
+        raise ValueError("set_rotor_speed needs rotor dynamics: build the backend with rotor_time_constants")
+    rpm = np.asarray(rpm, dtype=np.float64)
+    if not np.all(np.isfinite(rpm)) or np.any(rpm < 0):
+        raise ValueError(f"rotor speeds must be finite and >= 0 (RPM), got {rpm!r}")
+    return rpm
+
+
 # ----------------------------------------------------------------------------------------------------
 # The interface
 # ----------------------------------------------------------------------------------------------------
@@ -504,14 +517,8 @@ class PhysicsBackend(abc.ABC):
 
         Only with rotor dynamics: without them a motor has no speed of its own (``ValueError``).
         """
-        if self._rotors is None:
-            raise ValueError(
-                "set_rotor_speed needs rotor dynamics: build the backend with rotor_time_constants"
-            )
-        rpm = np.asarray(rpm, dtype=np.float64)
-        if not np.all(np.isfinite(rpm)) or np.any(rpm < 0):
-            raise ValueError(f"rotor speeds must be finite and >= 0 (RPM), got {rpm!r}")
-        self._rotors.speed[slice(None) if index is None else index] = rpm
+        rpm = checked_rotor_speed(rpm, has_dynamics=self._rotors is not None)
+        self._rotors.speed[slice(None) if index is None else index] = rpm  # type: ignore[union-attr]
 
     @property
     def dt(self) -> float:

@@ -74,6 +74,11 @@ declare -A LEVERS=(
     # force-free episodes the estimate varies apart from the state, so the user can learn to cancel the force
     # it senses instead of the push it expects
     [nominal_0.25_force]="nominal_episodes:0.25 env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15,observe_force=True)"
+    # the default yml with eta = 10 on the scaled cost (the paper's 20): the default's adversary sits at its
+    # bound, pushing up at the target, and the user leans against it (studies/robust_game/equilibrium.py);
+    # with a penalty 4 times as large the saddle's force falls inside the bound and towards 0 at the
+    # target, as w* = eta^-2 B' P x does in the linear-quadratic game
+    [eta_10]="eta:10.0"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"
@@ -83,6 +88,7 @@ declare -A CONFS=(
     [recipe_budget_4.5e5]="hyperparams/$ALGO.yml"
     [nominal_0.25]="hyperparams/rddpg.yml"
     [nominal_0.25_force]="hyperparams/rddpg.yml"
+    [eta_10]="hyperparams/rddpg.yml"
 )
 lever=$1
 shift
