@@ -1,6 +1,7 @@
 """Transfer to Learning to Fly's Crazyflie: our policies on ``backend="l2f"`` against our numpy backend.
 
     python benchmarks/l2f_transfer.py --episodes 5
+    python benchmarks/l2f_transfer.py --episodes 5 --policies mine=rddpg:path/to/model.zip controller
 
 Flies the cascaded controller, the observer-fed controller (``controller_dob``), the cascaded controller
 with the gains for rotor lag (``controller_lag``, ``ControllerGains.for_rotor_lag``) and the shipped models
@@ -27,6 +28,7 @@ import gym_quad_adv  # noqa: F401
 from gym_quad_adv.controllers import CascadedController, ControllerGains
 from sb3_robust.evaluation import env_factory, evaluate
 from sb3_robust.evaluation.policy_specs import parse_policies_on
+from sb3_robust.evaluation.wind import wind_conditions
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = "QuadTrack-v0"
@@ -40,26 +42,47 @@ POLICIES = {
 BACKENDS = ("numpy", "l2f")
 #: rotor lag: label -> rotor_time_constants (L2F's identified Crazyflie, read from l2f 2.0.18)
 LAGS = {"none": None, "l2f": (0.0555, 0.2494)}
-#: disturbance: label -> (model, bound in N)
-DISTURBANCES = {"nominal": ("none", 0.0), "uniform 0.2 N": ("uniform", 0.2)}
+#: disturbance: label -> (model, bound in N, the model's keyword arguments)
+DISTURBANCES: dict[str, tuple[str, float, dict]] = {
+    "nominal": ("none", 0.0, {}),
+    "uniform 0.2 N": ("uniform", 0.2, {}),
+}
+#: ``--wind``: the wind study's conditions at the training bound (sb3_robust.evaluation.wind)
+WIND = {f"wind {name} 0.1 N": (model, 0.1, kwargs) for name, (model, kwargs) in wind_conditions().items()}
 TRAJECTORIES = ("traj1", "traj2")
 
 
-def run(episodes: int, seed: int) -> pd.DataFrame:
-    """Every policy on every (backend, lag, disturbance, trajectory): the episodes table."""
-    policies = parse_policies_on(ENV, [f"{label}={spec}" for label, spec in POLICIES.items()])
-    policies = {
-        "controller_lag": [CascadedController(ControllerGains.for_rotor_lag())],  # the lag's own gains
-        **policies,
-    }
+def run(
+    episodes: int,
+    seed: int,
+    specs: list[str] | None = None,
+    trajectories: tuple[str, ...] = TRAJECTORIES,
+    lags: tuple[str, ...] = tuple(LAGS),
+    wind: bool = False,
+) -> pd.DataFrame:
+    """Every policy on every (backend, lag, disturbance, trajectory): the episodes table.
+
+    ``specs`` (``label=spec``, :mod:`sb3_robust.evaluation.policy_specs`) replaces the default policies;
+    ``wind`` adds the wind study's conditions at 0.1 N.
+    """
+    if specs:
+        policies = parse_policies_on(ENV, specs)
+    else:
+        policies = parse_policies_on(ENV, [f"{label}={spec}" for label, spec in POLICIES.items()])
+        policies = {
+            "controller_lag": [CascadedController(ControllerGains.for_rotor_lag())],  # the lag's own gains
+            **policies,
+        }
     tables = []
+    conditions = {**DISTURBANCES, **(WIND if wind else {})}
     for backend in BACKENDS:
-        for lag, time_constants in LAGS.items():
-            make_env = env_factory(ENV, backend=backend, rotor_time_constants=time_constants)
-            for name, (disturbance, bound) in DISTURBANCES.items():
+        for lag in lags:
+            make_env = env_factory(ENV, backend=backend, rotor_time_constants=LAGS[lag])
+            for name, (disturbance, bound, kwargs) in conditions.items():
                 table, _ = evaluate(
-                    policies, make_env, TRAJECTORIES, episodes, disturbance, bound, seed=seed, record=(),
-                    progress=False, columns={"backend": backend, "lag": lag, "disturbance": name},
+                    policies, make_env, trajectories, episodes, disturbance, bound, seed=seed, record=(),
+                    progress=False, disturbance_kwargs=kwargs,
+                    columns={"backend": backend, "lag": lag, "disturbance": name},
                 )  # fmt: skip
                 tables.append(table)
     return pd.concat(tables, ignore_index=True)
@@ -83,11 +106,19 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20, help="episodes per model and condition")
     parser.add_argument("--seed", type=int, default=0, help="seed of the common random numbers")
     parser.add_argument("--out", type=Path, default=None, help="write the episodes table to this csv")
+    parser.add_argument(
+        "--policies", nargs="+", default=None, help="label=spec policies instead of the default set"
+    )
+    parser.add_argument("--trajectories", nargs="+", default=list(TRAJECTORIES), help="e.g. traj1 hover")
+    parser.add_argument("--lags", nargs="+", choices=list(LAGS), default=list(LAGS), help="rotor lags")
+    parser.add_argument("--wind", action="store_true", help="also the wind study's conditions at 0.1 N")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     started = time.perf_counter()
-    table = run(args.episodes, args.seed)
+    table = run(
+        args.episodes, args.seed, args.policies, tuple(args.trajectories), tuple(args.lags), args.wind
+    )
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         table.to_csv(args.out, index=False)
