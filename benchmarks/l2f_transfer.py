@@ -25,7 +25,6 @@ from pathlib import Path
 import pandas as pd
 
 import gym_quad_adv  # noqa: F401
-from gym_quad_adv.controllers import CascadedController, ControllerGains
 from sb3_robust.evaluation import env_factory, evaluate
 from sb3_robust.evaluation.policy_specs import parse_policies_on
 from sb3_robust.evaluation.wind import wind_conditions
@@ -34,6 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 ENV = "QuadTrack-v0"
 #: label -> policy spec (sb3_robust.evaluation.policy_specs)
 POLICIES = {
+    "controller_lag": "controller_lag",
     "controller": "controller",
     "controller_dob": "controller_dob",
     "rddpg": str(ROOT / "trained_agents" / "rddpg"),
@@ -65,14 +65,7 @@ def run(
     ``specs`` (``label=spec``, :mod:`sb3_robust.evaluation.policy_specs`) replaces the default policies;
     ``wind`` adds the wind study's conditions at 0.1 N.
     """
-    if specs:
-        policies = parse_policies_on(ENV, specs)
-    else:
-        policies = parse_policies_on(ENV, [f"{label}={spec}" for label, spec in POLICIES.items()])
-        policies = {
-            "controller_lag": [CascadedController(ControllerGains.for_rotor_lag())],  # the lag's own gains
-            **policies,
-        }
+    policies = parse_policies_on(ENV, specs or [f"{label}={spec}" for label, spec in POLICIES.items()])
     tables = []
     conditions = {**DISTURBANCES, **(WIND if wind else {})}
     for backend in BACKENDS:

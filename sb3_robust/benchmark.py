@@ -92,7 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m sb3_robust.benchmark", description=__doc__.split("\n\n")[0]
     )
     policies_help = (
-        "policy specs: path.zip, algo:path.zip, a zoo log folder, controller, controller_dob, zero; "
+        "policy specs: path.zip, algo:path.zip, a zoo log folder, controller, controller_dob, "
+        "controller_lag, zero; "
         "label=spec"
     )
     parser.add_argument("policies", nargs="+", help=policies_help)

@@ -141,3 +141,16 @@ def test_the_spec_flies_beside_the_controller_on_one_env():
     np.testing.assert_array_equal(batched.loc[batched.policy == "controller", "cost"], alone["cost"])
     np.testing.assert_allclose(batched["cost"], sequential["cost"], rtol=1e-9)
     assert not batched["failed"].any()
+
+
+def test_the_lag_spec_is_the_controller_with_the_gains_for_rotor_lag():
+    from gym_quad_adv.controllers import ControllerGains
+
+    probe = gym.make("QuadTrack-v0")
+    (lagged,) = parse_policies(["controller_lag"], probe)["controller_lag"]
+    obs, _ = probe.reset(seed=3)
+    probe.close()
+    expected = CascadedController(ControllerGains.for_rotor_lag())
+    assert type(lagged) is CascadedController and lagged.gains == ControllerGains.for_rotor_lag()
+    np.testing.assert_array_equal(lagged.predict(obs)[0], expected.predict(obs)[0])
+    assert not np.array_equal(lagged.predict(obs)[0], CascadedController().predict(obs)[0])

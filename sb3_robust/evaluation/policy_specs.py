@@ -10,8 +10,10 @@ A spec is one of
 * ``controller`` (the classical cascaded controller of :mod:`gym_quad_adv.controllers`),
   ``controller_dob`` (the same controller with the disturbance observer's estimate fed forward,
   :class:`~gym_quad_adv.controllers.DisturbanceObserverController`: it reads ``observe_force``'s
-  estimate, so the studies make their env with it and the other policies read the frames alone) or
-  ``zero`` (the zero action: hover thrust on ``QuadTrack-v0``);
+  estimate, so the studies make their env with it and the other policies read the frames alone),
+  ``controller_lag`` (the cascaded controller with the gains for rotor lag,
+  :meth:`~gym_quad_adv.controllers.ControllerGains.for_rotor_lag`) or ``zero`` (the zero action: hover
+  thrust on ``QuadTrack-v0``);
 
 optionally prefixed by ``label=`` to name it; several specs with one label are seeds of one algorithm.
 """
@@ -45,21 +47,21 @@ __all__ = [
     "parse_spec",
 ]
 
-BUILTIN = ("controller", "controller_dob", "zero")
+BUILTIN = ("controller", "controller_dob", "controller_lag", "zero")
 
 
 @dataclass(frozen=True)
 class PolicySpec:
     """One parsed spec: what to load (``source``) and, when the text gives them, its label and algorithm."""
 
-    source: Literal["controller", "controller_dob", "zero", "path"]
+    source: Literal["controller", "controller_dob", "controller_lag", "zero", "path"]
     label: str | None = None
     algo: str | None = None
     path: Path | None = None
 
 
 def parse_spec(text: str) -> PolicySpec:
-    """``[label=](controller | controller_dob | zero | [algo:]path)`` -> :class:`PolicySpec`.
+    """``[label=](controller | controller_dob | controller_lag | zero | [algo:]path)`` -> :class:`PolicySpec`.
 
     ``ValueError`` names a bad part.
 
@@ -164,8 +166,8 @@ def _load(spec: PolicySpec, env: gym.Env) -> list[tuple[str, PolicyLike]]:
     """``(label, model)`` per model the spec names; the label defaults to the algorithm's name."""
     if spec.source == "zero":
         return [(spec.label or "zero", ZeroPolicy(env.action_space))]
-    if spec.source in ("controller", "controller_dob"):
-        return [(spec.label or spec.source, _controller(observer=spec.source == "controller_dob"))]
+    if spec.source in ("controller", "controller_dob", "controller_lag"):
+        return [(spec.label or spec.source, _controller(spec.source))]
     path = spec.path
     assert path is not None
     if not path.exists():
@@ -330,14 +332,16 @@ def _check_spaces(model: Any, env: gym.Env, where: str) -> None:
             )
 
 
-def _controller(observer: bool = False) -> PolicyLike:
-    """The cascaded controller, or with ``observer`` its disturbance-observer-fed variant."""
+def _controller(source: str = "controller") -> PolicyLike:
+    """The cascaded controller (``controller``), its observer-fed variant (``controller_dob``), or it with
+    the gains for rotor lag (``controller_lag``)."""
     try:
         from gym_quad_adv import controllers
     except ImportError:
         raise ValueError("the classical controller (gym_quad_adv.controllers) is not available") from None
-    name = "DisturbanceObserverController" if observer else "CascadedController"
-    if not hasattr(controllers, name):
-        raise ValueError(f"gym_quad_adv.controllers defines no {name}")
-    # The nominal model and gains: under model mismatch the controller, like a policy, does not know.
-    return getattr(controllers, name)()
+    # The nominal model: under model mismatch the controller, like a policy, does not know.
+    if source == "controller_dob":
+        return controllers.DisturbanceObserverController()
+    if source == "controller_lag":
+        return controllers.CascadedController(controllers.ControllerGains.for_rotor_lag())
+    return controllers.CascadedController()
