@@ -17,13 +17,15 @@ cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
 EPISODES=${EPISODES:-2}
 bash studies/robust_game/game_lever.sh lag_randomised 1 2 3 4 5
-ALGO=td3 bash studies/robust_game/game_lever.sh lag_randomised_td3 1 2 3 4 5
+ALGO=td3 bash studies/robust_game/game_lever.sh lag_randomised_td3 1 2 3 4 5 || true
 policies=()
 for seed in 1 2 3 4 5; do
     policies+=("rddpg_lag=rddpg:runs/levers/lag_randomised/rddpg_$seed/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip")
 done
 for seed in 1 2 3 4 5; do
-    policies+=("td3_lag=td3:runs/levers/lag_randomised_td3/td3_$seed/td3/QuadTrack-v0_1/QuadTrack-v0.zip")
+    model=runs/levers/lag_randomised_td3/td3_$seed/td3/QuadTrack-v0_1/QuadTrack-v0.zip
+    # TD3's seed 2 stops at 28 400 steps: its drone's state overflows float32 and the actions turn NaN
+    [[ -f $model ]] && policies+=("td3_lag=td3:$model") || echo "no final model for TD3 seed $seed" >&2
 done
 OMP_NUM_THREADS=1 $PY benchmarks/l2f_transfer.py --episodes "$EPISODES" --trajectories traj1 traj2 hover \
     --lags l2f --wind --policies controller_lag "${policies[@]}" --out studies/real_drone/episodes.csv.gz \
