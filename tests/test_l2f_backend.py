@@ -212,6 +212,32 @@ def test_the_shipped_rddpg_model_flies_on_l2f():
         env.close()
 
 
+def test_the_exported_onnx_and_c_policies_fly_l2f_as_the_torch_model_does(tmp_path):
+    """Any of our policies flies L2F: the shipped model's ONNX and C exports act as it does there."""
+    from sb3_robust import RDDPG
+    from sb3_robust.export import CPolicy, OnnxPolicy, compile_shared, export_policy
+
+    shipped = "trained_agents/rddpg/QuadTrack-v0_1/QuadTrack-v0.zip"
+    model = RDDPG.load(shipped, device="cpu")
+    (onnx_file,) = export_policy(f"rddpg:{shipped}", format="onnx", out=tmp_path / "onnx")
+    sources = export_policy(f"rddpg:{shipped}", format="c", out=tmp_path / "c")
+    c_source = next(path for path in sources if path.suffix == ".c")
+    obs_dim, action_dim = model.observation_space.shape[0], model.action_space.shape[0]
+    library = compile_shared([c_source], tmp_path / "c" / "libpolicy.so")
+    exported = {"onnx": OnnxPolicy(onnx_file), "c": CPolicy(library, obs_dim, action_dim, "policy")}
+    env = gym.make("QuadTrack-v0", backend="l2f", trajectory="traj1", disturbance="uniform")
+    try:
+        obs, _ = env.reset(seed=0)
+        for _ in range(48):  # 1 s of closed loop on the torch model's own observations
+            action, _ = model.predict(obs, deterministic=True)
+            for policy in exported.values():
+                np.testing.assert_allclose(policy.predict(obs)[0], action, rtol=0, atol=1e-5)
+            obs, _, terminated, _, _ = env.step(action)
+            assert not terminated
+    finally:
+        env.close()
+
+
 def test_bad_input_and_a_missing_package_give_clear_errors(monkeypatch):
     with pytest.raises(ValueError, match="model must be one of"):
         L2FBackend(model="x500")
