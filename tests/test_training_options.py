@@ -252,3 +252,22 @@ def test_learning_curves_read_every_run_and_draw_one_band_per_algorithm(tmp_path
     assert path.suffix == ".png" and path.stat().st_size > 10_000
     with pytest.raises(ValueError, match=r"no evaluations\.csv"):
         load_curves([tmp_path / "empty"])
+
+
+def test_paper_eval_callback_evaluates_on_the_drone_its_env_kwargs_name():
+    """``env_kwargs`` reach the evaluation env: the plain controller flies the paper's env, and fails with
+    the Crazyflie's rotor lag, which the controller with the gains for rotor lag flies."""
+    from gym_quad_adv.controllers import CascadedController, ControllerGains
+    from sb3_robust.evaluation.callbacks import PaperEvalCallback, _evaluate
+
+    lag = {"rotor_time_constants": (0.0555, 0.2494)}
+    callback = PaperEvalCallback(env_kwargs=lag, bounds=(0.0,), trajectories=("traj1",), n_episodes=2)
+    assert callback.env_kwargs == lag
+
+    def failure_rate(policy, env_kwargs=None) -> float:
+        (row,) = _evaluate(policy, "QuadTrack-v0", (0.0,), ("traj1",), 2, 1000, env_kwargs)
+        return row["failure_rate"]
+
+    assert failure_rate(CascadedController()) == 0.0
+    assert failure_rate(CascadedController(), lag) == 1.0
+    assert failure_rate(CascadedController(ControllerGains.for_rotor_lag()), lag) == 0.0

@@ -114,13 +114,15 @@ def evaluate_policy_file(
     trajectories: tuple[str, ...],
     n_episodes: int,
     seed: int,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
     """The paper's cost of the model saved at ``path``: one row per (bound, trajectory), without ``steps``
     and ``seconds``. Module-level, so that a worker process can run it on a checkpoint."""
     import torch as th
 
     th.set_num_threads(1)  # the worker shares the machine with the training process
-    return _evaluate(algorithm.load(path, device="cpu"), env_id, bounds, trajectories, n_episodes, seed)
+    model = algorithm.load(path, device="cpu")
+    return _evaluate(model, env_id, bounds, trajectories, n_episodes, seed, env_kwargs)
 
 
 def _evaluate(
@@ -130,6 +132,7 @@ def _evaluate(
     trajectories: tuple[str, ...],
     n_episodes: int,
     seed: int,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
     from sb3_robust.evaluation.stats import summarize
     from sb3_robust.evaluation.studies import env_factory, evaluate
@@ -138,7 +141,7 @@ def _evaluate(
     for bound in bounds:
         table, _ = evaluate(
             {"policy": [model]},
-            env_factory(env_id),
+            env_factory(env_id, **(env_kwargs or {})),
             trajectories=trajectories,
             n_episodes=n_episodes,
             disturbance="uniform" if bound > 0 else "none",
@@ -175,6 +178,9 @@ class PaperEvalCallback(BaseCallback):
     :param bounds: force bounds in N; ``0`` is the nominal condition, others uniform ``+-bound`` per axis.
     :param trajectories: the evaluated targets.
     :param env_id: the evaluation env, with its defaults (the paper's cost and failure rules).
+    :param env_kwargs: options of the evaluation env on top of its defaults, for the drone a model is
+        trained for (for example ``rotor_time_constants``: a policy trained with rotor lag does not fly
+        without it, so its curve on the paper's env would fail every episode).
     :param log_path: the folder of ``evaluations.csv``; by default the run's folder (the ``Monitor``
         file's), else ``runs/evaluations``.
     :param seed: the evaluation's seed (the same episodes at every evaluation). Keep it apart from the
@@ -194,6 +200,7 @@ class PaperEvalCallback(BaseCallback):
         bounds: tuple[float, ...] = (0.0, 0.2),
         trajectories: tuple[str, ...] = ("traj1", "traj2"),
         env_id: str = "QuadTrack-v0",
+        env_kwargs: dict[str, Any] | None = None,
         log_path: str | None = None,
         seed: int = 1000,
         save_best: bool = True,
@@ -205,6 +212,7 @@ class PaperEvalCallback(BaseCallback):
         self.n_episodes = check_count(n_episodes, "n_episodes", minimum=1)
         self.bounds, self.trajectories = tuple(float(b) for b in bounds), tuple(trajectories)
         self.env_id, self.log_path, self.seed = env_id, log_path, int(seed)
+        self.env_kwargs = dict(env_kwargs or {})
         self.path: Path | None = None
         self._next = self.eval_freq
         self._start = 0.0
@@ -261,7 +269,7 @@ class PaperEvalCallback(BaseCallback):
         seconds = self._training_seconds()
         wall = self._wall_elapsed + time.perf_counter() - self._wall_start
         self._last_step = self.num_timesteps
-        settings = (self.env_id, self.bounds, self.trajectories, self.n_episodes, self.seed)
+        settings = (self.env_id, self.bounds, self.trajectories, self.n_episodes, self.seed, self.env_kwargs)
         if not self.asynchronous:
             rows = _evaluate(self.model, *settings)
             self._record(self.num_timesteps, (seconds, wall), rows, None)
