@@ -517,8 +517,10 @@ class PhysicsBackend(abc.ABC):
 
         Only with rotor dynamics: without them a motor has no speed of its own (``ValueError``).
         """
-        rpm = checked_rotor_speed(rpm, has_dynamics=self._rotors is not None)
-        self._rotors.speed[slice(None) if index is None else index] = rpm  # type: ignore[union-attr]
+        rotors = self._rotors
+        rpm = checked_rotor_speed(rpm, has_dynamics=rotors is not None)
+        assert rotors is not None
+        rotors.speed[slice(None) if index is None else index] = rpm
 
     @property
     def dt(self) -> float:

@@ -75,11 +75,12 @@ def attack_rows() -> tuple[pd.DataFrame, dict[str, str]]:
     return table.rename(columns=lambda c: f"{c}: failed / cost"), controllers
 
 
-def l2_rows() -> pd.DataFrame | None:
-    """Per seed: the L2 gain from hover under the attacker and under the 0.5 Hz sinusoid at 0.1 N."""
+def l2_rows() -> tuple[pd.DataFrame | None, list[str]]:
+    """Per seed: the L2 gain from hover under the attacker and under the 0.5 Hz sinusoid at 0.1 N; and a
+    line for each controller."""
     path = _table(L2)
     if path is None:
-        return None
+        return None, []
     summary = pd.read_csv(path)
     mine = summary[summary["policy"] == POLICY].reset_index(drop=True)
     attacked = [
@@ -88,7 +89,11 @@ def l2_rows() -> pd.DataFrame | None:
     ]
     sinusoid = [f"{gain:.1f}" for gain in mine["peak_sinusoid_gain"]]
     columns = {"L2 gain, attacker 0.1 N": attacked, "L2 gain, 0.5 Hz sinusoid 0.1 N": sinusoid}
-    return pd.DataFrame(columns, index=range(1, 6))
+    controllers = [
+        f"- L2 gain, {row.policy}: attacker {row.attack_gain:.1f}, sinusoid {row.peak_sinusoid_gain:.1f}"
+        for row in summary[summary["policy"] != POLICY].itertuples()
+    ]
+    return pd.DataFrame(columns, index=range(1, 6)), controllers
 
 
 def keep() -> None:
@@ -108,20 +113,14 @@ def main() -> None:
     if args.keep:
         keep()
     attacks, controllers = attack_rows()
-    parts = [benchmark_rows(), attacks]
-    l2 = l2_rows()
-    if l2 is not None:
-        parts.append(l2)
+    l2, l2_controllers = l2_rows()
+    parts = [benchmark_rows(), attacks] + ([l2] if l2 is not None else [])
     table = pd.concat(parts, axis=1).rename_axis("seed")
     lines = [table.to_markdown(), ""]
     lines += [
         f"- {name}, the controllers (failed / cost): {line}" for name, line in controllers.items() if line
     ]
-    l2_table = _table(L2)
-    if l2_table is not None:
-        for row in pd.read_csv(l2_table).query("policy != @POLICY").itertuples():
-            gains = f"attacker {row.attack_gain:.1f}, sinusoid {row.peak_sinusoid_gain:.1f}"
-            lines.append(f"- L2 gain, {row.policy}: {gains}")
+    lines += l2_controllers
     text = "\n".join(lines) + "\n"
     print(text)
     (REPO / "docs" / "_static" / "default_checks.md").write_text(text)

@@ -19,6 +19,9 @@ ALGO=${ALGO:-rddpg}
 # changes from that base, so that its measured row stays reproducible.
 OLD_STEPS="n_timesteps:300000"
 OLD_BASE="$OLD_STEPS env_kwargs:dict(max_position_error=1.0)"
+# the real drone's options (issue 42): L2F's identified rotor lag and the Crazyflie's model ranges
+# (gym_quad_adv.model_randomisation.CRAZYFLIE_RANGES)
+REAL_DRONE="rotor_time_constants=(0.0555,0.2494),model_randomisation=dict(mass=(0.9,1.2),inertia=(0.6,1.4),thrust=(0.85,1.15),torque=(0.15,1.2),rotor_rise=(0.03,0.1),rotor_fall=(0.03,0.3))"
 declare -A LEVERS=(
     # the game yml as it is (the budget lever's settings since it was promoted)
     [none]=""
@@ -81,9 +84,9 @@ declare -A LEVERS=(
     [eta_10]="eta:10.0"
     # the default yml trained for the real drone (issue 42, goal 5): L2F's identified rotor lag (55 ms up,
     # 249 ms down) and each episode's drone drawn from CRAZYFLIE_RANGES (gym_quad_adv.model_randomisation)
-    [lag_randomised]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15,rotor_time_constants=(0.0555,0.2494),model_randomisation=dict(mass=(0.9,1.2),inertia=(0.6,1.4),thrust=(0.85,1.15),torque=(0.15,1.2),rotor_rise=(0.03,0.1),rotor_fall=(0.03,0.3)))"
+    [lag_randomised]="env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15,$REAL_DRONE)"
     # TD3's recipe beside it on the same drones and the default's budget (ALGO=td3)
-    [lag_randomised_td3]="n_timesteps:450000 env_kwargs:dict(max_position_error=1.0,rotor_time_constants=(0.0555,0.2494),model_randomisation=dict(mass=(0.9,1.2),inertia=(0.6,1.4),thrust=(0.85,1.15),torque=(0.15,1.2),rotor_rise=(0.03,0.1),rotor_fall=(0.03,0.3)))"
+    [lag_randomised_td3]="n_timesteps:450000 env_kwargs:dict(max_position_error=1.0,$REAL_DRONE)"
     # the recipe's yml (not the game's; CONFS below) on 450 000 steps: the baselines at the budget
     # lever's budget, the fair comparison of the issue ("the same budget for all")
     [recipe_budget_4.5e5]="n_timesteps:450000"
