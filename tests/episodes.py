@@ -1,4 +1,5 @@
-"""Closed-loop episodes the env tests compare against stored totals."""
+"""Closed-loop episodes the env tests compare against stored totals, and the vec env's records that they
+compare single envs against."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 
 from gym_quad_adv.controllers import CascadedController
+from gym_quad_adv.vector_env import QuadTrackVecEnv
 
 
 def controller_episode(**kwargs) -> tuple[np.ndarray, float]:
@@ -19,3 +21,26 @@ def controller_episode(**kwargs) -> tuple[np.ndarray, float]:
         total, done = total + info["cost_user"], terminated or truncated
     env.close()
     return np.array(observations), total
+
+
+def vec_env_records(actions: np.ndarray, episode: int, seed: int = 10, **kwargs) -> dict[str, list]:
+    """``QuadTrackVecEnv`` on Traj (1) (``kwargs`` its options) stepped through ``actions`` (steps, n, 4).
+
+    Every slot's episode ends together, every ``episode`` steps (asserted). Returns ``obs`` (the reset's
+    first), ``rewards`` and ``speeds`` (the rotor speeds) after each step, and ``models`` (the drones'
+    models, :attr:`drone_models`) at the reset and after each step.
+    """
+    steps, n = actions.shape[:2]
+    venv = QuadTrackVecEnv(n, trajectory="traj1", seed=seed, episode_steps=episode, **kwargs)
+    records: dict[str, list] = {"obs": [venv.reset()], "rewards": [], "speeds": [], "models": []}
+    records["models"].append(venv.backend.drone_models)
+    for t in range(steps):
+        o, r, d, _ = venv.step(actions[t])
+        assert d.all() == ((t + 1) % episode == 0) and d.all() == d.any()
+        records["obs"].append(o), records["rewards"].append(r)
+        (
+            records["speeds"].append(venv.backend.rotor_speed),
+            records["models"].append(venv.backend.drone_models),
+        )
+    venv.close()
+    return records

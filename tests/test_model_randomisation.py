@@ -10,7 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from episodes import controller_episode
+from episodes import controller_episode, vec_env_records
 
 import gym_quad_adv
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
@@ -240,13 +240,8 @@ def test_the_vec_env_equals_single_envs_slot_for_slot_across_auto_resets():
     n, episode, steps = 3, 20, 45
     rng = np.random.default_rng(3)
     actions = rng.uniform(-0.1, 0.1, size=(steps, n, 4))
-    venv = QuadTrackVecEnv(n, trajectory="traj1", seed=10, episode_steps=episode, model_randomisation=RANGES)
-    obs, rewards, speeds, models = [venv.reset()], [], [], [venv.backend.drone_models]
-    for t in range(steps):
-        o, r, d, _ = venv.step(actions[t])
-        assert d.all() == ((t + 1) % episode == 0) and d.all() == d.any()
-        obs.append(o), rewards.append(r), speeds.append(venv.backend.rotor_speed)
-        models.append(venv.backend.drone_models)
+    records = vec_env_records(actions, episode, model_randomisation=RANGES)
+    obs, rewards, speeds, models = (records[k] for k in ("obs", "rewards", "speeds", "models"))
     assert not np.array_equal(models[0].mass, models[-1].mass)  # the auto-resets drew new models
     for i in range(n):
         env = gym.make(
@@ -270,7 +265,6 @@ def test_the_vec_env_equals_single_envs_slot_for_slot_across_auto_resets():
             np.testing.assert_array_equal(speeds[t][i], env.unwrapped.backend.rotor_speed)  # after the reset
             np.testing.assert_array_equal(obs[t + 1][i], o)
         env.close()
-    venv.close()
 
 
 def test_the_training_envs_carry_the_option_and_the_evaluations_do_not():

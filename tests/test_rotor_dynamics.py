@@ -10,7 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from episodes import controller_episode
+from episodes import controller_episode, vec_env_records
 
 import gym_quad_adv  # noqa: F401
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM
@@ -150,14 +150,8 @@ def test_the_vec_env_equals_single_envs_with_rotor_dynamics_across_an_auto_reset
     n, episode, steps = 3, 20, 45
     rng = np.random.default_rng(3)
     actions = rng.uniform(-0.1, 0.1, size=(steps, n, 4))
-    venv = QuadTrackVecEnv(
-        n, trajectory="traj1", seed=10, episode_steps=episode, rotor_time_constants=L2F_LAG
-    )
-    obs, rewards, speeds = [venv.reset()], [], []
-    for t in range(steps):
-        o, r, d, _ = venv.step(actions[t])
-        assert d.all() == ((t + 1) % episode == 0) and d.all() == d.any()
-        obs.append(o), rewards.append(r), speeds.append(venv.backend.rotor_speed)
+    records = vec_env_records(actions, episode, rotor_time_constants=L2F_LAG)
+    obs, rewards, speeds = records["obs"], records["rewards"], records["speeds"]
     np.testing.assert_array_equal(speeds[episode - 1], np.full((n, 4), HOVER_RPM))  # reset to hover
     for i in range(n):
         env = gym.make(
@@ -175,7 +169,6 @@ def test_the_vec_env_equals_single_envs_with_rotor_dynamics_across_an_auto_reset
             np.testing.assert_allclose(obs[t + 1][i], o, atol=1e-5)
             np.testing.assert_allclose(speeds[t][i], env.unwrapped.backend.rotor_speed, rtol=1e-12)
         env.close()
-    venv.close()
 
 
 BAD_TIME_CONSTANTS = [
