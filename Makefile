@@ -53,15 +53,16 @@ docs: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m gym_quad_adv.speed
 
-# The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 on its recipe as one resumable
-# Optuna study, shipped in trained_agents/recipe/ (the default RDDPG is trained_agents/rddpg/).
+# The paper's comparison (docs/guide/results.md): every algorithm x seeds 1-5 on its own setting at one budget
+# (RDDPG, RDPG and RARL on the default's game, the others on their recipe at 450 000 steps) as one resumable
+# Optuna study, each final model shipped in trained_agents/<algo>/.
 # make reproduce WORKERS=2; more options (--storage postgresql://..., a tiny grid) through REPRODUCE_ARGS.
 # The models shipped in SHIPPED count as their grid points' trials, and each new one is shipped there;
 # make reproduce SHIPPED= trains every grid point again and ships nothing.
-# make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game: the comparison on the paper's game
-# (hyperparams/game/ for RDDPG, RDPG and RARL, the recipe at the game's budget for the others).
+# make reproduce SHIPPED=trained_agents/recipe REPRODUCE_ARGS=--recipe: the recipe's comparison
+# (docs/studies/recipe_comparison.md; its tables are committed, its models are trained again).
 WORKERS ?= 1
-SHIPPED ?= trained_agents/recipe
+SHIPPED ?= trained_agents
 REPRODUCE_ARGS ?=
 reproduce: $(STAMP)
 	$(PY) -m sb3_robust.reproduce --workers $(WORKERS) $(if $(SHIPPED),--reuse-shipped $(SHIPPED) --ship $(SHIPPED)) $(REPRODUCE_ARGS)

@@ -180,7 +180,7 @@ def size_and_speed(algo: str, model: Any, actor: Any, folder: Path, calls: int) 
 
 def measure(algo: str, args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
     """``([size row], closed-loop rows)`` of one shipped algorithm, as ``args.part`` asks."""
-    loaded = load_model(ROOT / "trained_agents" / "recipe" / algo / "QuadTrack-v0_1" / "QuadTrack-v0.zip")
+    loaded = load_model(ROOT / "trained_agents" / algo / "QuadTrack-v0_1" / "QuadTrack-v0.zip")
     actor = deployed_actor(loaded)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

@@ -5,7 +5,7 @@
 
 Flies the cascaded controller, the observer-fed controller (``controller_dob``), the cascaded controller
 with the gains for rotor lag (``controller_lag``, ``ControllerGains.for_rotor_lag``) and the shipped models
-(``trained_agents/rddpg/``, the default RDDPG, and ``trained_agents/recipe/td3/``, 5 seeds each) on
+(``trained_agents/rddpg/``, the default RDDPG, and ``trained_agents/td3/``, 5 seeds each) on
 ``QuadTrack-v0`` with the ``numpy`` backend (our CF2X) and the ``l2f`` backend (L2F's own Crazyflie, in
 its own simulator: ``gym_quad_adv.physics.l2f_backend``), on Traj (1) and Traj (2), nominal and under
 i.i.d. uniform +-0.2 N, each without rotor lag and with L2F's identified lag (55 ms rising, 249 ms
@@ -37,7 +37,7 @@ POLICIES = {
     "controller": "controller",
     "controller_dob": "controller_dob",
     "rddpg": str(ROOT / "trained_agents" / "rddpg"),
-    "td3": str(ROOT / "trained_agents" / "recipe" / "td3"),
+    "td3": str(ROOT / "trained_agents" / "td3"),
 }
 BACKENDS = ("numpy", "l2f")
 #: rotor lag: label -> rotor_time_constants (L2F's identified Crazyflie, read from l2f 2.0.18)

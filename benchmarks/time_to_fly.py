@@ -13,13 +13,13 @@ A flying policy is the first in-training checkpoint (``evaluations.csv``, 50 epi
 no failure on either trajectory under +-0.2 N and a mean cost at most twice the controller's on the same
 episodes; its time is the run's wall clock at that checkpoint (``wall_seconds``). Runs go to
 ``runs/time_to_fly/<recipe>/`` (git-ignored, ``--out`` for another folder); a finished run is skipped, so the
-script resumes. ``report`` also reads a shipped folder (``trained_agents/time_to_fly/``), whose runs keep only
-their curve, wall clock, yml and final model.
+script resumes. ``report`` also reads a kept folder (``studies/train_at_the_floor/time_to_fly/``), whose
+runs keep only their curve, wall clock, yml and final model.
 
     python benchmarks/time_to_fly.py train            # td3 and rddpg, seeds 1-3, both recipes
     python benchmarks/time_to_fly.py split            # where a training step's time goes, both recipes
     python benchmarks/time_to_fly.py report           # the table (docs/_static/time_to_fly.md)
-    python benchmarks/time_to_fly.py report --out trained_agents/time_to_fly/quiet \
+    python benchmarks/time_to_fly.py report --out studies/train_at_the_floor/time_to_fly/quiet \
         --table docs/_static/time_to_fly_quiet.md     # the batched runs on an otherwise idle machine
 """
 

@@ -4,19 +4,18 @@ The grid is every (algorithm, seed) pair. Each pair is one trial queued with ``S
 (its pair also stored as the user attribute ``grid_point``); a worker takes the next queued trial, which
 Optuna hands to one worker only. Each trial runs two commands, the same a user would type:
 
-1. ``python -m sb3_robust.train --algo A --env QuadTrack-v0 --seed S -f <out>/A_S/trial_<n>`` (the yml's
-   recipe), in a folder of its own that the trial claims (:mod:`sb3_robust.zoo.runs`): a killed try's
-   folder is kept and never written into again, and its retry, a new trial, gets a new folder;
-2. ``python -m sb3_robust.benchmark A:<run>/best_model.zip --episodes 500 --studies nominal ...`` (the
+1. ``python -m sb3_robust.train --algo A --env QuadTrack-v0 --seed S -f <out>/A_S/trial_<n>`` (the
+   algorithm's setting, below), in a folder of its own that the trial claims (:mod:`sb3_robust.zoo.runs`):
+   a killed try's folder is kept and never written into again, and its retry, a new trial, gets a new folder;
+2. ``python -m sb3_robust.benchmark A:<run>/QuadTrack-v0.zip --episodes 500 --studies nominal ...`` (the
    paper's protocol: Traj (1) and (2), under uniform +-0.2 N and nominal, on common random numbers), on
-   the run's best in-training checkpoint (the recipe's), or with ``--game`` on its final model
-   (``--model``),
+   the run's final model, or with ``--recipe`` on its best in-training checkpoint (``--model``),
 
 and stores its numbers (per condition and trajectory: mean, std, median and failure rate of the episode
 cost), the training and evaluation wall times and its run folder as the trial's user attributes. Its
 value is the mean episode cost under +-0.2 N over both trajectories.
 
-The study lives in ``--storage``: by default the Optuna journal file ``runs/reproduce/study.log``
+The study lives in ``--storage``: by default the Optuna journal file ``runs/comparison/study.log``
 (git-ignored); ``postgresql://user:password@host:5432/db`` lets workers on several machines share the
 grid, with Optuna's own heartbeat on. A worker killed mid-trial is handled by
 :mod:`sb3_robust.zoo.study`: its trial is failed and queued again (a stale heartbeat, or a dead local
@@ -30,17 +29,22 @@ system attributes it sets only on the trials it samples itself, so a retried or 
 model) would need its private grid ids.
 
     python -m sb3_robust.reproduce                       # the whole grid, one worker
-    python -m sb3_robust.reproduce --workers 2           # two local worker processes
+    python -m sb3_robust.reproduce --workers 2 --reuse-shipped trained_agents --ship trained_agents
     python -m sb3_robust.reproduce --algos td3 rddpg --seeds 1 --n-timesteps 300 --episodes 2 \\
         --eval-freq 200 --eval-episodes 1 --train-params learning_starts:100    # a tiny grid (CI)
-    python -m sb3_robust.reproduce --game --ship trained_agents/game   # the comparison on the paper's game
+    python -m sb3_robust.reproduce --recipe --ship trained_agents/recipe     # the recipe's comparison
 
-``--game`` is the issue on robustness's fair comparison (``docs/studies/robustness.md``): RDDPG, RDPG and
-RARL, whose training the game changes, train on ``hyperparams/game/<algo>.yml``, and the other algorithms
-on their recipe at the game yml's budget, in a study and folders of its own (``reproduce_game``,
-``runs/reproduce_game``). It evaluates and ships each run's final model, not its best checkpoint: the issue
-asks for a game whose final model is as good as its best, and a checkpoint picked early would hide a game
-that drifts (``--model best`` is the alternative).
+**The comparison** (the default, ``make reproduce``, shipped in ``trained_agents/<algo>/``) trains every
+algorithm on its own setting at one budget: RDDPG, RDPG and RARL, whose training the game changes, on the
+default's game and schedule (``hyperparams/<algo>.yml``), and TD3, TD3-DR, PR-MDP and NR-MDP on their
+recipe (``hyperparams/<algo>.yml``) at the default's budget (:func:`train_command`). It evaluates and ships
+each run's final model (for RDDPG, RDPG and RARL the average of the user's late iterates that their yml
+defines), never a checkpoint picked by its score: a checkpoint picked early would hide a game that drifts
+(``--model best`` is the alternative).
+
+**The recipe's comparison** (``--recipe``, ``docs/studies/recipe_comparison.md``) trains every algorithm
+on its learning-to-fly recipe (:func:`~sb3_robust.zoo.cli.recipe_file`) at its own budget and ships its best
+in-training checkpoint, in a study and folders of its own (``reproduce``, ``runs/reproduce``).
 """
 
 from __future__ import annotations
@@ -61,7 +65,7 @@ import yaml
 from optuna.trial import TrialState
 
 from sb3_robust.zoo import study as zoo_study
-from sb3_robust.zoo.cli import hyperparams_dir, hyperparams_file, recipe_file
+from sb3_robust.zoo.cli import hyperparams_file, recipe_file
 from sb3_robust.zoo.runs import RunFolderTaken
 from sb3_robust.zoo.ship import MODELS, chosen_model
 
@@ -84,14 +88,18 @@ ENV = "QuadTrack-v0"
 #: the paper's comparison: its baselines, TD3 with domain randomisation, and its two methods
 ALGORITHMS = ("td3", "td3_dr", "rarl", "prmdp", "nrmdp", "rddpg", "rdpg")
 SEEDS = (1, 2, 3, 4, 5)
-DEFAULT_OUT = Path("runs/reproduce")
-STUDY_NAME = "reproduce"
+#: the comparison's study and run folders
+DEFAULT_OUT = Path("runs/comparison")
+STUDY_NAME = "comparison"
+#: ``--recipe``: the recipe's comparison's
+RECIPE_OUT = Path("runs/reproduce")
+RECIPE_STUDY_NAME = "reproduce"
 #: the benchmark's output folders: the protocol (uniform +-0.2 N) and ``--studies nominal``
 CONDITIONS = {"protocol": "uniform 0.2 N", "nominal": "nominal"}
 PAPER_EVAL = "sb3_robust.evaluation.callbacks.PaperEvalCallback"
-#: ``--game``: the algorithms whose training the paper's game changes train on ``hyperparams/game/<algo>.yml``
+#: the algorithms whose training the paper's game changes: the comparison trains them on their own yml's game
+#: and budget, the others at that budget
 GAME_ALGORITHMS = ("rddpg", "rdpg", "rarl")
-GAME_OUT = Path("runs/reproduce_game")
 #: the user attribute holding a trial's ``[algo, seed]`` from the moment it is queued
 GRID_ATTR = "grid_point"
 
@@ -110,11 +118,10 @@ def run_folder(folder: Path, algo: str) -> Path:
     return folder / algo / f"{ENV}_1"
 
 
-def conf_file(algo: str, game: bool) -> Path | None:
-    """The yml ``algo`` trains on: its game yml with ``--game`` (:data:`GAME_ALGORITHMS`), else its recipe."""
-    return (
-        hyperparams_dir() / "game" / f"{algo}.yml" if game and algo in GAME_ALGORITHMS else recipe_file(algo)
-    )
+def conf_file(algo: str, recipe: bool = False) -> Path | None:
+    """The yml ``algo`` trains on: its recommended ``hyperparams/<algo>.yml``, or with ``--recipe`` its
+    learning-to-fly recipe (``hyperparams/recipe/<algo>.yml`` where the two differ)."""
+    return recipe_file(algo) if recipe else hyperparams_file(algo)
 
 
 def _yml_entry(path: Path | None) -> dict[str, Any]:
@@ -122,12 +129,12 @@ def _yml_entry(path: Path | None) -> dict[str, Any]:
 
 
 def _callbacks(
-    algo: str, eval_freq: int | None, eval_episodes: int | None, game: bool = False
+    algo: str, eval_freq: int | None, eval_episodes: int | None, recipe: bool = False
 ) -> list[dict[str, Any]] | None:
     """The yml's callback list with the in-training evaluation's frequency and episodes replaced."""
     if eval_freq is None and eval_episodes is None:
         return None
-    path = conf_file(algo, game)
+    path = conf_file(algo, recipe)
     entry = _yml_entry(path)
     callbacks = []
     for item in entry.get("callback", []):
@@ -142,24 +149,24 @@ def _callbacks(
 def train_command(algo: str, seed: int, folder: Path, args: argparse.Namespace) -> list[str]:
     """``python -m sb3_robust.train`` for one grid point, with the tiny-grid overrides if any.
 
-    With ``--game``, :data:`GAME_ALGORITHMS` train on their game yml and the others on their recipe at
-    the game yml's budget (the issue on robustness: the same game and the same budget for all).
+    The comparison trains every algorithm at the budget of RDDPG's yml: :data:`GAME_ALGORITHMS` have it in
+    their own yml, the others get it as ``-n`` (the same budget for all). ``--recipe`` keeps each recipe's.
     """
     command = [
         sys.executable, "-m", "sb3_robust.train", "--algo", algo, "--env", ENV, "--seed", str(seed),
         "-f", str(folder), "--num-threads", "1",
     ]  # fmt: skip
-    game = args.game
+    recipe = args.recipe
     n_timesteps = args.n_timesteps
-    conf = conf_file(algo, game)
-    if conf is not None and conf != hyperparams_file(algo):  # RDDPG's recipe, or a game yml
+    conf = conf_file(algo, recipe)
+    if conf is not None and conf != hyperparams_file(algo):  # a recipe of its own (hyperparams/recipe/)
         command += ["--conf-file", str(conf)]
-    if game and algo not in GAME_ALGORITHMS and n_timesteps is None:
-        n_timesteps = int(_yml_entry(conf_file("rddpg", game))["n_timesteps"])
+    if not recipe and algo not in GAME_ALGORITHMS and n_timesteps is None:
+        n_timesteps = int(_yml_entry(conf_file("rddpg"))["n_timesteps"])
     if n_timesteps is not None:
         command += ["-n", str(n_timesteps)]
     params = []
-    callbacks = _callbacks(algo, args.eval_freq, args.eval_episodes, game)
+    callbacks = _callbacks(algo, args.eval_freq, args.eval_episodes, recipe)
     if callbacks is not None:
         params.append(f"callback:{callbacks!r}")
     params += args.train_params or []  # the user's come last: of two equal keys, rl-zoo3 keeps the last
@@ -331,7 +338,7 @@ def reuse_shipped(study: optuna.Study, args: argparse.Namespace) -> list[tuple[s
     folder = Path(args.reuse_shipped)
     gone = [point for point in reused if not (shipped_folder(folder, *point) / f"{ENV}.zip").is_file()]
     if gone:  # a study's folder commits its tables, not its models
-        again = f"python -m sb3_robust.reproduce{' --game' if args.game else ''} --ship {folder}"
+        again = f"python -m sb3_robust.reproduce{' --recipe' if args.recipe else ''} --ship {folder}"
         print(
             f"sb3_robust.reproduce: {folder} holds the benchmark tables of {len(gone)} grid points but not "
             f"their models; to train and ship them again: {again}",
@@ -349,7 +356,8 @@ def queue_grid(study: optuna.Study, args: argparse.Namespace) -> list[tuple[str,
     trials = study.get_trials(deepcopy=False)
     covered = _covered(trials)
     failed = {_params(t) for t in trials if t.state == TrialState.FAIL}
-    queued = [(a, s) for a in args.algos for s in args.seeds if (a, s) not in covered]
+    # seed by seed, so that a grid stopped half-way has every algorithm on its first seeds
+    queued = [(a, s) for s in args.seeds for a in args.algos if (a, s) not in covered]
     for algo, seed in queued:
         study.enqueue_trial({"algo": algo, "seed": seed}, user_attrs={GRID_ATTR: [algo, seed]})
     again = [point for point in queued if point in failed]
@@ -460,13 +468,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--algos", nargs="+", default=list(ALGORITHMS), help="algorithms of the grid")
     parser.add_argument("--seeds", nargs="+", type=int, default=list(SEEDS), help="training seeds")
     parser.add_argument(
-        "--out", default=None, help="run folders (default: runs/reproduce, with --game runs/reproduce_game)"
+        "--out", default=None, help="run folders (default: runs/comparison, with --recipe runs/reproduce)"
     )
     parser.add_argument(
-        "--game",
+        "--recipe",
         action="store_true",
-        help="the paper's game (docs/studies/robustness.md): RDDPG, RDPG and RARL on hyperparams/game/, the "
-        "other algorithms on their recipe at the game yml's budget; its own study and folders",
+        help="the recipe's comparison (docs/studies/recipe_comparison.md): every algorithm on its "
+        "learning-to-fly recipe at its own budget, its best checkpoint shipped; its own study and folders",
     )
     parser.add_argument(
         "--storage",
@@ -474,13 +482,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="Optuna storage: a journal file (*.log, default <out>/study.log), sqlite:///..., or "
         "postgresql://user:password@host:5432/db shared by workers on several machines",
     )
-    parser.add_argument("--study-name", default=None, help="default: reproduce, with --game reproduce_game")
+    parser.add_argument("--study-name", default=None, help="default: comparison, with --recipe reproduce")
     parser.add_argument(
         "--model",
         choices=MODELS,
         default=None,
-        help="the model each trial evaluates and ships: its best in-training checkpoint (default) or, the "
-        "default with --game, its final model",
+        help="the model each trial evaluates and ships: its final model (default) or, the default with "
+        "--recipe, its best in-training checkpoint",
     )
     parser.add_argument("--workers", type=int, default=1, help="local worker processes")
     parser.add_argument(
@@ -518,22 +526,21 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     if "nominal" not in args.studies:
         args.studies = ["nominal", *args.studies]
     if args.out is None:
-        args.out = str(GAME_OUT if args.game else DEFAULT_OUT)
+        args.out = str(RECIPE_OUT if args.recipe else DEFAULT_OUT)
     if args.study_name is None:
-        args.study_name = f"{STUDY_NAME}_game" if args.game else STUDY_NAME
+        args.study_name = RECIPE_STUDY_NAME if args.recipe else STUDY_NAME
     if args.model is None:
-        args.model = "final" if args.game else "best"
+        args.model = "best" if args.recipe else "final"
     shipped = {Path(d).resolve() for d in (args.reuse_shipped, args.ship) if d}
-    if Path("trained_agents").resolve() in shipped:
+    if args.recipe and Path("trained_agents").resolve() in shipped:
         parser.error(
-            "trained_agents/ holds the default RDDPG (hyperparams/rddpg.yml), not a grid: the recipe's grid "
-            "ships to trained_agents/recipe (make reproduce), the game's to trained_agents/game "
-            "(make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game)"
+            "--recipe: trained_agents/ holds the comparison's models (make reproduce), not the recipe's; "
+            "ship the recipe's to trained_agents/recipe"
         )
-    if args.game and Path("trained_agents/recipe").resolve() in shipped:
+    if not args.recipe and Path("trained_agents/recipe").resolve() in shipped:
         parser.error(
-            "--game: trained_agents/recipe/ holds the recipe's models, not the game's; ship the game's "
-            "elsewhere (make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game)"
+            "trained_agents/recipe/ holds the recipe's comparison (--recipe), not the comparison's; ship the "
+            "comparison's to trained_agents (make reproduce)"
         )
     if args.storage is None:
         args.storage = str(Path(args.out) / "study.log")

@@ -39,7 +39,8 @@ __all__ = ["STUDIES", "main", "policy_specs"]
 
 #: the robustness studies of the benchmark, in the order of the results page
 BENCHMARK_STUDIES = ("sweep", "attack", "l2", "mismatch")
-#: the training bound of every shipped recipe (N): the wind and the within-bound attacks fly at it
+#: the bound the robustness tests hold a policy to (N), the recipes' training bound: the wind and the
+#: within-bound attacks fly at it
 TRAINING_BOUND = 0.1
 #: the fresh attacker within the training bound: study -> its bound (N)
 BOUND_ATTACKS = {"attack_0.1": TRAINING_BOUND, "attack_0.05": TRAINING_BOUND / 2}
@@ -75,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
-        "--shipped", default="trained_agents/recipe", help="the recipe's shipped models (rl-zoo3 layout)"
+        "--shipped", default="trained_agents", help="the comparison's shipped models (rl-zoo3 layout)"
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=[1], help="training seeds (default: 1)")
     parser.add_argument("--algos", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)

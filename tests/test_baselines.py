@@ -367,7 +367,7 @@ def test_rarl_adversary_reward_is_the_users_cost() -> None:
 
 
 def test_rarl_with_eta_plays_the_papers_game() -> None:
-    """eta > 0 (hyperparams/game/rarl.yml): both players play c = c_user - eta^2 ||w||^2, still zero-sum.
+    """eta > 0 (hyperparams/rarl.yml): both players play c = c_user - eta^2 ||w||^2, still zero-sum.
 
     Terminal transitions of user reward -2 at w = 0.3 and eta = 2: the buffer's game reward is
     -2 + 4 * 0.09 = -1.64, so Q_u -> -1.64 and Q_w -> +1.64 (at eta = 0 they would be -2 and +2).

@@ -39,7 +39,7 @@ from sb3_robust.export import (
 )
 from sb3_robust.export.__main__ import main
 
-SHIPPED = Path(__file__).resolve().parents[1] / "trained_agents" / "recipe"
+SHIPPED = Path(__file__).resolve().parents[1] / "trained_agents"
 EXAMPLE = Path(__file__).resolve().parents[1] / "sb3_robust" / "export" / "firmware_example.c"
 ATOL = 1e-5  # the tolerance on the action, met with a margin of 4 or more (about 2e-6)
 

@@ -1,4 +1,4 @@
-"""hyperparams/game/rddpg.yml plays the paper's game up to a positive affine map (docs/studies/robustness.md).
+"""hyperparams/rddpg.yml, the default, plays the paper's game up to a positive affine map.
 
 The learner's discounted return of an episode, with the yml's FlightReward and the buffer's
 eta_r^2 ||w||^2, must equal b / (1 - gamma) - s * (the paper's discounted game cost at eta = eta_r / sqrt(s),
@@ -15,7 +15,7 @@ from gym_quad_adv.training import FlightReward
 from sb3_robust.zoo import hyperparams_dir
 
 
-def _game_entry(path: str = "game/rddpg.yml") -> dict:
+def _game_entry(path: str = "rddpg.yml") -> dict:
     with (hyperparams_dir() / path).open() as f:
         return yaml.load(f, Loader=yaml.UnsafeLoader)["QuadTrack-v0"]
 
@@ -59,15 +59,6 @@ def test_the_learners_return_is_an_affine_map_of_the_papers_game_cost():
     assert np.isclose(learner - gamma**failed_at * eta_r**2 * float(w @ w), expected, rtol=1e-12, atol=1e-9)
 
 
-def test_the_game_s_td3_baseline_is_the_td3_recipe_on_the_game_s_reward():
-    """TD3 is compared with the game's RDDPG on one reward: the recipe's TD3 with the game yml's wrapper."""
-    game_td3, recipe_td3 = _game_entry("game/td3.yml"), _game_entry("td3.yml")
-    assert game_td3["env_wrapper"] == _game_entry()["env_wrapper"]
-    assert {k: v for k, v in game_td3.items() if k != "env_wrapper"} == {
-        k: v for k, v in recipe_td3.items() if k != "env_wrapper"
-    }
-
-
 # The game and its schedule: what RDPG and RARL share with RDDPG when retrained under the game
 _SHARED_GAME_KEYS = (
     "n_timesteps", "n_envs", "vec_env_class", "env_kwargs", "env_wrapper", "callback", "eta",
@@ -76,14 +67,15 @@ _SHARED_GAME_KEYS = (
 )  # fmt: skip
 
 
-def test_rdpg_and_rarl_play_the_game_yml_s_game_on_its_schedule():
+def test_rdpg_and_rarl_play_the_default_s_game_on_its_schedule():
     """The fair comparison: an algorithm whose training the game changes is retrained under the same game."""
     game_rddpg = _game_entry()
     for algo in ("rdpg", "rarl"):
-        entry = _game_entry(f"game/{algo}.yml")
+        entry = _game_entry(f"{algo}.yml")
         assert {key: entry[key] for key in _SHARED_GAME_KEYS} == {
             key: game_rddpg[key] for key in _SHARED_GAME_KEYS
         }, algo
-    # the adversary trained at 1.5 times the tests' 0.1 N, on the budget lever's 450 000 steps
+    # the adversary trained at 1.5 times the tests' 0.1 N, on 450 000 steps, the faster player
     assert game_rddpg["env_kwargs"]["disturbance_bound"] == 0.15
     assert game_rddpg["n_timesteps"] == 450_000
+    assert game_rddpg["adversary_learning_rate"] == "lin_1e-3"

@@ -119,7 +119,9 @@ def test_each_trial_stores_its_numbers_and_run_folder(grid: dict) -> None:
         run, algo = Path(attrs["run"]), t.params["algo"]
         # each trial in the folder it claimed, the killed try's left as it was
         assert run == grid["out"].resolve() / f"{algo}_1" / f"trial_{t.number}" / algo / "QuadTrack-v0_1"
-        assert (run / "best_model.zip").is_file() and attrs["model"] == "best_model.zip"
+        assert (run / "QuadTrack-v0.zip").is_file() and attrs[
+            "model"
+        ] == "QuadTrack-v0.zip"  # the final model
         assert (run / "evaluations.csv").is_file()  # the in-training evaluation ran at --eval-freq
         summary = pd.DataFrame(attrs["summary"])
         assert sorted(zip(summary["condition"], summary["trajectory"], strict=True)) == [
@@ -227,6 +229,7 @@ def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() ->
     callbacks = eval(params[0].partition(":")[2])
     assert callbacks == [
         {"sb3_robust.common.callbacks.FreezeAdversary": {"until": 100000}},
+        {"sb3_robust.common.callbacks.AverageUserIterates": {"start": 225000, "every": 1000}},
         {
             "sb3_robust.evaluation.callbacks.PaperEvalCallback": {
                 "eval_freq": 200,
@@ -237,45 +240,47 @@ def test_train_command_keeps_the_yml_callbacks_and_overrides_the_evaluation() ->
     ]
     full = reproduce.parse_args([])
     assert full.algos == list(reproduce.ALGORITHMS) and full.seeds == [1, 2, 3, 4, 5]
-    assert full.storage == str(Path("runs/reproduce/study.log")) and full.episodes == 500
-    assert "-params" not in reproduce.train_command("td3", 3, Path("/x"), full)  # the yml as it is
-    # the comparison trains RDDPG's recipe, not its default (the game): the recipe's file is named
-    rddpg = reproduce.train_command("rddpg", 1, Path("/x"), full)
-    assert Path(rddpg[rddpg.index("--conf-file") + 1]).parts[-2:] == ("recipe", "rddpg.yml")
-    assert "--conf-file" not in reproduce.train_command("td3", 1, Path("/x"), full)
+    assert full.storage == str(Path("runs/comparison/study.log")) and full.episodes == 500
+    assert full.study_name == "comparison"
 
 
-def test_the_game_grid_trains_the_game_ymls_and_the_baselines_on_the_game_s_budget() -> None:
-    """--game: RDDPG, RDPG and RARL on hyperparams/game/, the rest on their recipe at 450 000 steps."""
-    args = reproduce.parse_args(["--game"])
-    assert args.out == str(Path("runs/reproduce_game")) and args.study_name == "reproduce_game"
-    # the game's trials evaluate and ship their final models, the recipe's their best checkpoints
-    assert args.model == "final" and reproduce.parse_args([]).model == "best"
-    assert reproduce.parse_args(["--game", "--model", "best"]).model == "best"
+def test_the_comparison_trains_each_algorithm_s_own_yml_at_the_default_s_budget() -> None:
+    """The default grid: RDDPG, RDPG and RARL on their yml (the default's game), the rest at 450 000 steps."""
+    args = reproduce.parse_args([])
+    # the comparison's trials evaluate and ship their final models, the recipe's their best checkpoints
+    assert args.model == "final" and reproduce.parse_args(["--recipe"]).model == "best"
+    assert reproduce.parse_args(["--model", "best"]).model == "best"
     for algo in ("rddpg", "rdpg", "rarl"):
         command = reproduce.train_command(algo, 1, Path("/x"), args)
-        conf = Path(command[command.index("--conf-file") + 1])
-        assert conf.parent.name == "game" and conf.name == f"{algo}.yml" and "-n" not in command
+        assert "--conf-file" not in command and "-n" not in command  # hyperparams/<algo>.yml as it is
     td3 = reproduce.train_command("td3", 1, Path("/x"), args)
     assert "--conf-file" not in td3 and td3[td3.index("-n") + 1] == "450000"
-    # the in-training evaluation's override keeps the game yml's own callbacks (its adversary's freeze)
-    tiny = reproduce.parse_args(["--game", "--eval-freq", "200"])
+    # the in-training evaluation's override keeps the yml's own callbacks (its adversary's freeze)
+    tiny = reproduce.parse_args(["--eval-freq", "200"])
     command = reproduce.train_command("rarl", 1, Path("/x"), tiny)
     callbacks = eval(command[command.index("-params") + 1].partition(":")[2])
     assert callbacks[0] == {"sb3_robust.common.callbacks.FreezeAdversary": {"until": 100000}}
 
 
-def test_the_game_grid_refuses_to_ship_into_the_recipe_s_models() -> None:
-    recipe = "trained_agents/recipe"
-    with pytest.raises(SystemExit):
-        reproduce.parse_args(["--game", "--reuse-shipped", recipe, "--ship", recipe])
+def test_the_recipe_grid_trains_each_recipe_at_its_own_budget() -> None:
+    args = reproduce.parse_args(["--recipe"])
+    assert args.out == str(Path("runs/reproduce")) and args.study_name == "reproduce"
+    assert "-params" not in reproduce.train_command("td3", 3, Path("/x"), args)  # the yml as it is
+    assert "--conf-file" not in reproduce.train_command("td3", 1, Path("/x"), args)
+    for algo in ("rddpg", "rdpg", "rarl"):  # a recipe of their own, not their recommended setting
+        command = reproduce.train_command(algo, 1, Path("/x"), args)
+        assert Path(command[command.index("--conf-file") + 1]).parts[-2:] == ("recipe", f"{algo}.yml")
+        assert "-n" not in command
 
 
-@pytest.mark.parametrize("game", [[], ["--game"]])
-def test_no_grid_ships_over_the_default_rddpg(game: list[str], capsys: pytest.CaptureFixture) -> None:
+def test_a_grid_ships_only_into_its_own_folder(capsys: pytest.CaptureFixture) -> None:
     with pytest.raises(SystemExit):
-        reproduce.parse_args([*game, "--ship", "trained_agents"])
-    assert "holds the default RDDPG" in capsys.readouterr().err
+        reproduce.parse_args(["--reuse-shipped", "trained_agents/recipe", "--ship", "trained_agents/recipe"])
+    assert "holds the recipe's comparison" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        reproduce.parse_args(["--recipe", "--ship", "trained_agents"])
+    assert "holds the comparison's models" in capsys.readouterr().err
+    assert reproduce.parse_args(["--ship", "trained_agents"]).ship == "trained_agents"
 
 
 def _shipped(tmp_path: Path, algo: str, seed: int) -> Path:
@@ -328,7 +333,7 @@ def test_shipped_tables_without_their_models_are_recorded_and_say_how_to_train_t
     finished trials, and one line names the command that trains and ships the models again."""
     shipped = _shipped(tmp_path, "rddpg", 1)
     args = reproduce.parse_args(
-        ["--game", "--algos", "rddpg", "--seeds", "1", "--reuse-shipped", str(shipped),
+        ["--algos", "rddpg", "--seeds", "1", "--reuse-shipped", str(shipped),
          "--out", str(tmp_path / "grid")]
     )  # fmt: skip
     (tmp_path / "grid").mkdir()
@@ -338,7 +343,7 @@ def test_shipped_tables_without_their_models_are_recorded_and_say_how_to_train_t
     lines = [line for line in capsys.readouterr().out.splitlines() if "not their models" in line]
     assert lines == [
         f"sb3_robust.reproduce: {shipped} holds the benchmark tables of 1 grid points but not their models; "
-        f"to train and ship them again: python -m sb3_robust.reproduce --game --ship {shipped}"
+        f"to train and ship them again: python -m sb3_robust.reproduce --ship {shipped}"
     ]
     # with its model beside its tables, nothing to say
     with_model = _shipped(tmp_path / "with_model", "td3", 1)
@@ -352,8 +357,9 @@ def test_shipped_tables_without_their_models_are_recorded_and_say_how_to_train_t
             "--reuse-shipped",
             str(with_model),
             "--out",
-            str(tmp_path / "grid"),
+            str(tmp_path / "another_grid"),
         ]
     )
+    (tmp_path / "another_grid").mkdir()
     assert reproduce.reuse_shipped(reproduce._open_study(args), args) == [("td3", 1)]
     assert "not their models" not in capsys.readouterr().out

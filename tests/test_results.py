@@ -8,7 +8,6 @@ made-up studies whose comparison is reversed.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import pandas as pd
 import pytest
 
 from sb3_robust import reproduce, results
-from sb3_robust.results import compute, sections
+from sb3_robust.results import sections
 from sb3_robust.zoo import study as zoo_study
 
 #: per-seed mean episode cost under +-0.2 N (both trajectories alike); RDDPG lowest, clearly
@@ -215,7 +214,7 @@ def _argv(tmp_path: Path, storage: str) -> list[str]:
     return [
         "--storage", storage, "--shipped", none, "--page", str(tmp_path / "docs" / "guide" / "results.md"),
         "--figures", str(tmp_path / "docs" / "_static" / "results"), "--no-controller",
-        "--robustness", none, "--eta-tuning", none,
+        "--robustness", none,
     ]  # fmt: skip
 
 
@@ -242,7 +241,7 @@ def test_results_page_from_a_stored_study(tmp_path: Path) -> None:
     }
     for name in ("costs.png", "seeds.png", "curves.png"):
         assert (figures / name).is_file() and f"(../_static/results/{name})" in text
-    assert "Not run yet. `make robustness` runs the four studies" in text  # no output: said, not hidden
+    assert "Not run yet. `make robustness` runs the studies" in text  # no output: said, not hidden
     assert "| TD3 | 3 | 5.0 |" in text  # time to a policy: 300 000 steps at 1000 per second
 
     # the full grid: the warning goes
@@ -265,93 +264,6 @@ def test_a_new_section_is_one_function_in_the_list(tmp_path: Path) -> None:
         "Without their per-episode files, and so left out of this table: TD3 seed 1, TD3 seed 2, TD3" in text
     )
     assert "No per-episode file" in text
-
-
-# ---------------------------------------------------------------------------------------------------
-# The eta study: its sentences follow its numbers
-# ---------------------------------------------------------------------------------------------------
-
-RECORD = {
-    "n_timesteps": 75_000,
-    "recipe_n_timesteps": 300_000,
-    "eval_episodes": 12,
-    "eval_bound": 0.25,
-    "seeds": [3],
-    "distributions": {
-        "eta": json.loads(
-            optuna.distributions.distribution_to_json(
-                optuna.distributions.FloatDistribution(0.5, 50.0, log=True)
-            )
-        )
-    },
-}
-
-
-def _eta_study(folder: Path, tuned: float, eta10: float, eta5: float) -> Path:
-    """A made-up eta study: 3 trials, the protocol's means per group (both trajectories alike)."""
-    folder.mkdir(parents=True)
-    pd.DataFrame(
-        {"number": [0, 1, 2], "eval_cost": [300.0, 250.0, 900.0], "state": ["COMPLETE", "COMPLETE", "PRUNED"],
-         "params_eta": [2.0, 3.0, 40.0]}
-    ).to_csv(folder / "trials.csv", index=False)  # fmt: skip
-    (folder / "best_trial.txt").write_text("trial 1 (eta = 3)\n")
-    (folder / "study.json").write_text(json.dumps(RECORD))
-    (folder / "benchmark" / "protocol").mkdir(parents=True)
-    groups = {"controller": (1, tuned / 2), "tuned": (1, tuned), "eta10": (3, eta10), "eta5": (3, eta5)}
-    summary, seeds = [], []
-    for trajectory in ("traj1", "traj2"):
-        for policy, (models, mean) in groups.items():
-            summary.append([trajectory, policy, models, 500 * models, mean, 10.0, 0.0])
-            seeds.append(
-                [trajectory, policy, models, mean, 0.0 if models == 1 else 20.0, mean - 30, mean + 30]
-            )
-    pd.DataFrame(
-        summary, columns=["trajectory", "policy", "n_models", "n_episodes", "mean", "std", "failure_rate"]
-    ).to_csv(folder / "benchmark" / "protocol" / "summary.csv", index=False)
-    pd.DataFrame(
-        seeds,
-        columns=["trajectory", "policy", "n_seeds", "mean_over_seeds", "std_over_seeds", "ci_low", "ci_high"],
-    ).to_csv(folder / "benchmark" / "protocol" / "seeds.csv", index=False)
-    return folder
-
-
-def _eta_text(folder: Path) -> str:
-    return "\n".join(results.eta_section(folder, folder / "figures", Path("_static")))
-
-
-def test_the_eta_sentences_are_read_from_the_study_and_follow_the_sign(tmp_path: Path) -> None:
-    # the best trial 200 below eta = 10 (outside its interval over seeds), 10 above eta = 5 (inside)
-    text = _eta_text(_eta_study(tmp_path / "edge", tuned=200.0, eta10=400.0, eta5=190.0))
-    assert "3 trials (2 complete, 1 pruned) over eta (log-uniform on [0.5, 50])" in text
-    assert "75 000 steps a trial" in text and "of 12 episodes under uniform +-0.25 N" in text
-    assert "(500 episodes per trajectory, common random numbers)" in text
-    assert "is 200: +200 against eta = 10 and -10 against the recipe's eta = 5" in text
-    assert (
-        "It is one seed at 0.25x the recipe's budget, chosen from 3 trials on 12 episodes, so its edge over "
-        "eta = 10 is the finding, not its rank against eta = 5." in text
-    )
-
-    # reversed: the best trial 200 above eta = 10, and 10 below eta = 5
-    text = _eta_text(_eta_study(tmp_path / "deficit", tuned=600.0, eta10=400.0, eta5=610.0))
-    assert "is 600: -200 against eta = 10 and +10 against the recipe's eta = 5" in text
-    assert "so its deficit against eta = 10 is the finding, not its rank against eta = 5." in text
-    assert "its edge over" not in text
-
-    # both far: both are findings, each with its own sign
-    text = _eta_text(_eta_study(tmp_path / "both", tuned=300.0, eta10=500.0, eta5=100.0))
-    assert "so its edge over eta = 10 and its deficit against eta = 5 are the findings." in text
-    # both near: neither is
-    text = _eta_text(_eta_study(tmp_path / "near", tuned=300.0, eta10=310.0, eta5=290.0))
-    assert "so its rank against eta = 10 and eta = 5 is no finding." in text
-
-
-def test_the_eta_comparison_is_untested_without_seeds_to_bound_it(tmp_path: Path) -> None:
-    folder = _eta_study(tmp_path / "eta", tuned=200.0, eta10=400.0, eta5=190.0)
-    (folder / "benchmark" / "protocol" / "seeds.csv").unlink()
-    study = compute.eta_study(folder)
-    comparison = results.eta_comparison(study)
-    assert comparison["outside"].isna().all() and list(comparison["difference"]) == [200.0, -10.0]
-    assert "Against eta = 10 and eta = 5 it is not tested" in sections.eta_verdict(study, comparison)
 
 
 # ---------------------------------------------------------------------------------------------------

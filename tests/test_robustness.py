@@ -68,32 +68,6 @@ def test_robustness_tables_average_the_trajectories_and_name_failures(tmp_path: 
     assert "Not in" in section and "--studies attack" in section  # the studies not run are named
 
 
-def test_eta_section_lists_the_trials_and_the_protocol_per_group(tmp_path: Path) -> None:
-    pd.DataFrame(
-        {
-            "number": [0, 1],
-            "eval_cost": [254.2, 610.0],
-            "state": ["COMPLETE", "PRUNED"],
-            "params_eta": [6.82, 40.0],
-            "params_noise_std": [0.374, 0.1],
-        }
-    ).to_csv(tmp_path / "trials.csv", index=False)
-    (tmp_path / "benchmark" / "protocol").mkdir(parents=True)
-    rows = [
-        (t, p, n, m, 0.0 if p != "eta10" else 0.02)
-        for t in ("traj1", "traj2")
-        for p, n, m in (("controller", 1, 108.0), ("tuned", 1, 150.0), ("eta10", 3, 400.0))
-    ]
-    frame = pd.DataFrame(rows, columns=["trajectory", "policy", "n_models", "mean", "failure_rate"])
-    frame.assign(std=10.0).to_csv(tmp_path / "benchmark" / "protocol" / "summary.csv", index=False)
-
-    section = "\n".join(results.eta_section(tmp_path, tmp_path / "figures", Path("_static")))
-    assert "2 trials (1 complete, 1 pruned)" in section
-    assert "| 0 | COMPLETE | 6.820 | 0.374 | 254.2 |" in section
-    assert "| RDDPG, eta = 10 (the paper's) | 3 | 400.0 ± 10.0 (2.0 %) | 400.0 ± 10.0 (2.0 %) |" in section
-    assert "nominal" not in section.split("On the protocol")[-1]  # no nominal table without its file
-
-
 def test_prune_for_shipping_keeps_the_csvs_and_pngs(tmp_path: Path) -> None:
     from sb3_robust.evaluation.report import prune_for_shipping
 

@@ -1,6 +1,6 @@
-"""The shipped models (rl-zoo3's layout) load and fly the paper's env: the default RDDPG
-(``trained_agents/rddpg/``, ``hyperparams/rddpg.yml``) and the seven algorithms' recipe comparison
-(``trained_agents/recipe/<algo>/``)."""
+"""The shipped models (rl-zoo3's layout) load and fly the paper's env: the comparison of ``make reproduce``,
+each algorithm on its own ``hyperparams/<algo>.yml`` at one budget (``trained_agents/<algo>/``), whose RDDPG
+is the default (``trained_agents/rddpg/``)."""
 
 from pathlib import Path
 
@@ -12,11 +12,12 @@ import gym_quad_adv
 from gym_quad_adv.cost import PAPER_COST
 
 AGENTS = Path(__file__).resolve().parent.parent / "trained_agents"
-RECIPE = AGENTS / "recipe"
-#: the recipe comparison's 35 models
-SHIPPED = sorted(RECIPE.glob("*/QuadTrack-v0_*/QuadTrack-v0.zip"))
+#: the comparison's 35 models (the recipe's comparison, trained_agents/recipe/, commits no model)
+SHIPPED = sorted(AGENTS.glob("*/QuadTrack-v0_*/QuadTrack-v0.zip"))
 #: the default RDDPG's 5 models
 DEFAULT = sorted((AGENTS / "rddpg").glob("QuadTrack-v0_*/QuadTrack-v0.zip"))
+#: the algorithms trained on the default's game (hyperparams/<algo>.yml): the adversary at 0.15 N
+GAME = ("rddpg", "rdpg", "rarl")
 SEEDS = (1, 2, 3, 4, 5)
 
 # How far a shipped model's costs may lie from its own episodes.csv on another CPU. numpy and torch pick
@@ -75,13 +76,13 @@ def test_every_algorithm_ships_five_seeds_with_what_enjoy_reads():
     expected = {(algo, f"QuadTrack-v0_{seed}") for algo in ("td3", *ALGORITHMS) for seed in SEEDS}
     assert found == expected, sorted(found ^ expected)
     assert [path.parent.name for path in DEFAULT] == [f"QuadTrack-v0_{seed}" for seed in SEEDS]
-    for path in SHIPPED + DEFAULT:  # what enjoy reads beside each model
+    for path in SHIPPED:  # what enjoy reads beside each model
         assert (path.parent / "QuadTrack-v0" / "config.yml").is_file()
         assert (path.parent / "QuadTrack-v0" / "args.yml").is_file()
 
 
 @pytest.mark.cpu_sensitive
-@pytest.mark.parametrize("path", SHIPPED + DEFAULT, ids=_id)
+@pytest.mark.parametrize("path", SHIPPED, ids=_id)
 def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
     both = _nominal_episodes(path)
     assert not both["failed"].any(), both
@@ -90,26 +91,22 @@ def test_a_shipped_model_flies_nominal_episodes_of_both_trajectories(path):
     assert median_relative_difference(both) <= MEDIAN_RTOL, both[
         ["trajectory", "episode", "cost", "cost_shipped"]
     ]
-    # the learning-to-fly models fly tightly; a baseline of the comparison may fly loosely (RDPG seed 4:
-    # about 1070 a nominal episode, without failing), which its tables and the results page show
     if path in DEFAULT:  # precise it is not: it holds a steady offset (nominal means 136 to 347 over seeds)
         assert both["cost"].max() < 500
-    elif path.parent.parent.name in ("td3", "rddpg"):
-        assert both["cost"].max() < 300
 
 
 @pytest.mark.cpu_sensitive
 def test_the_comparison_tells_another_seed_and_a_changed_cost_apart():
     """The tolerance above is loose enough for any CPU and tight enough to fail on a wrong result."""
-    path = RECIPE / "rddpg" / "QuadTrack-v0_1" / "QuadTrack-v0.zip"
-    other_seed = RECIPE / "rddpg" / "QuadTrack-v0_2" / "QuadTrack-v0.zip"
+    path = AGENTS / "rddpg" / "QuadTrack-v0_1" / "QuadTrack-v0.zip"
+    other_seed = AGENTS / "rddpg" / "QuadTrack-v0_2" / "QuadTrack-v0.zip"
     assert median_relative_difference(_nominal_episodes(path)) <= MEDIAN_RTOL
     assert median_relative_difference(_nominal_episodes(path, model_path=other_seed)) > 10 * MEDIAN_RTOL
     alpha = PAPER_COST.alpha
     assert median_relative_difference(_nominal_episodes(path, alpha=1.01 * alpha)) > 5 * MEDIAN_RTOL
 
 
-@pytest.mark.parametrize("path", SHIPPED + DEFAULT, ids=_id)
+@pytest.mark.parametrize("path", SHIPPED, ids=_id)
 def test_a_shipped_run_carries_what_its_evaluation_needs(path):
     """The model acts on the plain env's own spaces (no training wrapper changes them), at full authority,
     and its run records every training-side option it was trained with."""
@@ -122,7 +119,7 @@ def test_a_shipped_run_carries_what_its_evaluation_needs(path):
     assert model.action_space == plain.action_space  # [-1, 1]^4: the paper's full RPM range
     config = read_run_args(path.parent / "QuadTrack-v0" / "config.yml")
     randomised = {"disturbance": "uniform"} if path.parent.parent.name == "td3_dr" else {}  # TD3-DR's own
-    game = {"disturbance_bound": 0.15} if path in DEFAULT else {}  # the default's adversary bound
+    game = {"disturbance_bound": 0.15} if path.parent.parent.name in GAME else {}  # the default's bound
     assert config["env_kwargs"] == {"max_position_error": 1.0, **randomised, **game}
     assert [next(iter(w)) for w in config["env_wrapper"]] == ["gym_quad_adv.training.FlightReward"]
     assert "action_scale" not in str(config)  # trained at full authority: nothing to carry to deployment

@@ -44,8 +44,8 @@ class RARL(ChannelTD3):
     reward is ``r_u = -c_user`` and the adversary's is ``r_w = +c_user``, with no ``eta^2 ||w||^2`` term
     (``eta = 0``). The adversary acts through the disturbance channel, as RDDPG's, bounded by the env's
     ``disturbance_space``. ``eta > 0`` makes both players play the paper's game ``c = c_user -
-    eta^2 ||w||^2`` instead (``r_u = -c``, ``r_w = +c``): the option of ``hyperparams/game/rarl.yml``, which
-    retrains RARL on RDDPG's game for the issue on robustness's fair comparison.
+    eta^2 ||w||^2`` instead (``r_u = -c``, ``r_w = +c``): the setting of ``hyperparams/rarl.yml``, which
+    trains RARL on the default RDDPG's game for the comparison of ``make reproduce``.
 
     The original trains both players with TRPO. This is its off-policy form, built on TD3 like RDDPG so that
     the two are compared on the same machinery: each player is a full TD3 learner with its *own* twin

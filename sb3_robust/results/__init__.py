@@ -2,20 +2,19 @@ r"""``python -m sb3_robust.results`` (``make results``): the results page from t
 
 It reads what exists and writes ``docs/guide/results.md`` and its figures under ``docs/_static/results/``:
 
-* the shipped models, ``trained_agents/recipe/<algo>/QuadTrack-v0_<seed>/benchmark/{protocol,nominal}/`` (the
+* the shipped models, ``trained_agents/<algo>/QuadTrack-v0_<seed>/benchmark/{protocol,nominal}/`` (the
   models a user has, so they come first);
 * the trials of the ``make reproduce`` study (:mod:`sb3_robust.reproduce`), for the (algorithm, seed) pairs
   not shipped: each complete trial's user attributes hold its benchmark numbers, per condition and
   trajectory, and its run folder;
-* the robustness studies (``make robustness``) and the eta study
-  (``studies/eta_tuning/eta_tuning.py --report``).
+* the robustness studies (``make robustness``).
 
 Per algorithm, condition and trajectory it reports the pooled mean and std of the episode cost, the
 failure rate and the distribution over episodes (the paper's figure); across seeds, the mean of the
 per-seed means with a 95 % percentile-bootstrap interval over seeds (seeds are the unit of replication);
 RDDPG minus each baseline, with the bootstrap interval of the difference and Welch's t-test over seeds;
 the paper's two claims as verdicts; the learning curves against training wall time; and the robustness
-and eta studies.
+studies.
 
 The page is made in three steps, one module each: :mod:`~sb3_robust.results.data` reads the inputs,
 :mod:`~sb3_robust.results.compute` turns them into DataFrames (:class:`~sb3_robust.results.compute.Results`),
@@ -33,12 +32,11 @@ from sb3_robust.results.compute import (
     claim_verdict,
     compute_results,
     differences,
-    eta_comparison,
     pooled,
     robustness_tables,
 )
 from sb3_robust.results.data import full_budget, kept_trials, load_episodes, load_per_seed
-from sb3_robust.results.page import eta_section, robustness_section, write_page
+from sb3_robust.results.page import robustness_section, write_page
 from sb3_robust.results.sections import SECTIONS, render
 
 __all__ = [
@@ -49,8 +47,6 @@ __all__ = [
     "claim_verdict",
     "compute_results",
     "differences",
-    "eta_comparison",
-    "eta_section",
     "full_budget",
     "kept_trials",
     "load_episodes",

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from sb3_robust.reproduce import STUDY_NAME
 from sb3_robust.results.data import controller_reference, kept_trials, load_per_seed, study_trials
-from sb3_robust.results.page import write_page
+from sb3_robust.results.page import TITLE, write_page
 
 __all__ = ["main"]
 
@@ -23,26 +23,22 @@ def build_parser() -> argparse.ArgumentParser:
         description=results.__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--storage", default="runs/reproduce/study.log", help="the make reproduce study")
+    parser.add_argument("--storage", default="runs/comparison/study.log", help="the make reproduce study")
     parser.add_argument("--study-name", default=STUDY_NAME)
     parser.add_argument(
-        "--shipped", default="trained_agents/recipe", help="the recipe's shipped models (rl-zoo3 layout)"
+        "--shipped", default="trained_agents", help="the grid's shipped models (rl-zoo3 layout)"
     )
     parser.add_argument("--page", default="docs/guide/results.md")
+    parser.add_argument("--title", default=TITLE, help="the page's heading")
     parser.add_argument("--figures", default="docs/_static/results")
     parser.add_argument(
         "--controller",
-        default="runs/reproduce/controller",
+        default="runs/controller",
         help="the controller's benchmark output; evaluated there (a minute or so) when missing",
     )
     parser.add_argument("--no-controller", action="store_true", help="leave the controller out")
     parser.add_argument(
         "--robustness", default="trained_agents/robustness", help="the output of make robustness"
-    )
-    parser.add_argument(
-        "--eta-tuning",
-        default="trained_agents/eta_tuning",
-        help="the output of studies/eta_tuning/eta_tuning.py",
     )
     parser.add_argument("--episodes", type=int, default=500, help="the controller's episodes")
     return parser
@@ -69,7 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         Path(args.figures),
         controller_reference(controller_out),
         Path(args.robustness),
-        Path(args.eta_tuning),
+        title=args.title,
     )
     print(f"wrote {page} and {args.figures}/")
     return 0

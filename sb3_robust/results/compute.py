@@ -6,16 +6,14 @@ of the per-seed means with a 95 % percentile-bootstrap interval over seeds (seed
 replication, :func:`across_seeds`); RDDPG minus each baseline, with the bootstrap interval of the
 difference and Welch's t-test over seeds (:func:`differences`); the paper's two claims as verdicts
 (:func:`claim_verdict`); the time to a policy from the learning curves; the robustness studies' tables; and
-the eta study's trials and its comparison against eta = 10 and the recipe (:func:`eta_comparison`).
+the robustness studies' tables.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -24,12 +22,8 @@ from sb3_robust.evaluation.report import percent
 from sb3_robust.evaluation.stats import difference_ci, over_seeds, welch_p
 from sb3_robust.reproduce import ALGORITHMS, CONDITIONS, SEEDS
 
-if TYPE_CHECKING:
-    from sb3_robust.results.same_budget import SameBudget
-
 __all__ = [
     "PAPER_BASELINES",
-    "EtaStudy",
     "GridStatus",
     "Results",
     "Robustness",
@@ -37,8 +31,6 @@ __all__ = [
     "claim_verdict",
     "compute_results",
     "differences",
-    "eta_comparison",
-    "eta_study",
     "failure_verdict",
     "grid_status",
     "pooled",
@@ -410,84 +402,6 @@ def robustness(folder: Path | None) -> Robustness | None:
 
 
 # ---------------------------------------------------------------------------------------------------
-# The eta study (the output of studies/eta_tuning/eta_tuning.py --report)
-# ---------------------------------------------------------------------------------------------------
-
-#: the groups of the eta study's protocol (studies/eta_tuning/eta_tuning.py), in the page's order
-ETA_GROUPS = {
-    "controller": "controller",
-    "tuned": "RDDPG, the study's best trial",
-    "eta10": "RDDPG, eta = 10 (the paper's)",
-    "eta5": "RDDPG, eta = 5 (the recipe, shipped)",
-}
-
-
-@dataclass
-class EtaStudy:
-    """The eta study's folder, read: its trials, its record, and the protocol on its best trial."""
-
-    folder: Path
-    trials: pd.DataFrame
-    best: str
-    #: ``study.json``: the budget, evaluation and search space the study ran with ({} when absent)
-    record: dict[str, Any]
-    #: per benchmark folder (``protocol``, ``nominal``): the benchmark's summary, and its per-seed table
-    summaries: dict[str, pd.DataFrame] = field(default_factory=dict)
-    seeds: dict[str, pd.DataFrame] = field(default_factory=dict)
-    #: Optuna's plots present in the folder (``history``, ``importances``)
-    figures: list[str] = field(default_factory=list)
-
-
-def eta_study(folder: Path | None) -> EtaStudy | None:
-    """The eta study in ``folder``; None when ``studies/eta_tuning/eta_tuning.py --report`` has not
-    written it."""
-    if folder is None or not (folder / "trials.csv").is_file():
-        return None
-    best = folder / "best_trial.txt"
-    record = folder / "study.json"
-    study = EtaStudy(
-        folder=folder,
-        trials=pd.read_csv(folder / "trials.csv"),
-        best=best.read_text().strip() if best.is_file() else "",
-        record=json.loads(record.read_text()) if record.is_file() else {},
-        figures=[n for n in ("history", "importances") if (folder / f"{n}.png").is_file()],
-    )
-    for condition in CONDITIONS:
-        for table, target in (("summary", study.summaries), ("seeds", study.seeds)):
-            path = folder / "benchmark" / condition / f"{table}.csv"
-            if path.is_file():
-                target[condition] = pd.read_csv(path)
-    return study
-
-
-def eta_comparison(study: EtaStudy, condition: str = "protocol") -> pd.DataFrame:
-    """The best trial against each other RDDPG group: the difference, and whether it is a finding.
-
-    ``difference`` is the group's mean cost minus the best trial's, over both trajectories (positive: the
-    best trial is lower). It is a finding (``outside``) where the best trial's mean lies outside the
-    group's 95 % bootstrap interval over its seeds on every trajectory; ``outside`` is None where the
-    group has fewer than 2 seeds or no per-seed table.
-    """
-    summary = study.summaries.get(condition)
-    columns = ["group", "difference", "outside"]
-    if summary is None or "tuned" not in set(summary["policy"]):
-        return pd.DataFrame(columns=columns)
-    means = summary.groupby("policy")["mean"].mean()
-    tuned = summary[summary["policy"] == "tuned"].set_index("trajectory")["mean"]
-    seeds = study.seeds.get(condition)
-    rows = []
-    for group in [g for g in ("eta10", "eta5") if g in means.index]:
-        outside = None
-        if seeds is not None:
-            mine = seeds[seeds["policy"] == group].set_index("trajectory")
-            if len(mine) and (mine["n_seeds"] >= 2).all():
-                low, high = mine["ci_low"], mine["ci_high"]
-                outside = bool(((tuned[mine.index] < low) | (tuned[mine.index] > high)).all())
-        rows.append({"group": group, "difference": means[group] - means["tuned"], "outside": outside})
-    return pd.DataFrame(rows, columns=columns)
-
-
-# ---------------------------------------------------------------------------------------------------
 # All of it
 # ---------------------------------------------------------------------------------------------------
 
@@ -509,9 +423,6 @@ class Results:
     #: the controller's mean cost per (condition, trajectory)
     controller: dict[tuple[str, str], float]
     robustness: Robustness | None = None
-    eta: EtaStudy | None = None
-    #: the seven algorithms on 450 000 steps (``<robustness>/levers/``), if trained
-    same_budget: SameBudget | None = None
 
     @property
     def curve_references(self) -> dict[float, float]:
@@ -528,11 +439,9 @@ def compute_results(
     trials: pd.DataFrame,
     controller: dict[tuple[str, str], float] | None = None,
     robustness_folder: Path | None = None,
-    eta_folder: Path | None = None,
 ) -> Results:
     """Every number of the page from the per-seed table, the trials and the studies' folders."""
     from sb3_robust.results.data import learning_curves, load_episodes
-    from sb3_robust.results.same_budget import load_same_budget
 
     episodes = load_episodes(per_seed) if len(per_seed) else pd.DataFrame()
     curves = learning_curves(per_seed) if len(per_seed) else pd.DataFrame()
@@ -548,6 +457,4 @@ def compute_results(
         time_to_policy=time_to_policy(curves) if len(curves) else pd.DataFrame(),
         controller=controller or {},
         robustness=robustness(robustness_folder),
-        eta=eta_study(eta_folder),
-        same_budget=load_same_budget(robustness_folder),
     )

@@ -13,9 +13,9 @@ import numpy as np
 import pandas as pd
 
 from sb3_robust.reproduce import ALGORITHMS, CONDITIONS
-from sb3_robust.results.compute import FORCES, NOMINAL, TRAJECTORIES, EtaStudy, Results, Robustness, name
+from sb3_robust.results.compute import FORCES, NOMINAL, TRAJECTORIES, Results, Robustness, name
 
-__all__ = ["copy_eta_figures", "copy_robustness_figures", "draw", "plot_distributions", "plot_seeds"]
+__all__ = ["copy_robustness_figures", "draw", "plot_distributions", "plot_seeds"]
 
 
 def _save(fig, stem: Path) -> Path:
@@ -92,14 +92,6 @@ def copy_robustness_figures(studies: Robustness | None, folder: Path) -> dict[st
     return copied
 
 
-def copy_eta_figures(study: EtaStudy | None, folder: Path) -> dict[str, Path]:
-    """Optuna's plots of the eta study, copied as ``eta_<name>.png``; keyed ``eta/<name>``."""
-    names = study.figures if study is not None else []
-    return {
-        f"eta/{n}": Path(shutil.copyfile(study.folder / f"{n}.png", folder / f"eta_{n}.png")) for n in names
-    }
-
-
 def draw(results: Results, folder: Path) -> dict[str, Path]:
     """Every figure of the page into ``folder``, by key (``costs``, ``seeds``, ``curves``, copies)."""
     from sb3_robust.evaluation.curves import plot_learning_curves
@@ -117,5 +109,4 @@ def draw(results: Results, folder: Path) -> dict[str, Path]:
         references = results.curve_references or None
         drawn["curves"] = plot_learning_curves(results.curves, folder / "curves", references=references)[0]
     drawn.update(copy_robustness_figures(results.robustness, folder))
-    drawn.update(copy_eta_figures(results.eta, folder))
     return drawn

@@ -10,7 +10,10 @@ from sb3_robust.results import compute as numbers
 from sb3_robust.results import figures as drawing
 from sb3_robust.results import sections
 
-__all__ = ["eta_section", "robustness_section", "write_page"]
+__all__ = ["TITLE", "robustness_section", "write_page"]
+
+#: the page's heading, as :func:`~sb3_robust.results.sections.intro` writes it
+TITLE = "Results: the paper's comparison"
 
 
 def _links(drawn: dict[str, Path], figures: Path) -> dict[str, Path]:
@@ -26,16 +29,17 @@ def write_page(
     figures: Path,
     controller: dict[tuple[str, str], float] | None = None,
     robustness: Path | None = None,
-    eta_tuning: Path | None = None,
+    title: str = TITLE,
 ) -> Path:
     """Compute every number, draw the figures into ``figures`` and write the Markdown ``page``.
 
-    ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), ``eta_tuning`` that
-    of ``studies/eta_tuning/eta_tuning.py --report``, if any.
+    ``robustness`` is the output of ``make robustness`` (:mod:`sb3_robust.robustness`), if any; ``title``
+    the page's heading.
     """
-    results = numbers.compute_results(per_seed, trials, controller, robustness, eta_tuning)
+    results = numbers.compute_results(per_seed, trials, controller, robustness)
     drawn = drawing.draw(results, figures)
-    page.write_text(sections.render(results, _links(drawn, figures)))
+    text = sections.render(results, _links(drawn, figures))
+    page.write_text(text.replace(f"# {TITLE}\n", f"# {title}\n", 1))
     return page
 
 
@@ -44,10 +48,3 @@ def robustness_section(folder: Path | None, figures: Path, rel: Path) -> list[st
     studies = numbers.robustness(folder)
     copied = drawing.copy_robustness_figures(studies, figures) if studies is not None else {}
     return sections.robustness_lines(studies, {key: rel / path.name for key, path in copied.items()})
-
-
-def eta_section(folder: Path | None, figures: Path, rel: Path) -> list[str]:
-    """The eta section alone: the study in ``folder``, its plots copied into ``figures``."""
-    study = numbers.eta_study(folder)
-    copied = drawing.copy_eta_figures(study, figures) if study is not None else {}
-    return sections.eta_lines(study, {key: rel / path.name for key, path in copied.items()})

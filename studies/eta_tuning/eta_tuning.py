@@ -9,7 +9,7 @@
    else the yml's recipe; each trial trains 150 000 steps (RDDPG's best checkpoint under the recipe came at
    150 000 steps on every seed) and is scored by rl-zoo3 on 20 episodes under uniform +-0.2 N forces, by
    the paper's episode cost (SB3's Monitor, below the yml's FlightReward, records the env's -c_user).
-2. ``--report`` writes to ``trained_agents/eta_tuning/``: the trials (``trials.csv``), Optuna's history and
+2. ``--report`` writes to ``studies/eta_tuning/results/``: the trials (``trials.csv``), Optuna's history and
    importance plots, the best trial's model, and the paper's protocol (500 episodes per trajectory, common
    random numbers) on that model beside RDDPG at eta = 10 (the paper's value, three seeds trained with the
    recipe, ``runs/learning_to_fly/explore/rddpg_eta10_s*``, shipped here as ``eta10_seed*.zip``) and the
@@ -38,7 +38,7 @@ from sb3_robust.zoo.study import make_storage, save_study_plots
 
 REPO = Path(__file__).resolve().parents[2]
 RUNS = REPO / "runs" / "tune_eta"
-OUT = REPO / "trained_agents" / "eta_tuning"
+OUT = REPO / "studies" / "eta_tuning" / "results"
 STUDY = "rddpg_eta_exploration"
 #: RDDPG at eta = 10 with the recipe (benchmarks/learning_to_fly.py's explore runs rddpg_eta10_s1..3): their
 #: best models, copied here so that the comparison needs nothing outside the repository
@@ -118,7 +118,7 @@ def report(episodes: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", action="store_true", help="run or resume the study")
-    parser.add_argument("--report", action="store_true", help="write trained_agents/eta_tuning/")
+    parser.add_argument("--report", action="store_true", help="write studies/eta_tuning/results/")
     parser.add_argument(
         "--trials", type=int, default=10, help="trials in all (a resumed study counts its own)"
     )

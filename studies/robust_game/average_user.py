@@ -4,7 +4,7 @@ Both are the same five training runs (the average trains bit for bit as adversar
 final model differs), flown on common random numbers with the commands of ``robust_game.sh``: the paper's
 protocol (+-0.2 N, 100 episodes per trajectory), the wind at 0.1 N (20 episodes per condition and
 trajectory) and the fresh attacker at 0.1 N (Traj (1), 20 episodes, 10 000 attacker steps). The last
-iterates' episodes are ``trained_agents/robustness/levers/adversary_fast/``, the averages'
+iterates' episodes are ``studies/robust_game/tables/levers/adversary_fast/``, the averages'
 ``trained_agents/rddpg/`` (the default yml's shipped models).
 
     python studies/robust_game/average_user.py     # prints the table, writes average_user.md here
@@ -18,7 +18,7 @@ import pandas as pd
 
 REPO = Path(__file__).resolve().parents[2]
 SETTINGS = {
-    "last iterate": (REPO / "trained_agents" / "robustness" / "levers" / "adversary_fast", "rddpg_game"),
+    "last iterate": (REPO / "studies" / "robust_game" / "tables" / "levers" / "adversary_fast", "rddpg_game"),
     "average of the second half": (REPO / "trained_agents" / "rddpg", "rddpg_default"),
 }
 

@@ -11,8 +11,8 @@ end), each bin's failed fraction is a curve of the training game itself, not of 
 (the files themselves are not shipped); ``report`` tables and draws that CSV for the Robustness page:
 
     python studies/robust_game/game_cycles.py collect runs/levers \
-        --out trained_agents/robustness/training_failures.csv
-    python studies/robust_game/game_cycles.py report trained_agents/robustness/training_failures.csv \
+        --out studies/robust_game/tables/training_failures.csv
+    python studies/robust_game/game_cycles.py report studies/robust_game/tables/training_failures.csv \
         --table docs/_static/game_cycles.md --figure docs/_static/game_cycles.png
 """
 

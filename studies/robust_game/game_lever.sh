@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# One lever of the issue on robustness, tried on the game yml (hyperparams/game/rddpg.yml): the yml with
+# One lever of the issue on robustness, tried on the game yml (studies/robust_game/hyperparams/rddpg.yml): the yml with
 # rl-zoo3's --hyperparams overrides, seed by seed, into runs/levers/<lever>/ (git-ignored).
 #
 #   bash studies/robust_game/game_lever.sh user_lr_3e-4 2 4    # a lever named in LEVERS below, then seeds
-#   ALGO=td3 bash studies/robust_game/game_lever.sh none 1 2   # another algorithm's game yml (hyperparams/game/)
+#   ALGO=td3 bash studies/robust_game/game_lever.sh none 1 2   # another algorithm's game yml (studies/robust_game/hyperparams/)
 #   ALGO=td3 bash studies/robust_game/game_lever.sh recipe_budget_4.5e5 1  # a lever on the recipe (CONFS)
 #
 # Each seed's in-training curve (evaluations.csv: the paper's protocol every 25 000 steps) is what the
@@ -30,7 +30,7 @@ declare -A LEVERS=(
     # the user's actor at 3e-4 (the first game yml: the critics' 1e-3): the user moves more slowly too; the
     # game yml's setting since it was measured, so this lever is the game yml itself
     [user_lr_3e-4]="$OLD_BASE learning_rate:'lin_3e-4'"
-    # the first game yml's user rate, the ablation of user_lr_3e-4 (its 5 seeds: trained_agents/robustness/game)
+    # the first game yml's user rate, the ablation of user_lr_3e-4 (its 5 seeds: studies/robust_game/tables/game)
     [user_lr_1e-3]="$OLD_BASE learning_rate:'lin_1e-3'"
     # the adversary trained at 1.5x the test's bound (0.15 N against the wind's and attacker's 0.1 N)
     [train_bound_0.15]="$OLD_STEPS learning_rate:'lin_1e-3' env_kwargs:dict(max_position_error=1.0,disturbance_bound=0.15)"
@@ -103,7 +103,7 @@ declare -A CONFS=(
 lever=$1
 shift
 [[ -n ${LEVERS[$lever]+set} ]] || { echo "unknown lever $lever; choose one of: ${!LEVERS[*]}" >&2; exit 2; }
-conf=${CONFS[$lever]:-hyperparams/game/$ALGO.yml}
+conf=${CONFS[$lever]:-studies/robust_game/hyperparams/$ALGO.yml}
 [[ $conf == hyperparams/rddpg.yml && $lever == recipe_* ]] && conf=hyperparams/recipe/rddpg.yml  # RDDPG's recipe
 [[ -f $conf ]] || { echo "no yml $conf for ALGO=$ALGO; choose an ALGO with one" >&2; exit 2; }
 read -r -a params <<<"${LEVERS[$lever]}"

@@ -6,7 +6,7 @@ that did not crash, and whether it crashed. A crashed run's gain measures how so
 counted, not averaged. The issue's bar: RDDPG's gain is at most eta and below TD3's and PR-MDP's, each
 difference's bootstrap CI over seeds below zero.
 
-    python studies/robust_game/l2_table.py trained_agents/robustness/l2_0.1/summary.csv --eta 10 \
+    python studies/robust_game/l2_table.py studies/robust_game/tables/l2_0.1/summary.csv --eta 10 \
         --reference rddpg_game --out docs/_static/l2_0.1.md
 
 Several summaries (another study's models against the same attacker budget and runs) are read as one, a

@@ -4,7 +4,7 @@ Per seed: the cost under +-0.2 N (mean of Traj (1) and (2), 50 episodes each) an
 every 50 000 steps from the adversary's start to the run's budget, the best checkpoint, and whether the
 run settles (its final cost within 10 % of its best, the issue's bar).
 
-    python studies/robust_game/lever_curves.py "the game yml=trained_agents/robustness/game/rddpg" \
+    python studies/robust_game/lever_curves.py "the game yml=studies/robust_game/tables/game/rddpg" \
         "user_lr_3e-4=runs/levers/user_lr_3e-4" --out docs/_static/lever_curves.md
 """
 
@@ -14,8 +14,7 @@ import argparse
 from pathlib import Path
 
 import pandas as pd
-
-from sb3_robust.results.same_budget import SETTLES, best_checkpoint, protocol_curve
+from same_budget import SETTLES, best_checkpoint, protocol_curve
 
 #: the adversary starts learning here (the game yml's FreezeAdversary); the rows go every ROW_STEPS from it
 ADVERSARY_START = 100_000

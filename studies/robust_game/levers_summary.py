@@ -1,7 +1,7 @@
 """One row per lever of the game yml: its final models against the wind, the protocol and the attacker.
 
-Read from the committed episodes (``trained_agents/robustness/game/`` for the game yml,
-``trained_agents/robustness/levers/<lever>/`` for each lever, ``studies/robust_game/ship_lever.sh``), so
+Read from the committed episodes (``studies/robust_game/tables/game/`` for the game yml,
+``studies/robust_game/tables/levers/<lever>/`` for each lever, ``studies/robust_game/ship_lever.sh``), so
 that the table is rebuilt from the repository alone:
 
     python studies/robust_game/levers_summary.py --out docs/_static/levers_summary.md
@@ -17,7 +17,9 @@ import pandas as pd
 from sb3_robust.evaluation.report import percent
 
 ROOT = Path(__file__).resolve().parents[2]
-ROBUSTNESS = ROOT / "trained_agents" / "robustness"
+TABLES = ROOT / "studies" / "robust_game" / "tables"
+#: the recipe's robustness studies (make robustness on the recipe's models)
+RECIPE = ROOT / "studies" / "recipe_comparison" / "robustness"
 #: the wind's five hardest conditions for the learned policies (docs/studies/robustness.md)
 HARDEST = ("constant", "gusts 0.5 s", "gusts 2 s", "sine 0.2 Hz", "sine 0.5 Hz")
 #: a lever's policies as robust_game.sh labels them (LABEL), and what each is beside the lever's name
@@ -31,7 +33,7 @@ POLICIES = {
     "rdpg_game": " = RDPG on the game yml's game",
     "rarl_game": " = RARL on the game yml's game",
 }
-# what the game yml (hyperparams/game/rddpg.yml) was when each lever was the yml
+# what the game yml (studies/robust_game/hyperparams/rddpg.yml) was when each lever was the yml
 GAME_YML = {"user_lr_3e-4": " = the game yml before the budget lever",
             "user_lr_3e-4_bound_0.15_budget_4.5e5": " = the game yml"}  # fmt: skip
 
@@ -90,19 +92,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    game = ROBUSTNESS / "game"
+    game = TABLES / "game"
     columns = {"controller": lever_row(game, "controller"), "the recipe's TD3": lever_row(game, "td3"),
                "the recipe's RDDPG": lever_row(game, "rddpg"),
                "the first game yml (user at 1e-3)": lever_row(game)}  # fmt: skip
     # the recipe's models under the attacker: all 5 seeds of make robustness --studies attack_0.1
-    recipe_attack = pd.read_csv(ROBUSTNESS / "attack_0.1" / "episodes.csv")
+    recipe_attack = pd.read_csv(RECIPE / "attack_0.1" / "episodes.csv")
     for label, policy in (
         ("controller", "controller"),
         ("the recipe's TD3", "td3"),
         ("the recipe's RDDPG", "rddpg"),
     ):
         columns[label].update(attack_cells(recipe_attack[recipe_attack["policy"] == policy], "0.1 N"))
-    for folder in sorted(f for f in (ROBUSTNESS / "levers").glob("*") if f.is_dir()):
+    for folder in sorted(f for f in (TABLES / "levers").glob("*") if f.is_dir()):
         # RDDPG's studies in the lever's folder; another algorithm's in its own (robust_game.sh's ALGO)
         for studies in (folder, *sorted(f for f in folder.glob("*") if f.is_dir())):
             for policy, what in POLICIES.items():

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The Robustness page's two lever tables, rebuilt from the committed models and episodes
-# (trained_agents/robustness/, written by studies/robust_game/ship_lever.sh): each lever's training curves
+# (studies/robust_game/tables/, written by studies/robust_game/ship_lever.sh): each lever's training curves
 # (docs/_static/lever_curves.md) and its final models against the wind, the protocol and the attackers
 # (docs/_static/levers_summary.md). A minute or so; nothing is trained.
 #
@@ -8,11 +8,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
-T=trained_agents/robustness/levers
+T=studies/robust_game/tables/levers
 GAME=user_lr_3e-4_bound_0.15_budget_4.5e5
 $PY studies/robust_game/levers_summary.py --out docs/_static/levers_summary.md >/dev/null
 curves=(
-    "the first game yml (user at 1e-3)=trained_agents/robustness/game/rddpg"
+    "the first game yml (user at 1e-3)=studies/robust_game/tables/game/rddpg"
     "user_lr_3e-4, the game yml before the budget lever=$T/user_lr_3e-4/rddpg"
     "user_lr_3e-4_delay_4=$T/user_lr_3e-4_delay_4/rddpg"
     "user_lr_3e-4_bound_0.15=$T/user_lr_3e-4_bound_0.15/rddpg"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# RDDPG on the paper's game (hyperparams/game/rddpg.yml), seed by seed, then the robustness conditions of
+# RDDPG on the paper's game (studies/robust_game/hyperparams/rddpg.yml), seed by seed, then the robustness conditions of
 # docs/studies/robustness.md on the final models: the wind study at the training bound (0.1 N) and a fresh
 # attacker at 0.1 N, beside the shipped recipe's RDDPG and TD3 of the same seeds and the controller.
 #
@@ -9,14 +9,14 @@
 #
 # With LEVER, the models are a lever's of studies/robust_game/game_lever.sh (trained there if missing), the
 # studies go to runs/levers/<lever>/, and only the controller flies beside them: the shipped models' episodes
-# are the same without it (common random numbers, the same seed), in runs/game/ or trained_agents/robustness/.
+# are the same without it (common random numbers, the same seed), in runs/game/ or studies/robust_game/tables/.
 # ALGO (rddpg) picks the lever's algorithm and LABEL (<algo>_game) its name in the studies' tables; another
 # algorithm's studies are named with it (wind_td3_1_2_3/), so that two algorithms share a lever's folder.
 #
 # STUDIES (default "wind protocol attack attack05") picks the studies to run.
 #
 # Resumable: a seed whose final model exists (in runs/, or a lever's shipped in
-# trained_agents/robustness/levers/) is not trained again (an unfinished run folder is started afresh), and
+# studies/robust_game/tables/levers/) is not trained again (an unfinished run folder is started afresh), and
 # a finished study (the wind's summary.csv, the benchmarks' done/ marker) is not run again.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -35,7 +35,7 @@ game=() shipped_rddpg=() shipped_td3=()
 for seed in "${seeds[@]}"; do
     folder="$OUT/${ALGO}_$seed"
     model="$folder/$ALGO/QuadTrack-v0_1/QuadTrack-v0.zip"
-    shipped="trained_agents/robustness/levers/$LEVER/$ALGO/QuadTrack-v0_$seed/QuadTrack-v0.zip"
+    shipped="studies/robust_game/tables/levers/$LEVER/$ALGO/QuadTrack-v0_$seed/QuadTrack-v0.zip"
     if [[ -n $LEVER && ! -f $model && -f $shipped ]]; then
         model=$shipped  # shipped by ship_lever.sh in an earlier session: its studies go on, no retraining
     elif [[ -n $LEVER && ! -f $model ]]; then
@@ -45,7 +45,7 @@ for seed in "${seeds[@]}"; do
         echo "$(date -u +%FT%TZ) train seed $seed" | tee -a "$OUT/log.txt"
         start=$SECONDS
         $PY -m sb3_robust.train --algo rddpg --env QuadTrack-v0 --seed "$seed" -f "$folder" \
-            --conf-file hyperparams/game/rddpg.yml --num-threads 1 >"$OUT/train_$seed.log" 2>&1
+            --conf-file studies/robust_game/hyperparams/rddpg.yml --num-threads 1 >"$OUT/train_$seed.log" 2>&1
         echo "$(date -u +%FT%TZ) trained seed $seed in $((SECONDS - start)) s" | tee -a "$OUT/log.txt"
     fi
     game+=("$LABEL=$ALGO:$model")

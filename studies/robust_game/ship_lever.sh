@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Copy a lever's final models, curves and studies from runs/levers/<lever>/ (git-ignored) into
-# trained_agents/robustness/levers/<lever>/ (committed), in rl-zoo3's layout: <algo>/QuadTrack-v0_<seed>/.
+# studies/robust_game/tables/levers/<lever>/ (committed), in rl-zoo3's layout: <algo>/QuadTrack-v0_<seed>/.
 #
 #   bash studies/robust_game/ship_lever.sh user_lr_3e-4
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 lever=$1
 from=runs/levers/$lever
-to=trained_agents/robustness/levers/$lever
+to=studies/robust_game/tables/levers/$lever
 mkdir -p "$to"
 for run in "$from"/*_[0-9]*/; do
     name=$(basename "$run")

@@ -5,7 +5,7 @@ The results page tests it on the shipped recipe models (``sb3_robust.results.com
 the fresh attacker's failure rate per seed, a 95 % bootstrap interval over seeds of each difference).
 This applies the same test to attack studies run in separate folders, each policy named by its label:
 
-    L=trained_agents/robustness/levers
+    L=studies/robust_game/tables/levers
     python studies/robust_game/worst_force_claim.py --reference rddpg_budget \
         rddpg_budget=$L/user_lr_3e-4_bound_0.15_budget_4.5e5/attack_episodes.csv:rddpg_game \
         td3_budget=$L/recipe_budget_4.5e5/td3/attack_episodes.csv:td3_budget

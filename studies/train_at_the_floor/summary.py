@@ -3,7 +3,7 @@
 Each row is one seed of one setting: its final in-training evaluation (the paper's protocol, 50 episodes
 per trajectory under +-0.2 N, both trajectories averaged), its best, and the first evaluation with no
 failure. Today's models are the committed ones (the recipe's ``trained_agents/recipe/rddpg/``, the default's
-``trained_agents/robustness/levers/adversary_fast/rddpg/``); the others are ``train.sh``'s runs under
+``studies/robust_game/tables/levers/adversary_fast/rddpg/``); the others are ``train.sh``'s runs under
 ``runs/train_at_the_floor/`` (git-ignored).
 
     python studies/train_at_the_floor/summary.py           # prints the table, writes learning.md
@@ -31,7 +31,7 @@ SETTINGS = [
     ("recipe, relu", "recipe", "ReLU", run("rddpg_relu")),
     ("recipe, relu + batch 1024", "recipe", f"ReLU, {BIG_BATCH}", run("rddpg_fast")),
     ("default, today", "default", TODAY,
-     "trained_agents/robustness/levers/adversary_fast/rddpg/QuadTrack-v0_{seed}/evaluations.csv"),
+     "studies/robust_game/tables/levers/adversary_fast/rddpg/QuadTrack-v0_{seed}/evaluations.csv"),
     ("default, relu", "default", "ReLU", run("default_relu")),
     ("default, batch 1024", "default", f"tanh, {BIG_BATCH}", run("default_batch_1024")),
     ("default, relu + batch 1024", "default", f"ReLU, {BIG_BATCH}", run("rddpg_game_fast")),

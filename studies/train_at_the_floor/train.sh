@@ -19,7 +19,7 @@ declare -A SETTINGS=(
     [rddpg_relu]="rddpg hyperparams/recipe/rddpg.yml policy_kwargs:dict(net_arch=[64,64],activation_fn=nn.ReLU)"
     [rddpg_batch_1024]="rddpg hyperparams/recipe/rddpg.yml n_envs:40 batch_size:1024 train_freq:1 gradient_steps:1"
     # the default (hyperparams/rddpg.yml, the game with the faster adversary) under the same levers
-    [rddpg_game_fast]="rddpg hyperparams/game/rddpg.yml $FAST adversary_learning_rate:'lin_1e-3'"
+    [rddpg_game_fast]="rddpg studies/robust_game/hyperparams/rddpg.yml $FAST adversary_learning_rate:'lin_1e-3'"
     [default_relu]="rddpg hyperparams/rddpg.yml policy_kwargs:dict(net_arch=[64,64],activation_fn=nn.ReLU)"
     [default_batch_1024]="rddpg hyperparams/rddpg.yml n_envs:40 batch_size:1024 train_freq:1 gradient_steps:1"
 )
