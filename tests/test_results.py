@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from sb3_robust import reproduce, results
-from sb3_robust.results import sections
+from sb3_robust.results import compute, sections
 from sb3_robust.zoo import study as zoo_study
 
 #: per-seed mean episode cost under +-0.2 N (both trajectories alike); RDDPG lowest, clearly
@@ -315,3 +315,37 @@ def test_the_trials_listing_is_kept_beside_the_shipped_models(tmp_path: Path) ->
     numbers = results.compute_results(_per_seed(MEANS, STDS), read_back.assign(eval_min=np.nan))
     text = "\n".join(sections.study_trials(numbers, {}))
     assert "took 1.0 h of training (the evaluation time is not in `reproduce_trials.csv`)" in text
+
+
+def test_precision_beside_robustness_divides_by_the_controller_and_names_the_worst_seed(
+    tmp_path: Path,
+) -> None:
+    """The ratios are the mean over trajectories of cost / the controller's; the failures pool the seeds."""
+    forces, nominal = compute.FORCES, compute.NOMINAL
+    rows = [
+        ("rddpg", forces, "traj1", 200.0), ("rddpg", forces, "traj2", 330.0),
+        ("rddpg", nominal, "traj1", 30.0), ("rddpg", nominal, "traj2", 60.0),
+    ]  # fmt: skip
+    pooled = pd.DataFrame(rows, columns=["algo", "condition", "trajectory", "mean"])
+    controller = {(forces, "traj1"): 100.0, (forces, "traj2"): 110.0, (nominal, "traj1"): 10.0,
+                  (nominal, "traj2"): 20.0}  # fmt: skip
+    (tmp_path / "attack_0.1").mkdir()
+    attack = [("td3", "rddpg", m, e, m == 1 and e == 0) for m in (0, 1) for e in range(4)]
+    attack += [("uniform", "rddpg", 0, 0, True)]  # i.i.d. episodes are not the attacker's
+    pd.DataFrame(attack, columns=["attack", "policy", "model", "episode", "failed"]).assign(cost=1.0).to_csv(
+        tmp_path / "attack_0.1" / "episodes.csv", index=False
+    )
+    (tmp_path / "wind").mkdir()
+    wind = [("steady", "rddpg", 0, False, 300.0), ("gust", "rddpg", 0, True, 900.0)]
+    wind += [("steady", "controller", 0, False, 100.0)]
+    pd.DataFrame(wind, columns=["condition", "policy", "model", "failed", "cost"]).to_csv(
+        tmp_path / "wind" / "episodes.csv", index=False
+    )
+    table = compute.precision_and_robustness(pooled, controller, tmp_path)
+    assert table.loc["RDDPG", "+-0.2 N: cost / controller's"] == "2.50x"  # (2 + 3) / 2
+    assert table.loc["RDDPG", "nominal: cost / controller's"] == "3.00x"  # (3 + 3) / 2
+    assert table.loc["RDDPG", "attacker at 0.1 N: failed"] == "12 % (worst seed 25 %)"  # 1 of 8, 1 of 4
+    assert table.loc["RDDPG", "wind at 0.1 N: failed"] == "50 %"  # one model: no worst seed
+    assert table.loc["RDDPG", "wind: flown cost"] == "300"  # the failed episode's 900 left out
+    assert table.loc["controller", "+-0.2 N: cost / controller's"] == "1.00x"
+    assert table.loc["controller", "attacker at 0.1 N: failed"] == "not run"

@@ -12,7 +12,7 @@ the robustness studies' tables.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +34,7 @@ __all__ = [
     "failure_verdict",
     "grid_status",
     "pooled",
+    "precision_and_robustness",
     "robustness",
     "robustness_tables",
     "time_to_policy",
@@ -286,6 +287,53 @@ def _mean_cell(mean: float, failure_rate: float) -> str:
     return f"{mean:.0f}" + (f" ({percent(failure_rate, unit=' %')} failed)" if failure_rate > 0 else "")
 
 
+def _worst_seed(episodes: pd.DataFrame) -> str:
+    """``"3 % (worst seed 10 %)"``: the pooled failure rate and the worst model's."""
+    by_seed = episodes.groupby("model")["failed"].mean()
+    pooled_rate = _rate(episodes["failed"].mean())
+    return pooled_rate if len(by_seed) < 2 else f"{pooled_rate} (worst seed {_rate(by_seed.max())})"
+
+
+def precision_and_robustness(
+    pooled_table: pd.DataFrame, controller: dict[tuple[str, str], float], folder: Path | None
+) -> pd.DataFrame:
+    """Per policy, precision beside robustness: the cost over the controller's (the mean over both
+    trajectories of the ratio of pooled means) under +-0.2 N and nominal, then the failures under the fresh
+    attacker at 0.1 N and in the wind at 0.1 N (``folder``'s ``attack_0.1`` and ``wind`` studies), pooled
+    over seeds with the worst seed's, and the wind's flown cost."""
+    studies = {}
+    for study, filter_column in (("attack_0.1", "attack"), ("wind", None)):
+        path = folder / study / "episodes.csv" if folder is not None else None
+        if path is not None and path.is_file():
+            episodes = pd.read_csv(path)
+            studies[study] = episodes[episodes[filter_column] == "td3"] if filter_column else episodes
+    policies = ["controller", *dict.fromkeys(pooled_table["algo"])] if len(pooled_table) else ["controller"]
+    rows = {}
+    for policy in policies:
+        row: dict[str, str] = {}
+        for condition, label in ((FORCES, "+-0.2 N"), (NOMINAL, "nominal")):
+            references = [controller.get((condition, t)) for t in TRAJECTORIES]
+            if policy == "controller":
+                ratio = 1.0 if all(references) else np.nan
+            elif all(references):
+                mine = pooled_table[
+                    (pooled_table["algo"] == policy) & (pooled_table["condition"] == condition)
+                ]
+                costs = mine.set_index("trajectory")["mean"].reindex(TRAJECTORIES)
+                ratio = float(np.mean([costs[t] / r for t, r in zip(TRAJECTORIES, references, strict=True)]))
+            else:
+                ratio = np.nan
+            row[f"{label}: cost / controller's"] = "n/a" if np.isnan(ratio) else f"{ratio:.2f}x"
+        for study, label in (("attack_0.1", "attacker at 0.1 N: failed"), ("wind", "wind at 0.1 N: failed")):
+            own = studies[study][studies[study]["policy"] == policy] if study in studies else pd.DataFrame()
+            row[label] = _worst_seed(own) if len(own) else "not run"
+        wind = studies.get("wind")
+        flown = wind[(wind["policy"] == policy) & ~wind["failed"]] if wind is not None else pd.DataFrame()
+        row["wind: flown cost"] = _flown(flown["cost"].mean()) if len(flown) else "n/a"
+        rows[name(policy)] = row
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("policy")
+
+
 def robustness_tables(folder: Path) -> dict[str, pd.DataFrame]:
     """One compact table per study found in ``folder``: the policies as rows, over both trajectories.
 
@@ -423,6 +471,8 @@ class Results:
     #: the controller's mean cost per (condition, trajectory)
     controller: dict[tuple[str, str], float]
     robustness: Robustness | None = None
+    #: per policy, the cost over the controller's beside the failures within the bound
+    side_by_side: pd.DataFrame = field(default_factory=pd.DataFrame)
 
     @property
     def curve_references(self) -> dict[float, float]:
@@ -457,4 +507,7 @@ def compute_results(
         time_to_policy=time_to_policy(curves) if len(curves) else pd.DataFrame(),
         controller=controller or {},
         robustness=robustness(robustness_folder),
+        side_by_side=precision_and_robustness(
+            pooled(episodes) if len(episodes) else pd.DataFrame(), controller or {}, robustness_folder
+        ),
     )

@@ -230,6 +230,22 @@ def claims(results: Results, figures: Figures) -> list[str]:
     ]
 
 
+def side_by_side(results: Results, figures: Figures) -> list[str]:
+    table = results.side_by_side
+    if table.empty or not results.controller:
+        return []
+    return [
+        "\n## Precision beside robustness\n",
+        "How close each policy tracks, as its mean episode cost over the controller's (the mean over both "
+        "trajectories of the two ratios; 1.00x is the controller's precision), beside how often it fails "
+        "under forces within the 0.1 N bound: a fresh attacker trained against each frozen model (Traj (1)) "
+        "and the wind study's forces that persist (steady, gusts, sinusoids and i.i.d.). Failures are pooled "
+        "over seeds, with the worst seed's; the wind's flown cost is the mean over the episodes that flew "
+        "to the end.\n",
+        _indexed_table(table),
+    ]
+
+
 def time_to_a_policy(results: Results, figures: Figures) -> list[str]:
     out = ["\n## Time to a policy\n"]
     if results.curves.empty:
@@ -351,6 +367,7 @@ SECTIONS: tuple[Section, ...] = (
     across_seeds,
     baselines,
     claims,
+    side_by_side,
     time_to_a_policy,
     robustness,
     study_trials,
