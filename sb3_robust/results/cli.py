@@ -16,7 +16,7 @@ __all__ = ["main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from sb3_robust import results
+    from sb3_robust import results  # the package's docstring is the help; it imports this module
 
     parser = argparse.ArgumentParser(
         prog="python -m sb3_robust.results",

@@ -21,6 +21,7 @@ import pandas as pd
 from sb3_robust.evaluation.report import percent
 from sb3_robust.evaluation.stats import difference_ci, over_seeds, welch_p
 from sb3_robust.reproduce import ALGORITHMS, CONDITIONS, SEEDS
+from sb3_robust.results.data import learning_curves, load_episodes
 
 __all__ = [
     "PAPER_BASELINES",
@@ -491,8 +492,6 @@ def compute_results(
     robustness_folder: Path | None = None,
 ) -> Results:
     """Every number of the page from the per-seed table, the trials and the studies' folders."""
-    from sb3_robust.results.data import learning_curves, load_episodes
-
     episodes = load_episodes(per_seed) if len(per_seed) else pd.DataFrame()
     curves = learning_curves(per_seed) if len(per_seed) else pd.DataFrame()
     return Results(

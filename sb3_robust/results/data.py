@@ -11,7 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import optuna
 import pandas as pd
+from optuna.trial import TrialState
 
 from sb3_robust.reproduce import CONDITIONS, ENV, summary_records
 
@@ -50,8 +52,7 @@ TRIALS_RECORD = "reproduce_trials.csv"
 
 def study_trials(storage: str, study_name: str) -> list[Any]:
     """The trials of the ``make reproduce`` study in ``storage``; none when it holds no such study."""
-    import optuna
-
+    # the zoo's package imports rl-zoo3 (the [zoo] extra): only a page read from a study needs it
     from sb3_robust.zoo.study import make_storage
 
     if not storage.endswith(".log") or Path(storage).is_file():
@@ -108,8 +109,6 @@ def _listing(trial: Any, full: bool) -> dict[str, Any]:
 
 def load_per_seed(trials: Sequence[Any], shipped: Path | None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The per-seed table (the shipped models first, full-budget study trials for the rest) and the trials."""
-    from optuna.trial import TrialState
-
     rows = _shipped_rows(shipped)
     have = {(r["algo"], r["seed"]) for r in rows}
     listing = []

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sb3_robust.evaluation.curves import plot_learning_curves
 from sb3_robust.reproduce import ALGORITHMS, CONDITIONS
 from sb3_robust.results.compute import FORCES, NOMINAL, TRAJECTORIES, Results, Robustness, name
 
@@ -94,8 +95,6 @@ def copy_robustness_figures(studies: Robustness | None, folder: Path) -> dict[st
 
 def draw(results: Results, folder: Path) -> dict[str, Path]:
     """Every figure of the page into ``folder``, by key (``costs``, ``seeds``, ``curves``, copies)."""
-    from sb3_robust.evaluation.curves import plot_learning_curves
-
     folder.mkdir(parents=True, exist_ok=True)
     for old in folder.glob("*.png"):
         old.unlink()
