@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["COST_TERMS", "PAPER_COST", "CostWeights", "user_cost"]
+__all__ = ["COST_TERMS", "PAPER_COST", "CostWeights", "charge_crash", "user_cost"]
 
 #: the names of the terms, as they appear in ``info`` and in :func:`user_cost`'s result
 COST_TERMS = ("cost_position", "cost_velocity", "cost_angle", "cost_penalty", "cost_user")
@@ -99,3 +99,15 @@ def _components(vector):
     if isinstance(vector, (list, tuple)):
         return vector
     return np.moveaxis(np.asarray(vector, dtype=np.float64), -1, 0)
+
+
+def charge_crash(terms: dict, crashed: np.ndarray, weights: CostWeights = PAPER_COST) -> dict:
+    """:func:`user_cost`'s ``terms`` with each ``crashed`` state's replaced by a crash's: a failure charged
+    the penalty ``zeta`` alone. A diverged simulation's errors measure the blow-up, not the flight, and its
+    squares would overflow the float32 reward."""
+    charged = {term: np.where(crashed, 0.0, terms[term]) for term in ("cost_position", "cost_velocity",
+                                                                       "cost_angle")}  # fmt: skip
+    charged["cost_penalty"] = np.where(crashed, weights.zeta, terms["cost_penalty"])
+    charged["cost_user"] = np.where(crashed, weights.zeta, terms["cost_user"])
+    charged["failure"] = terms["failure"] | crashed
+    return charged

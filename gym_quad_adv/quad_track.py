@@ -12,11 +12,11 @@ from gymnasium.error import ResetNeeded
 
 from gym_quad_adv import DEFAULT_EPISODE_STEPS
 from gym_quad_adv.checks import all_finite, check_options, check_seed
-from gym_quad_adv.cost import COST_TERMS, PAPER_COST, CostWeights, user_cost
+from gym_quad_adv.cost import COST_TERMS, PAPER_COST, CostWeights, charge_crash, user_cost
 from gym_quad_adv.crazyflie import CF2X, HOVER_RPM, MAX_RPM, CrazyflieParams
 from gym_quad_adv.model_randomisation import ModelDraw, check_model_randomisation, draw_model
 from gym_quad_adv.physics import CONTROL_HZ, STATE_DIM, PhysicsBackend, make_backend
-from gym_quad_adv.physics.base import check_rotor_time_constants, euler_angles, euler_to_quat
+from gym_quad_adv.physics.base import check_rotor_time_constants, diverged, euler_angles, euler_to_quat
 from gym_quad_adv.trajectories import TRAJECTORIES, Trajectory, make_trajectory, random_trajectories
 
 __all__ = ["DEFAULT_EPISODE_STEPS", "RESET_OPTIONS", "QuadTrackEnv", "action_to_rpm", "rpm_to_action"]
@@ -342,14 +342,19 @@ class QuadTrackEnv(gym.Env):
             raise ValueError(f"action contains NaN or infinite values: {action!r}")
         w, self._w = self._w, _NO_FORCE  # set_disturbance() applies to this step only
         self.backend.step(action_to_rpm(action), w)
-        self._state = self.backend.state_list()
+        # a diverged simulation is a crash: its observation held finite, its cost the failure penalty alone
+        lost, state = diverged(np.asarray([self.backend.state_list()]))
+        self._state = state[0].tolist()
         self._step_index += 1
         if self._flown is not None:
             self._flown.append(self._state[:3])
             self._last_force = w
 
         errors = self._errors()
-        observation, info = self._get_obs(errors), self._get_info(self._get_cost(errors))
+        costs = self._get_cost(errors)
+        if lost[0]:
+            costs = charge_crash(costs, lost[0], self.cost_weights)
+        observation, info = self._get_obs(errors), self._get_info(costs)
         info["disturbance"] = np.array(w)
         return observation, -info["cost_user"], info["failure"], False, info
 

@@ -41,7 +41,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvObs, VecEnvStepReturn
 
 from gym_quad_adv import DEFAULT_EPISODE_STEPS
-from gym_quad_adv.cost import COST_TERMS, user_cost
+from gym_quad_adv.cost import COST_TERMS, charge_crash, user_cost
 from gym_quad_adv.disturbances import DisturbanceModel, ReplayedSequence, make_disturbance
 from gym_quad_adv.force_observer import DEFAULT_TIME_CONSTANT, FORCE_DIM, ForceObservation, ForceObserver
 from gym_quad_adv.physics.base import (
@@ -51,6 +51,7 @@ from gym_quad_adv.physics.base import (
     STATE_DIM,
     VELOCITY,
     canonical_quaternion,
+    diverged,
     quat_to_euler,
 )
 from gym_quad_adv.physics.numpy_backend import NumpyBackend
@@ -363,13 +364,16 @@ class QuadTrackVecEnv(VecEnv):
     ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
         """The frames, the cost terms and the position errors ``e_p`` (m) of the slots in ``index``."""
         index = slice(None) if index is None else index
-        state = self.backend._state[index]
+        # a diverged simulation is a crash: its frame held finite, its cost the failure penalty alone
+        lost, state = diverged(self.backend._state[index])
         rows = np.arange(self.num_envs)[index]
         k = np.minimum(self._k[index], self.episode_steps)  # finished slots without auto-reset hold still
         e_p = self._target_position[rows, k] - state[:, POSITION]
         e_v = self._target_velocity[rows, k] - state[:, VELOCITY]
         q = canonical_quaternion(state[:, QUATERNION])
         costs = user_cost(e_p, e_v, quat_to_euler(q), self.cost_weights)
+        if lost.any():
+            costs = charge_crash(costs, lost, self.cost_weights)
         frame = np.concatenate([e_p, e_v, q, state[:, BODY_RATES]], axis=1).astype(np.float32)
         return frame, costs, e_p
 

@@ -12,7 +12,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 import gym_quad_adv  # noqa: F401
 from gym_quad_adv.cost import PAPER_COST, CostWeights, user_cost
 from gym_quad_adv.crazyflie import HOVER_RPM, MAX_RPM
-from gym_quad_adv.physics.base import euler_to_quat, quat_to_euler
+from gym_quad_adv.physics.base import DIVERGED, euler_to_quat, quat_to_euler
 from gym_quad_adv.quad_track import QuadTrackEnv, action_to_rpm, rpm_to_action
 from gym_quad_adv.trajectories import OMEGA, Trajectory, random_trajectories, traj1, traj2
 from gym_quad_adv.wrappers import DisturbanceChannel, FlatFrameStack
@@ -259,12 +259,13 @@ def test_info_vectors_are_fresh_arrays_that_later_steps_leave_alone():
     env.close()
 
 
-def test_a_state_beyond_float32_gives_inf_in_the_observation_not_an_error():
+def test_a_state_beyond_float32_is_a_crash_with_a_finite_observation_not_an_error():
     env = QuadTrackEnv(trajectory="hover")
-    with np.errstate(over="ignore"):  # numpy's cast warns; the packed path falls back to it
+    with np.errstate(over="ignore"):  # numpy's cast of the reset's own observation warns
         env.reset(seed=0, options={**HOVER_START, "position": [1e39, 0.0, 1.0]})
-        observation = env.step(np.zeros(4))[0]
-    assert observation[0] == -np.inf and np.isfinite(observation[3:]).all()
+    observation, reward, terminated, _, _ = env.step(np.zeros(4))
+    assert terminated and reward == -PAPER_COST.zeta  # the failure penalty alone
+    assert np.isfinite(observation).all() and observation[0] == -DIVERGED  # held at the bound
     env.close()
 
 

@@ -89,6 +89,7 @@ from gym_quad_adv.crazyflie import CF2X, CrazyflieParams, rotor_drag, rotor_wren
 __all__ = [
     "BODY_RATES",
     "CONTROL_HZ",
+    "DIVERGED",
     "PHYSICS_HZ",
     "POSITION",
     "QUATERNION",
@@ -100,6 +101,7 @@ __all__ = [
     "body_wrench",
     "canonical_quaternion",
     "check_rotor_time_constants",
+    "diverged",
     "euler_angles",
     "euler_to_quat",
     "make_state",
@@ -120,6 +122,24 @@ POSITION = slice(0, 3)
 VELOCITY = slice(3, 6)
 QUATERNION = slice(6, 10)
 BODY_RATES = slice(10, 13)
+#: beyond this magnitude (m, m/s, rad/s) no state is a flight: a simulation that gets there has diverged, and
+#: its float32 observation would soon overflow
+DIVERGED = 1e6
+
+
+def diverged(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which rows of ``state`` (shape ``(n, 13)``) have diverged (a NaN, or a magnitude of :data:`DIVERGED`
+    or more: a numerical blow-up, not a drone), and ``state`` with those rows held finite: clipped to
+    :data:`DIVERGED`, NaN as 0, a zero quaternion as the identity. The other rows are left as they are."""
+    lost = ~np.all(np.abs(state) < DIVERGED, axis=1)
+    if not lost.any():
+        return lost, state
+    held = state.copy()
+    finite = np.clip(np.nan_to_num(state[lost]), -DIVERGED, DIVERGED)
+    quaternion = finite[:, QUATERNION]
+    finite[:, QUATERNION] = np.where(np.any(quaternion != 0, axis=1, keepdims=True), quaternion, (1, 0, 0, 0))
+    held[lost] = finite
+    return lost, held
 
 
 # ----------------------------------------------------------------------------------------------------
