@@ -133,7 +133,7 @@ def test_the_readme_table_is_the_shipped_models_own() -> None:
     from sb3_robust.results import load_episodes, load_per_seed
     from sb3_robust.results.compute import name
 
-    episodes = load_episodes(load_per_seed([], REPO / "trained_agents" / "recipe")[0])
+    episodes = load_episodes(load_per_seed([], REPO / "trained_agents")[0])
     table = episodes.groupby(["algo", "condition"]).agg(
         cost=("cost", "mean"), failed=("failed", "sum"), episodes=("cost", "size")
     )

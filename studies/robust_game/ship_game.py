@@ -1,12 +1,11 @@
-"""The comparison on the paper's game, shipped into ``trained_agents/game/`` for ``make reproduce``.
+"""The game study's comparison at 450 000 steps, its benchmark tables kept in
+``studies/robust_game/game_benchmark/``.
 
-``make reproduce SHIPPED=trained_agents/game REPRODUCE_ARGS=--game`` records every shipped grid point as a
-finished trial. This ships each point as a ``reproduce --game`` trial would: the run's final model, with the
-trial's own benchmark on it (``sb3_robust.reproduce.benchmark_command``: the protocol and nominal, 500
-episodes per trajectory). The runs are ``studies/robust_game/game_lever.sh``'s, which ``reproduce --game``
-trains bit for bit (docs/guide/zoo.md): RDDPG, RDPG and RARL on the game yml (the lever that is the game yml's
-settings), the others on their recipe at 450 000 steps. A grid point already shipped is skipped; about 30 s
-of one core each.
+Each grid point is shipped as a ``make reproduce`` trial ships one: the run's final model, with the trial's
+own benchmark on it (``sb3_robust.reproduce.benchmark_command``: the protocol and nominal, 500 episodes per
+trajectory). The runs are ``studies/robust_game/game_lever.sh``'s: RDDPG, RDPG and RARL on the game study's
+setting with the slower adversary (``studies/robust_game/hyperparams/``), the others on their recipe at
+450 000 steps. A grid point already shipped is skipped; about 30 s of one core each.
 
     python studies/robust_game/ship_game.py
 """
@@ -31,11 +30,12 @@ def lever_run(algo: str, seed: int, levers: Path = Path("runs/levers")) -> Path:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--to", type=Path, default=Path("trained_agents/game"), help="the shipped folder")
+    folder = Path(__file__).resolve().parent / "game_benchmark"
+    parser.add_argument("--to", type=Path, default=folder, help="the shipped folder")
     parser.add_argument("--algos", nargs="+", default=list(reproduce.ALGORITHMS))
     parser.add_argument("--seeds", nargs="+", type=int, default=list(reproduce.SEEDS))
     args = parser.parse_args()
-    trial = reproduce.parse_args(["--game"])  # what a reproduce --game trial evaluates and ships
+    trial = reproduce.parse_args([])  # what a make reproduce trial evaluates and ships
     for algo in args.algos:
         for seed in args.seeds:
             shipped = reproduce.shipped_folder(args.to, algo, seed)
