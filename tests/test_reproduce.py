@@ -166,8 +166,6 @@ def test_the_tiny_trials_are_listed_but_not_used_by_the_results_page(grid: dict,
             "--no-controller",
             "--robustness",
             str(tmp_path / "none"),
-            "--eta-tuning",
-            str(tmp_path / "none"),
         ]
     )
     assert code == 0

@@ -14,6 +14,7 @@ import importlib.util
 import pathlib
 import shutil
 import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -24,6 +25,9 @@ ROBUST_GAME = ROOT / "studies" / "robust_game"
 
 
 def _load(name: str, folder: pathlib.Path = ROBUST_GAME):
+    """A study's script as a module, its folder on ``sys.path`` as when it runs (it imports its siblings)."""
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
     spec = importlib.util.spec_from_file_location(name, folder / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -202,7 +206,7 @@ def test_ship_lever_puts_each_algorithms_studies_in_its_own_folder(tmp_path: pat
         (lever / f"wind_{tag}").mkdir()
         (lever / f"wind_{tag}" / "episodes.csv").write_text(algo)
     subprocess.run(["bash", "studies/robust_game/ship_lever.sh", "budget"], cwd=tmp_path, check=True)
-    shipped = tmp_path / "trained_agents" / "robustness" / "levers" / "budget"
+    shipped = tmp_path / "studies" / "robust_game" / "tables" / "levers" / "budget"
     assert (shipped / "wind_episodes.csv").read_text() == "rddpg"
     for algo in ("td3", "td3_dr"):
         assert (shipped / algo / "wind_episodes.csv").read_text() == algo
