@@ -23,11 +23,14 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
 from sb3_robust.common.atomic_files import append_text, atomic_path, save_model, write_text
 from sb3_robust.common.two_player import check_count
+from sb3_robust.evaluation.stats import summarize
+from sb3_robust.evaluation.studies import env_factory, evaluate
 
 __all__ = ["CURVE_COLUMNS", "PaperEvalCallback", "evaluate_policy_file", "selection_score"]
 
@@ -118,8 +121,6 @@ def evaluate_policy_file(
 ) -> list[dict[str, Any]]:
     """The paper's cost of the model saved at ``path``: one row per (bound, trajectory), without ``steps``
     and ``seconds``. Module-level, so that a worker process can run it on a checkpoint."""
-    import torch as th
-
     th.set_num_threads(1)  # the worker shares the machine with the training process
     model = algorithm.load(path, device="cpu")
     return _evaluate(model, env_id, bounds, trajectories, n_episodes, seed, env_kwargs)
@@ -134,9 +135,6 @@ def _evaluate(
     seed: int,
     env_kwargs: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
-    from sb3_robust.evaluation.stats import summarize
-    from sb3_robust.evaluation.studies import env_factory, evaluate
-
     rows = []
     for bound in bounds:
         table, _ = evaluate(

@@ -9,6 +9,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
@@ -20,8 +21,6 @@ __all__ = ["copy_robustness_figures", "draw", "plot_distributions", "plot_seeds"
 
 
 def _save(fig, stem: Path) -> Path:
-    import matplotlib.pyplot as plt
-
     fig.tight_layout()
     path = stem.with_suffix(".png")
     fig.savefig(path, dpi=110)
@@ -31,8 +30,6 @@ def _save(fig, stem: Path) -> Path:
 
 def plot_distributions(episodes: pd.DataFrame, stem: Path) -> Path:
     """Box plots of the episode cost per algorithm, under +-0.2 N and nominal, both trajectories."""
-    import matplotlib.pyplot as plt
-
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), squeeze=False)
     panels = [(condition, t) for condition in CONDITIONS.values() for t in TRAJECTORIES]
     for ax, (condition, trajectory) in zip(axes.ravel(), panels, strict=True):
@@ -53,8 +50,6 @@ def plot_distributions(episodes: pd.DataFrame, stem: Path) -> Path:
 
 def plot_seeds(per_seed: pd.DataFrame, summary: pd.DataFrame, stem: Path) -> Path:
     """Each seed's mean cost (dots) and the mean over seeds with its bootstrap interval (bar)."""
-    import matplotlib.pyplot as plt
-
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), squeeze=False)
     panels = [(c, t) for c in (FORCES, NOMINAL) for t in TRAJECTORIES]
     for ax, (condition, trajectory) in zip(axes.ravel(), panels, strict=True):

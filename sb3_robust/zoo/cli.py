@@ -22,11 +22,16 @@ spellings, types and defaults), and runs rl-zoo3's ``ExperimentManager`` with ex
 rl-zoo3's own ``train()`` does, but with the run folder claimed (:mod:`sb3_robust.zoo.runs`). rl-zoo3's
 ``enjoy()`` reads nothing but ``sys.argv``, so :func:`run` starts it in a child interpreter whose command line
 is the prepared one.
+
+rl-zoo3 (its converters and managers included) and wandb are imported inside the functions that use them:
+``sb3_robust.zoo`` imports without the ``[zoo]`` extra (its registry and the hyperparameter checks need none
+of them).
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import difflib
 import errno
 import importlib
@@ -34,15 +39,24 @@ import inspect
 import os
 import subprocess
 import sys
+import time
 import uuid
 from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
+import optuna
+import stable_baselines3 as sb3
+import torch as th
 import yaml
+from stable_baselines3.common.utils import set_random_seed
 
 from sb3_robust.common.atomic_files import WriteFailed, atomic_model_saves
+from sb3_robust.common.buffers import check_eta
+from sb3_robust.common.two_player import check_int, check_train_freq
 from sb3_robust.zoo import registry, study
 
 __all__ = [
@@ -222,8 +236,6 @@ def _check_algo(parser: argparse.ArgumentParser, algo: str) -> None:
 
 def _check_env(parser: argparse.ArgumentParser, env_id: str, argv: Sequence[str]) -> None:
     """An unknown ``--env`` in one line (unless ``--gym-packages`` may register it later)."""
-    import gymnasium as gym
-
     if env_id in gym.registry or any(a in ("--gym-packages", "--gym-package") for a in argv):
         return
     close = difflib.get_close_matches(env_id, list(gym.registry), n=1)
@@ -233,8 +245,6 @@ def _check_env(parser: argparse.ArgumentParser, env_id: str, argv: Sequence[str]
 
 def rgb_array_problem(env_id: str) -> str | None:
     """Why ``env_id`` cannot be recorded (it renders no ``rgb_array`` frames), or ``None``."""
-    import gymnasium as gym
-
     if env_id not in gym.registry:
         return None  # reported where the env is made
     env = gym.make(env_id)
@@ -291,9 +301,6 @@ def check_hyperparam_values(hyperparams: dict[str, Any], where: str) -> None:
     ``batch_size`` and ``buffer_size`` must be at least 1, ``learning_starts`` at least 0, ``train_freq``
     a positive integer or ``(n, "step" | "episode")`` (rl-zoo3 and SB3 would train nothing, silently).
     """
-    from sb3_robust.common.buffers import check_eta
-    from sb3_robust.common.two_player import check_int, check_train_freq
-
     try:
         for key, minimum in (("batch_size", 1), ("buffer_size", 1), ("learning_starts", 0)):
             if key in hyperparams:
@@ -314,8 +321,6 @@ def check_hyperparam_values(hyperparams: dict[str, Any], where: str) -> None:
 
 def _params_values(items: Sequence[str]) -> dict[str, Any]:
     """``-params key:value`` as rl-zoo3 reads them (Python literals); non-literals are left unchecked."""
-    import ast
-
     values: dict[str, Any] = {}
     for item in items:
         key, _, text = item.partition(":")
@@ -450,7 +455,6 @@ def _trial_zero_params(parser: argparse.ArgumentParser, known: argparse.Namespac
     They go through the same registered converter rl-zoo3 uses for the other trials. The user's own
     ``-params`` come last, so they still win (the last ``-params`` on a command line replaces the others).
     """
-    import optuna
     from rl_zoo3.hyperparams_opt import HYPERPARAMS_CONVERTER
 
     try:
@@ -515,10 +519,6 @@ def _checkpoint_hint(message: str) -> str:
 
 def _start_wandb(args: argparse.Namespace) -> Any:
     """``--track``, as rl-zoo3's ``train()`` does it: a wandb run that syncs the tensorboard log."""
-    import time
-
-    import stable_baselines3 as sb3
-
     try:
         import wandb
     except ImportError as error:
@@ -557,10 +557,6 @@ def _manager(args: argparse.Namespace) -> Any:
 
 def _train(args: argparse.Namespace) -> None:
     """What rl-zoo3 2.9's ``train()`` does after it has parsed its command line."""
-    import numpy as np
-    import torch as th
-    from stable_baselines3.common.utils import set_random_seed
-
     for module in args.gym_packages:
         importlib.import_module(module)
     if args.seed < 0:
