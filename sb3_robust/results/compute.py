@@ -303,11 +303,13 @@ def precision_and_robustness(
     attacker at 0.1 N and in the wind at 0.1 N (``folder``'s ``attack_0.1`` and ``wind`` studies), pooled
     over seeds with the worst seed's, and the wind's flown cost."""
     studies = {}
-    for study, filter_column in (("attack_0.1", "attack"), ("wind", None)):
+    for study in ("attack_0.1", "wind"):
         path = folder / study / "episodes.csv" if folder is not None else None
         if path is not None and path.is_file():
-            episodes = pd.read_csv(path)
-            studies[study] = episodes[episodes[filter_column] == "td3"] if filter_column else episodes
+            studies[study] = pd.read_csv(path)
+    if "attack_0.1" in studies:  # the attacker's episodes, not the i.i.d. ones flown beside them
+        attack = studies["attack_0.1"]
+        studies["attack_0.1"] = attack[attack["attack"] == "td3"]
     policies = ["controller", *dict.fromkeys(pooled_table["algo"])] if len(pooled_table) else ["controller"]
     rows = {}
     for policy in policies:
@@ -494,19 +496,18 @@ def compute_results(
     """Every number of the page from the per-seed table, the trials and the studies' folders."""
     episodes = load_episodes(per_seed) if len(per_seed) else pd.DataFrame()
     curves = learning_curves(per_seed) if len(per_seed) else pd.DataFrame()
+    pooled_table = pooled(episodes) if len(episodes) else pd.DataFrame()
     return Results(
         per_seed=per_seed,
         trials=trials,
         status=grid_status(per_seed, trials),
         episodes=episodes,
-        pooled=pooled(episodes) if len(episodes) else pd.DataFrame(),
+        pooled=pooled_table,
         seeds=across_seeds(per_seed) if len(per_seed) else pd.DataFrame(),
         differences={m: differences(per_seed, m) for m in ("mean", "std")} if len(per_seed) else {},
         curves=curves,
         time_to_policy=time_to_policy(curves) if len(curves) else pd.DataFrame(),
         controller=controller or {},
         robustness=robustness(robustness_folder),
-        side_by_side=precision_and_robustness(
-            pooled(episodes) if len(episodes) else pd.DataFrame(), controller or {}, robustness_folder
-        ),
+        side_by_side=precision_and_robustness(pooled_table, controller or {}, robustness_folder),
     )

@@ -61,11 +61,6 @@ def _indexed_table(table: pd.DataFrame) -> str:
     return to_markdown(pd.concat([pd.Series(labels, name=index), cells.reset_index(drop=True)], axis=1))
 
 
-def _steps(n: float) -> str:
-    """``150 000``: thousands apart by a space, as the page writes them."""
-    return f"{int(n):,}".replace(",", " ")
-
-
 # ---------------------------------------------------------------------------------------------------
 # The paper's comparison
 # ---------------------------------------------------------------------------------------------------

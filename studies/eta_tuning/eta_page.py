@@ -23,10 +23,15 @@ from optuna.distributions import json_to_distribution
 from sb3_robust.evaluation.report import percent
 from sb3_robust.reproduce import CONDITIONS
 from sb3_robust.results.compute import TRAJECTORIES
-from sb3_robust.results.sections import _count, _f, _steps, _table
+from sb3_robust.results.sections import _count, _f, _table
 
 REPO = Path(__file__).resolve().parents[2]
 Figures = dict[str, Path]
+
+
+def _steps(n: float) -> str:
+    """``150 000``: thousands apart by a space, as the page writes them."""
+    return f"{int(n):,}".replace(",", " ")
 
 
 # ---------------------------------------------------------------------------------------------------
